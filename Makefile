@@ -1,0 +1,32 @@
+# The two entry points are `make demo` and `make test`; both set up .venv themselves.
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+OBJECT ?= box1
+DEMO_OUT ?= out/demo
+
+.PHONY: setup demo test lint eval bench colcon clean
+
+setup:
+	@bash scripts/bootstrap.sh
+
+demo: setup
+	@$(VENV)/bin/grasp_demo --object $(OBJECT) --out $(DEMO_OUT)
+
+test: setup
+	@bash scripts/run_tests.sh
+
+lint: setup
+	@$(VENV)/bin/ruff check .
+
+eval: setup
+	@$(VENV)/bin/grasp_eval --scenario thesis-ch3 --out out/eval-ch3
+
+bench: setup
+	@for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+colcon: setup
+	@cd ros2_ws && ../$(VENV)/bin/colcon build --base-paths ../src --symlink-install
+
+clean:
+	rm -rf out ros2_ws/build ros2_ws/install ros2_ws/log

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Create .venv with everything the project needs; safe to run again.
+# On a fresh Debian 12 it installs the Debian packages that a Python venv needs first.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV=${VENV:-.venv}
+PY=${PYTHON:-python3}
+
+need_apt=()
+command -v "$PY" >/dev/null 2>&1 || need_apt+=(python3)
+if command -v "$PY" >/dev/null 2>&1 && ! "$PY" -c 'import venv, ensurepip' >/dev/null 2>&1; then
+  need_apt+=(python3-venv)
+fi
+command -v gcc >/dev/null 2>&1 || need_apt+=(gcc python3-dev)
+if [ ${#need_apt[@]} -gt 0 ]; then
+  echo "bootstrap: installing Debian packages: ${need_apt[*]}"
+  SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q "${need_apt[@]}"
+fi
+
+"$PY" - <<'PYEOF'
+import sys
+if sys.version_info[:2] != (3, 11):
+    sys.exit(f"bootstrap: Python 3.11 is required (the ros-jazzy wheels are built for it); found {sys.version.split()[0]}")
+PYEOF
+
+stamp="$VENV/.installed"
+inputs=(requirements.txt src/*/setup.py)
+if [ -f "$stamp" ] && [ -z "$(find "${inputs[@]}" -newer "$stamp" 2>/dev/null)" ]; then
+  exit 0
+fi
+[ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
+"$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
+"$VENV/bin/python" -m pip install -q -r requirements.txt
+pkgs=()
+for d in src/*/; do [ -f "$d/setup.py" ] && pkgs+=(-e "$d"); done
+"$VENV/bin/python" -m pip install -q --no-deps "${pkgs[@]}"
+touch "$stamp"
+echo "bootstrap: $VENV ready"

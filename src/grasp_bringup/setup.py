@@ -1,0 +1,28 @@
+from setuptools import find_packages, setup
+
+package_name = 'grasp_bringup'
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={package_name: ['data/*', 'config/*', 'graphs/*']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Adaptive grasp maintainers',
+    maintainer_email='maintainers@adaptive-grasp.dev',
+    description='Bring-up of the grasping graph: graph runner, MCAP bag tools (record, play, info, plot, recover), graph descriptions and parameter files, and the one-click demo.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'grasp_graph = grasp_bringup.graph_runner:main',
+            'grasp_bag = grasp_bringup.bag.cli:main',
+            'grasp_demo = grasp_bringup.demo:main'
+        ],
+    },
+)
