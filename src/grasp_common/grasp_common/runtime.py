@@ -1,0 +1,150 @@
+"""The main() pattern of every node, the executor loop, and diagnostics.
+
+Every executable is ``main = node_main(MyNode)``: init, build the node (a bad parameter
+exits 2 with a message naming it), spin, and on SIGINT/SIGTERM destroy the node and shut
+down. Several nodes can share one process through :func:`spin_nodes` (composition).
+
+The executor is rclpy's ``SingleThreadedExecutor`` driven by a ``spin_once`` loop; set
+``GRASP_EXECUTOR=events`` to use ``rclpy.experimental.EventsExecutor`` in the same loop
+(its ``spin()`` hangs in rclpy 7.1.6, ``spin_once`` works).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from grasp_common.params import ParameterError
+
+
+def make_executor():
+    """The executor chosen by ``GRASP_EXECUTOR`` (``single`` by default, or ``events``)."""
+    kind = os.environ.get("GRASP_EXECUTOR", "single")
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind != "single":
+        raise ValueError(f"GRASP_EXECUTOR must be 'single' or 'events', not {kind!r}")
+    return SingleThreadedExecutor()
+
+
+def spin_nodes(nodes: Iterable[Node], timeout_sec: float = 0.1) -> None:
+    """Spin ``nodes`` in one executor until shutdown (a ``spin_once`` loop)."""
+    executor = make_executor()
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=timeout_sec)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,
+              prog: str = "node") -> int:
+    """Init rclpy, build each node, spin them together, clean up; return an exit code."""
+    rclpy.init(args=args)
+    nodes: list[Node] = []
+    code = 0
+    try:
+        for factory in factories:
+            nodes.append(factory())
+        spin_nodes(nodes)
+    except ParameterError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def node_main(node_class: type[Node], **kwargs: Any) -> Callable[[list[str] | None], None]:
+    """A console-script ``main`` that runs one ``node_class``."""
+
+    def main(args: list[str] | None = None) -> None:
+        prog = os.path.basename(sys.argv[0]) if sys.argv else node_class.__name__
+        if args is None and any(a in ("-h", "--help") for a in sys.argv[1:2]):
+            print(f"usage: {prog} [--ros-args ...]\n\n{(node_class.__doc__ or '').strip()}")
+            print("\nParameters (set with -p name:=value or --params-file FILE):")
+            for spec in getattr(node_class, "PARAMS", ()):
+                rng = ""
+                if spec.min is not None or spec.max is not None:
+                    rng = f" [{spec.min}, {spec.max}]"
+                if spec.choices:
+                    rng = f" {{{', '.join(spec.choices)}}}"
+                print(f"  {spec.name} (default {spec.default!r}){rng}: {spec.description}")
+            sys.exit(0)
+        sys.exit(run_nodes([lambda: node_class(**kwargs)], args=args, prog=prog))
+
+    return main
+
+
+def stamp_to_sec(stamp) -> float:
+    """A ``builtin_interfaces/Time`` as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def sec_to_stamp(t: float):
+    """Float seconds as a ``builtin_interfaces/Time``."""
+    from builtin_interfaces.msg import Time
+
+    sec = int(t // 1)
+    nanosec = round((t - sec) * 1e9)
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=sec, nanosec=nanosec)
+
+
+class Health:
+    """Publishes one node's ``/diagnostics`` status at a fixed rate.
+
+    ``report()`` returns ``(level, message, {key: value})`` with level 0 OK, 1 WARN,
+    2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus).
+    """
+
+    def __init__(self, node: Node, report: Callable[[], tuple[int, str, dict[str, Any]]],
+                 rate_hz: float = 2.0, hardware_id: str = "") -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from grasp_common.qos import RELIABLE
+
+        self._node = node
+        self._report = report
+        self._hardware_id = hardware_id
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
+        self._timer = node.create_timer(1.0 / rate_hz, self.publish)
+
+    def publish(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        level, message, values = self._report()
+        status = DiagnosticStatus(
+            level=bytes([int(level)]),
+            name=f"{self._node.get_fully_qualified_name().lstrip('/')}",
+            message=message,
+            hardware_id=self._hardware_id,
+            values=[KeyValue(key=str(k), value=_fmt(v)) for k, v in values.items()],
+        )
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(msg)
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
