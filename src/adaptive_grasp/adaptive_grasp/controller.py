@@ -1,0 +1,104 @@
+"""The grasp controller core: what the fingers do in each supervisor mode.
+
+It turns the supervisor's mode and the latest measurements into a closing-velocity
+command. In ``ADAPTIVE`` mode the chosen law (the switched law (3.27) by default) runs its
+outer loop and inner velocity loop; in the other modes the inner loop tracks a force held
+from the moment the mode was entered, or the fingers move at a fixed speed. Estimates are
+reset when an adaptive regrasp starts from a fresh grasp and kept when slip returns
+during hold. Vectorised over objects; a node runs it with ``n = 1``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from adaptive_grasp.laws import LawConfig, LawInput, LawOutput, make_law
+from adaptive_grasp.supervisor import Mode
+
+_M = {m: i for i, m in enumerate(Mode)}
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The law and the speeds of the non-adaptive modes."""
+
+    law: LawConfig = field(default_factory=LawConfig)
+    close_speed_m_s: float = 0.004  # approach speed of the initial grasp
+    slow_close_speed_m_s: float = 0.002  # open-loop (force-flatness) regrasp
+    open_speed_m_s: float = 0.02
+    hardware_force_n: float = 25.0
+
+    def __post_init__(self) -> None:
+        lim = self.law.limits
+        for name in ("close_speed_m_s", "slow_close_speed_m_s", "open_speed_m_s"):
+            value = getattr(self, name)
+            if not (0 < value <= lim.max_speed_m_s):
+                raise ValueError(f"{name} must be in (0, {lim.max_speed_m_s}] m/s")
+        if not (0 < self.hardware_force_n <= lim.max_force_n):
+            raise ValueError(f"hardware_force_n must be in (0, {lim.max_force_n}] N")
+
+
+@dataclass
+class ControlOutput:
+    v_g: np.ndarray
+    f_d: np.ndarray
+    f_dv: np.ndarray
+    f_dw: np.ndarray
+    a_hat_g: np.ndarray
+    b_hat: np.ndarray
+
+
+class GraspController:
+    """Mode-dependent control of ``n`` grippers with one law instance (vectorised)."""
+
+    def __init__(self, config: ControllerConfig | None = None, n: int = 1) -> None:
+        self.config = config or ControllerConfig()
+        self.n = n
+        self.law = make_law(self.config.law, n)
+        self.mode = np.full(n, _M[Mode.STOP], dtype=np.int8)
+        self.held_force = np.zeros(n)
+        self.last = LawOutput(*(np.zeros(n) for _ in range(6)))
+        self.adapted = np.zeros(n, bool)  # the law has run since the last fresh grasp
+
+    def set_mode(self, modes: np.ndarray, force: np.ndarray) -> None:
+        """Apply new mode codes; entering a force-holding mode freezes the force to hold."""
+        modes = np.broadcast_to(np.asarray(modes, dtype=np.int8), (self.n,))
+        changed = modes != self.mode
+        if not changed.any():
+            return
+        f = np.broadcast_to(np.asarray(force, float), (self.n,))
+        hold = changed & (modes == _M[Mode.HOLD_FORCE])
+        # Hold what the law last asked for once it has run, else the measured force.
+        self.held_force[hold] = np.where(self.adapted[hold], self.last.f_d[hold], f[hold])
+        fresh = changed & (modes == _M[Mode.ADAPTIVE]) & ~self.adapted
+        if fresh.any():
+            self.law.reset(force=f, mask=fresh)
+            self.adapted |= fresh
+        restart = changed & (modes == _M[Mode.CLOSE])
+        self.adapted &= ~restart
+        self.mode = modes.copy()
+
+    def step(self, x: LawInput, dt: float) -> ControlOutput:
+        """One control tick: the command for every object in its current mode."""
+        c, mode = self.config, self.mode
+        adaptive = mode == _M[Mode.ADAPTIVE]
+        out = self.law.step(x, np.where(adaptive, dt, 0.0))
+        force = np.broadcast_to(np.asarray(x.force, float), (self.n,))
+        inner = self.law.inner
+        hw = np.full(self.n, c.hardware_force_n)
+        held = inner(force, self.held_force)
+        v_g = np.select(
+            [adaptive, mode == _M[Mode.HOLD_FORCE], mode == _M[Mode.CLOSE],
+             mode == _M[Mode.CLOSE_SLOW], mode == _M[Mode.HARDWARE_LIMIT],
+             mode == _M[Mode.OPEN]],
+            [out.v_g, held, c.close_speed_m_s, c.slow_close_speed_m_s, inner(force, hw),
+             -c.open_speed_m_s],
+            default=0.0)
+        f_d = np.select([adaptive, mode == _M[Mode.HOLD_FORCE], mode == _M[Mode.HARDWARE_LIMIT]],
+                        [out.f_d, self.held_force, hw], default=force)
+        self.last = LawOutput(v_g, np.where(adaptive, out.f_d, self.last.f_d), out.f_dv,
+                              out.f_dw, out.a_hat_g, out.b_hat)
+        return ControlOutput(v_g, f_d, np.where(adaptive, out.f_dv, f_d),
+                             np.where(adaptive, out.f_dw, 0.0), out.a_hat_g, out.b_hat)

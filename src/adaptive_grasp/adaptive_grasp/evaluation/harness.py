@@ -1,0 +1,226 @@
+"""Closed-loop simulation of the whole system, faster than real time, many objects at once.
+
+``simulate`` wires plant -> sensor models (FSR at 62.5 Hz, two mice at 1 kHz) -> slip
+filter -> supervisor -> controller -> driver limits -> plant with the same core classes the
+ROS nodes run, every one vectorised over the objects, and returns per-object metrics and,
+for the objects asked for, the time series of the thesis figures.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from adaptive_grasp.controller import ControllerConfig, GraspController
+from adaptive_grasp.laws import LawInput
+from adaptive_grasp.supervisor import STATES, Inputs, State, Supervisor, SupervisorConfig, code
+from fsr_driver.fsr_model import FsrModel, FsrParams
+from gripper_sim.driver_core import DriverLimits, limit_command
+from gripper_sim.objects import GraspObject
+from gripper_sim.plant import GripperParams, GripperPlant, LiftParams
+from slip_sensor.mouse_model import MousePair, MouseParams
+from slip_sensor.slip_filter import SlipFilter, SlipFilterParams, slip_velocities
+
+FSR_PERIOD_STEPS = 16  # 62.5 Hz at a 1 kHz step
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Realistic sensor models (default) or ideal sensors (true F_a, v, w)."""
+
+    realistic: bool = True
+    fsr: FsrParams = field(default_factory=FsrParams)
+    mouse: MouseParams = field(default_factory=MouseParams)
+    filter: SlipFilterParams = field(default_factory=SlipFilterParams)
+    seed: int | None = 0
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one simulated run needs besides the objects."""
+
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
+    gripper: GripperParams = field(default_factory=GripperParams)
+    lift: LiftParams = field(default_factory=LiftParams)
+    driver: DriverLimits = field(default_factory=DriverLimits)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    duration_s: float = 15.0
+    dt: float = 1e-3
+    g: float = 9.81
+    use_initial_force: bool = True  # the initial grasp ends at the experiment's force
+    stop_when_settled: bool = True  # end early once every object is settled
+
+    def __post_init__(self) -> None:
+        if not (0 < self.duration_s <= 600):
+            raise ValueError("duration_s must be in (0, 600] s")
+        if abs(self.dt - 1e-3) > 1e-12:
+            raise ValueError("the harness runs at the sensors' 1 kHz step (dt = 1e-3 s)")
+
+
+@dataclass
+class Series:
+    """Time series of the recorded objects, shape (steps, recorded objects)."""
+
+    t: np.ndarray
+    force: np.ndarray  # measured F_a (FSR), N
+    true_force: np.ndarray
+    f_d: np.ndarray
+    f_dv: np.ndarray
+    f_dw: np.ndarray
+    v: np.ndarray  # filtered, m/s
+    w: np.ndarray  # filtered, rad/s
+    true_v: np.ndarray
+    true_w: np.ndarray
+    v_g: np.ndarray
+    state: np.ndarray  # supervisor state codes
+    index: list[int]  # which objects
+
+
+@dataclass
+class RunResult:
+    objects: list[GraspObject]
+    metrics: list[dict]
+    transitions: list[list[str]]
+    series: Series | None
+    config: RunConfig
+    steps: int
+
+
+OUTCOMES = ("held", "dropped", "crushed", "timeout", "fault", "not_lifted")
+
+
+def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
+             record: Sequence[int] = (), progress=None) -> RunResult:
+    """Run one-click grasps of ``objects`` in parallel; see the module docstring.
+
+    ``record`` lists the object indices whose time series are kept. ``progress`` is an
+    optional callable taking the fraction done (for a progress bar).
+    """
+    cfg = config or RunConfig()
+    objects = list(objects)
+    n = len(objects)
+    plant = GripperPlant(objects, cfg.gripper, cfg.lift, cfg.dt, cfg.g)
+    sc = cfg.sensors
+    rng_seed = sc.seed
+    mice = MousePair(sc.mouse, n=n, seed=None if rng_seed is None else rng_seed + 1)
+    fsr = FsrModel(sc.fsr, n=n, seed=None if rng_seed is None else rng_seed + 2)
+    filt = SlipFilter(sc.filter, n=n)
+    contact = np.array([max(cfg.supervisor.contact_force_n, o.initial_force_n)
+                        if cfg.use_initial_force else cfg.supervisor.contact_force_n
+                        for o in objects])
+    sup = Supervisor(cfg.supervisor, n=n, contact_force=contact)
+    ctrl = GraspController(cfg.controller, n=n)
+    phi = np.array([o.roll_rad for o in objects])
+    steps = round(cfg.duration_s / cfg.dt)
+    rec = list(record)
+    buf = {k: np.zeros((steps, len(rec))) for k in (
+        "force", "true_force", "f_d", "f_dv", "f_dw", "v", "w", "true_v", "true_w", "v_g",
+        "state")} if rec else None
+    sup.start_all()
+    out = plant.output()
+    prev_surface = out.surface
+    f_meas = np.zeros(n)
+    f_age = np.zeros(n)
+    slip_at_onset = np.full(n, math.nan)
+    onset_code = code(State.REGRASP)
+    settled_codes = np.array([code(s) for s in (State.HOLD, State.TIMEOUT, State.FAULT)])
+    k_end = steps
+    for k in range(steps):
+        t = k * cfg.dt
+        if sc.realistic:
+            est = filt.update(mice.measure(out.surface, out.in_contact))
+            v, w, v1, v2 = est.v, est.w, est.v1, est.v2
+            dist, ang = est.distance, est.angle
+            if k % FSR_PERIOD_STEPS == 0:
+                f_meas = fsr.measure(out.force).force_n
+                f_age[:] = 0.0
+            else:
+                f_age += cfg.dt
+        else:  # ideal: exact surface velocities under the mice, true force
+            v1, v2 = ((out.surface - prev_surface) / cfg.dt).T
+            prev_surface = out.surface
+            v, w = slip_velocities(v1, v2, cfg.gripper.sensor_separation_m)
+            dist, ang = plant.state.slip, plant.state.theta
+            f_meas = out.force
+        so = sup.update(t, Inputs(force=f_meas, f_d=ctrl.last.f_d, v=v, w=w, v1=v1, v2=v2,
+                                  slip_distance=dist, slip_angle=ang, force_age=f_age))
+        if so.request_lift.any():
+            plant.start_lift(so.request_lift)
+        onset = (so.state == onset_code) & np.isnan(slip_at_onset)
+        slip_at_onset[onset] = plant.state.slip[onset]
+        ctrl.set_mode(so.mode, f_meas)
+        co = ctrl.step(LawInput(force=f_meas, v=v, w=w, theta=ang, phi=phi), cfg.dt)
+        effort = np.maximum(f_meas, out.force)  # the gripper's own effort reading
+        v_cmd = limit_command(co.v_g, effort, out.gap, cfg.driver)
+        if buf is not None:
+            for key, arr in (("force", f_meas), ("true_force", out.force), ("f_d", co.f_d),
+                             ("f_dv", co.f_dv), ("f_dw", co.f_dw), ("v", v), ("w", w),
+                             ("true_v", out.v), ("true_w", out.w), ("v_g", v_cmd),
+                             ("state", so.state)):
+                buf[key][k] = arr[rec]
+        out = plant.step(v_cmd)
+        if progress is not None and k % 500 == 0:
+            progress(k / steps)
+        if cfg.stop_when_settled and k % 100 == 0 and np.isin(so.state, settled_codes).all() \
+                and (t - np.nan_to_num(sup.hold_t, nan=t)).min() >= 1.0:
+            k_end = k + 1
+            break
+    if progress is not None:
+        progress(1.0)
+    series = None
+    if buf is not None:
+        series = Series(t=np.arange(k_end) * cfg.dt, index=rec,
+                        **{key: arr[:k_end] for key, arr in buf.items()})
+    metrics = _metrics(objects, plant, sup, ctrl, f_meas, slip_at_onset, cfg)
+    transitions = [[] for _ in range(n)]
+    for tr in sup.history:
+        transitions[tr.index].append(f"{tr.t:7.3f} s  {tr}")
+    return RunResult(objects, metrics, transitions, series, cfg, k_end)
+
+
+def _metrics(objects, plant: GripperPlant, sup: Supervisor, ctrl: GraspController,
+             f_meas: np.ndarray, slip_at_onset: np.ndarray, cfg: RunConfig) -> list[dict]:
+    s = plant.state
+    f_true = plant.force()
+    rows = []
+    for i, obj in enumerate(objects):
+        state = STATES[int(sup.codes[i])]
+        f_gt = obj.f_gt_n
+        if s.crushed[i]:
+            outcome = "crushed"
+        elif s.lost[i] or (s.lifted_off[i] and s.on_base[i]):
+            outcome = "dropped"
+        elif not s.lifted_off[i]:
+            outcome = "not_lifted"
+        elif state is State.TIMEOUT:
+            outcome = "timeout"
+        elif state is State.FAULT:
+            outcome = "fault"
+        else:
+            outcome = "held" if state is State.HOLD else state.value
+        onset, hold = sup.slip_onset_t[i], sup.hold_t[i]
+        slip = s.slip[i] - slip_at_onset[i] if math.isfinite(slip_at_onset[i]) else 0.0
+        rows.append({
+            "object": obj.name,
+            "f_d": float(ctrl.last.f_d[i]),
+            "f_a": float(f_true[i]),
+            "f_a_measured": float(f_meas[i]),
+            "f_gt": f_gt,
+            "f_dev": float(f_true[i] - f_gt),
+            "pct_f_dev": float(100.0 * (f_true[i] - f_gt) / f_gt),
+            "settling_s": float(hold - onset) if math.isfinite(onset + hold) else math.nan,
+            "slip_onset_s": float(onset),
+            "slip_distance_m": float(slip),
+            "slip_angle_rad": float(s.theta[i]),
+            "peak_force_n": float(s.peak_force[i]),
+            "deformation_m": float(f_true[i] / plant.k_obj[i]),
+            "final_state": state.value,
+            "outcome": outcome,
+            "lift_mode": cfg.lift.mode.value,
+            "lift_speed_m_s": cfg.lift.speed_m_s,
+        })
+    return rows

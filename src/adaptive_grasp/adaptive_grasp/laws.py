@@ -1,0 +1,387 @@
+"""Grasp-force control laws, vectorised over objects, all behind one interface.
+
+Every law is stepped once per control tick with the latest measurements and returns the
+gripper closing-velocity command v_g and the force demands it used::
+
+    out = law.step(LawInput(force=F_a, v=v, w=w, theta=theta, phi=phi), dt)
+
+* :class:`SwitchedAdaptiveLaw` - chapter 3, (3.27): translational demand
+  F_d^v = a_hat g cos(phi) + k1 v with da_hat/dt = gamma1 g cos(phi) v (3.9), (3.11);
+  rotational demand F_d^w = b_hat cos(theta) + k2 w with db_hat/dt = gamma2 w cos(theta)
+  (3.14), (3.16); F_d = max(F_d^v, F_d^w) (3.18); inner loop v_g = -k3 (F_a - F_d).
+  ``footnote3=True`` subsumes g cos(phi) into the estimate (footnote 3 of chapter 3):
+  F_d^v = a'_hat + k1 v, da'_hat/dt = gamma1 g^2 v.
+* :class:`NestedAdaptiveLaw` - chapter 2, simplified nested law (2.22).
+* :class:`BacksteppingLaw` - chapter 2, full adaptive backstepping (2.5), (2.11), (2.14),
+  (2.19), (2.20).
+* :class:`FixedForceLaw` - baseline: squeeze to a fixed (hardware-limited) force.
+* :class:`SlipServoLaw` - baseline: the PR2 slip servo of Romano et al. (T-RO 2011):
+  the force demand starts from the contact force and is multiplied by 1.002 on every
+  1 kHz tick with slip.
+
+Estimates are kept in documented bounds by projection (the update stops at a bound
+when it would push past it), and every force demand is capped at ``max_force_n``; the
+velocity command is capped at ``max_speed_m_s``. Units are SI (N, m, s, rad); the
+inner-loop gains of the thesis are given in (cm/s)/N and converted here (``k3 = 0.95``
+means 0.95 cm/s per newton of force error).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gripper_sim.objects import G
+
+CM = 0.01
+
+
+@dataclass
+class LawInput:
+    """Measurements for one control tick (arrays of one entry per object, or scalars)."""
+
+    force: np.ndarray  # F_a measured, N
+    v: np.ndarray  # translational slip velocity, m/s
+    w: np.ndarray  # rotational slip velocity, rad/s
+    theta: np.ndarray | float = 0.0  # integrated slip angle, rad
+    phi: np.ndarray | float = 0.0  # gripper roll, rad
+
+
+@dataclass
+class LawOutput:
+    v_g: np.ndarray  # closing-velocity command, m/s
+    f_d: np.ndarray  # desired force F_d, N
+    f_dv: np.ndarray  # translational demand F_d^v, N
+    f_dw: np.ndarray  # rotational demand F_d^w, N
+    a_hat_g: np.ndarray  # translational estimate in newtons (a_hat g cos phi or a'_hat)
+    b_hat: np.ndarray  # rotational estimate, N
+
+
+@dataclass(frozen=True)
+class Limits:
+    max_force_n: float = 25.0
+    max_speed_m_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not (0 < self.max_force_n <= 111.0):
+            raise ValueError("max_force_n must be in (0, 111] N (the FSR range)")
+        if not (0 < self.max_speed_m_s <= 1.0):
+            raise ValueError("max_speed_m_s must be in (0, 1] m/s")
+
+
+def _project(x: np.ndarray, dx: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Projection of an adaptive update onto [lo, hi]: x + dx, held inside the bounds."""
+    return np.clip(x + dx, lo, hi)
+
+
+def _as(n: int, value) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=float), (n,))
+
+
+class ForceLaw:
+    """Base: inner velocity loop and limits shared by the laws with a force demand."""
+
+    name = "law"
+
+    def __init__(self, n: int = 1, limits: Limits | None = None, inner_gain_cm: float = 0.95):
+        if n < 1:
+            raise ValueError("n must be >= 1")
+        if not inner_gain_cm > 0:
+            raise ValueError("the inner-loop gain must be > 0")
+        self.n = n
+        self.limits = limits or Limits()
+        self.k_inner = inner_gain_cm * CM  # (m/s)/N
+        self.reset()
+
+    def reset(self, force: np.ndarray | float | None = None,
+              mask: np.ndarray | None = None) -> None:
+        """Reset the estimates of the objects in ``mask`` (all by default).
+
+        ``force`` is the measured force at the start, for laws that start from it.
+        """
+        fresh = self._initial_state(force)
+        if mask is None or not hasattr(self, "_state_names"):
+            for name, value in fresh.items():
+                setattr(self, name, value)
+            self._state_names = tuple(fresh)
+            return
+        m = np.asarray(mask, bool)
+        for name, value in fresh.items():
+            getattr(self, name)[m] = value[m]
+
+    def _initial_state(self, force) -> dict[str, np.ndarray]:
+        """The initial estimate arrays, by attribute name."""
+        return {}
+
+    def inner(self, force: np.ndarray, f_d: np.ndarray) -> np.ndarray:
+        """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
+        vmax = self.limits.max_speed_m_s
+        return np.clip(-self.k_inner * (force - f_d), -vmax, vmax)
+
+    def cap(self, f: np.ndarray) -> np.ndarray:
+        return np.clip(f, 0.0, self.limits.max_force_n)
+
+    def step(self, x: LawInput, dt: np.ndarray | float) -> LawOutput:  # pragma: no cover
+        """One control tick. ``dt`` may be an array: 0 freezes an object's estimates."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class SwitchedGains:
+    """Gains of (3.27); defaults are (3.30): k1 N/(m/s), k2 N/(rad/s), k3 (cm/s)/N."""
+
+    k1: float = 400.0
+    k2: float = 20.0
+    k3: float = 0.95
+    gamma1: float = 35.0
+    gamma2: float = 16.0
+    a_hat0_g: float = 2.5  # a_hat(0) g = 2.5 N, i.e. a_hat(0) = 2.5/g
+    b_hat0: float = 2.5
+    slip_deadband_m_s: float = 0.0  # adaptation ignores |v| below this
+    w_deadband_rad_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("k1", "k2", "k3", "gamma1", "gamma2"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"gain {name} must be > 0")
+        if self.a_hat0_g < 0 or self.b_hat0 < 0:
+            raise ValueError("initial estimates must be >= 0")
+
+
+class SwitchedAdaptiveLaw(ForceLaw):
+    """Switched adaptive law (3.27) with g cos(phi) (or footnote 3's subsumed variant)."""
+
+    name = "switched"
+
+    def __init__(self, n: int = 1, gains: SwitchedGains | None = None,
+                 limits: Limits | None = None, footnote3: bool = False, g: float = G):
+        self.gains = gains or SwitchedGains()
+        self.footnote3 = footnote3
+        self.g = g
+        super().__init__(n, limits, self.gains.k3)
+        if footnote3:
+            self.name = "switched_fn3"
+
+    def _initial_state(self, force) -> dict[str, np.ndarray]:
+        gn = self.gains
+        return {
+            "a_hat": np.full(self.n, gn.a_hat0_g / self.g),  # a_hat(0) = 2.5/g (3.30)
+            "a_sub": np.full(self.n, gn.a_hat0_g),  # footnote 3: a'_hat = a_hat g cos(phi)
+            "b_hat": np.full(self.n, gn.b_hat0),
+        }
+
+    def step(self, x: LawInput, dt: np.ndarray | float) -> LawOutput:
+        gn, fmax = self.gains, self.limits.max_force_n
+        v, w = _as(self.n, x.v), _as(self.n, x.w)
+        theta, phi = _as(self.n, x.theta), _as(self.n, x.phi)
+        v_ad = np.where(np.abs(v) > gn.slip_deadband_m_s, v, 0.0)
+        w_ad = np.where(np.abs(w) > gn.w_deadband_rad_s, w, 0.0)
+        cos_t = np.cos(theta)
+        if self.footnote3:
+            a_n = self.a_sub
+            self.a_sub = _project(a_n, gn.gamma1 * self.g * self.g * v_ad * dt, 0.0, fmax)
+        else:
+            g_eff = self.g * np.cos(phi)
+            a_n = self.a_hat * g_eff
+            # (3.11) with g cos(phi): da_hat/dt = gamma1 g cos(phi) v
+            self.a_hat = _project(self.a_hat, gn.gamma1 * g_eff * v_ad * dt, 0.0, fmax / self.g)
+        f_dv = self.cap(a_n + gn.k1 * v)  # (3.9)
+        f_dw = self.cap(self.b_hat * cos_t + gn.k2 * w)  # (3.14)
+        # (3.16)
+        self.b_hat = _project(self.b_hat, gn.gamma2 * w_ad * cos_t * dt, 0.0, fmax)
+        f_d = np.maximum(f_dv, f_dw)  # (3.18)
+        return LawOutput(self.inner(_as(self.n, x.force), f_d), f_d, f_dv, f_dw, a_n,
+                         self.b_hat.copy())
+
+
+@dataclass(frozen=True)
+class NestedGains:
+    """Gains of (2.22): k1 N/(m/s), gamma1 N/m, inner gain k2 in (cm/s)/N.
+
+    Defaults are table 2.4 (the experiments); table 2.2 gives the simulation values.
+    """
+
+    k1: float = 600.0
+    k2: float = 5.0
+    gamma1: float = 700.0
+    b_hat0: float = 1.4
+
+    @classmethod
+    def table_2_2(cls) -> NestedGains:
+        return cls(k1=8.0, k2=20.0, gamma1=60.0, b_hat0=2.0)
+
+
+class NestedAdaptiveLaw(ForceLaw):
+    """Simplified nested adaptive law (2.22): F_d = b_hat + k1 v, db_hat/dt = gamma1 v,
+    v_g = -k2 (F_a - F_d). Translational slip only (chapter 2)."""
+
+    name = "nested"
+
+    def __init__(self, n: int = 1, gains: NestedGains | None = None,
+                 limits: Limits | None = None):
+        self.gains = gains or NestedGains()
+        super().__init__(n, limits, self.gains.k2)
+
+    def _initial_state(self, force) -> dict[str, np.ndarray]:
+        return {"b_hat": np.full(self.n, self.gains.b_hat0)}
+
+    def step(self, x: LawInput, dt: np.ndarray | float) -> LawOutput:
+        gn = self.gains
+        v = _as(self.n, x.v)
+        f_d = self.cap(self.b_hat + gn.k1 * v)  # (2.22) / (2.5)
+        self.b_hat = _project(self.b_hat, gn.gamma1 * v * dt, 0.0, self.limits.max_force_n)
+        zero = np.zeros(self.n)
+        return LawOutput(self.inner(_as(self.n, x.force), f_d), f_d, f_d, zero,
+                         self.b_hat.copy(), zero)
+
+
+@dataclass(frozen=True)
+class BacksteppingGains:
+    """Gains of the chapter-2 backstepping law, table 2.2 (SI: N, m, s).
+
+    ``kappa_hat0`` (the initial stiffness estimate, N/m) is not given by the thesis; the
+    default is 1000 N/m, two thirds of the true 15 N/cm of table 2.1.
+    """
+
+    k1: float = 8.0
+    k2: float = 20.0
+    gamma1: float = 60.0
+    gamma2: float = 2.0
+    gamma3: float = 2.0
+    b_hat0: float = 2.0
+    theta_hat0: tuple[float, float] = (1.0, 0.5)
+    kappa_hat0: float = 1000.0
+    kappa_min: float = 100.0  # projection floor of kappa_hat (it is divided by)
+    kappa_max: float = 1e5
+    theta_bound: float = 1e3
+
+
+class BacksteppingLaw(ForceLaw):
+    """Adaptive backstepping, chapter 2: (2.5), (2.11), (2.14), (2.19), (2.20).
+
+    F_d = b_hat + k1 v;  db_hat/dt = gamma1 v;  F_e = F_a - F_d;  Y = [k1, -k1 F_a];
+    u = v - k2 F_e + db_hat/dt + Y theta_hat;  v_g = u / kappa_hat;
+    dkappa_hat/dt = gamma2 u F_e / kappa_hat;  dtheta_hat/dt = -gamma3 Y^T F_e.
+    """
+
+    name = "backstepping"
+
+    def __init__(self, n: int = 1, gains: BacksteppingGains | None = None,
+                 limits: Limits | None = None):
+        self.gains = gains or BacksteppingGains()
+        super().__init__(n, limits, 1.0)
+
+    def _initial_state(self, force) -> dict[str, np.ndarray]:
+        gn = self.gains
+        return {"b_hat": np.full(self.n, gn.b_hat0),
+                "kappa_hat": np.full(self.n, gn.kappa_hat0),
+                "theta_hat": np.tile(np.asarray(gn.theta_hat0, float), (self.n, 1))}
+
+    def step(self, x: LawInput, dt: np.ndarray | float) -> LawOutput:
+        gn, lim = self.gains, self.limits
+        v, fa = _as(self.n, x.v), _as(self.n, x.force)
+        b_dot = gn.gamma1 * v  # (2.11)
+        f_d = self.cap(self.b_hat + gn.k1 * v)  # (2.5)
+        f_e = fa - f_d  # (2.7)
+        y = np.stack([np.full(self.n, gn.k1), -gn.k1 * fa], axis=1)  # Y of (2.13)
+        u = v - gn.k2 * f_e + b_dot + np.einsum("ij,ij->i", y, self.theta_hat)
+        v_g = np.clip(u / self.kappa_hat, -lim.max_speed_m_s, lim.max_speed_m_s)  # (2.14)
+        k_dot = gn.gamma2 * u * f_e / self.kappa_hat  # (2.19)
+        th_dot = -gn.gamma3 * y * f_e[:, None]  # (2.20)
+        dt = _as(self.n, dt)
+        self.b_hat = _project(self.b_hat, b_dot * dt, 0.0, lim.max_force_n)
+        self.kappa_hat = _project(self.kappa_hat, k_dot * dt, gn.kappa_min, gn.kappa_max)
+        self.theta_hat = np.clip(self.theta_hat + th_dot * dt[:, None], -gn.theta_bound,
+                                 gn.theta_bound)
+        zero = np.zeros(self.n)
+        return LawOutput(v_g, f_d, f_d, zero, self.b_hat.copy(), zero)
+
+
+class FixedForceLaw(ForceLaw):
+    """Baseline: squeeze to a fixed force (default the hardware limit) regardless of slip."""
+
+    name = "fixed"
+
+    def __init__(self, n: int = 1, force_n: float | None = None, limits: Limits | None = None,
+                 inner_gain_cm: float = 0.95):
+        super().__init__(n, limits, inner_gain_cm)
+        self.force_n = self.limits.max_force_n if force_n is None else float(force_n)
+        if not 0 < self.force_n <= self.limits.max_force_n:
+            raise ValueError("the fixed force must be in (0, max_force_n]")
+
+    def step(self, x: LawInput, dt: np.ndarray | float) -> LawOutput:
+        f_d = np.full(self.n, self.force_n)
+        zero = np.zeros(self.n)
+        return LawOutput(self.inner(_as(self.n, x.force), f_d), f_d, f_d, zero, zero, zero)
+
+
+@dataclass(frozen=True)
+class SlipServoGains:
+    """PR2 slip servo (Romano et al. 2011): x1.002 per 1 kHz tick with slip."""
+
+    factor_per_tick: float = 1.002
+    tick_s: float = 1e-3
+    slip_threshold_m_s: float = 5e-4
+    w_threshold_rad_s: float = 0.02
+    k_inner_cm: float = 0.95
+
+
+class SlipServoLaw(ForceLaw):
+    """Baseline: F_d starts at the contact force and grows x1.002 per 1 kHz tick of slip."""
+
+    name = "slip_servo"
+
+    def __init__(self, n: int = 1, gains: SlipServoGains | None = None,
+                 limits: Limits | None = None):
+        self.gains = gains or SlipServoGains()
+        super().__init__(n, limits, self.gains.k_inner_cm)
+
+    def _initial_state(self, force) -> dict[str, np.ndarray]:
+        f0 = np.full(self.n, math.nan) if force is None else _as(self.n, force).copy()
+        return {"f_d": f0}
+
+    def step(self, x: LawInput, dt: np.ndarray | float) -> LawOutput:
+        gn = self.gains
+        fa = _as(self.n, x.force)
+        self.f_d = np.where(np.isnan(self.f_d), fa, self.f_d)
+        slipping = (np.abs(_as(self.n, x.v)) > gn.slip_threshold_m_s) | (
+            np.abs(_as(self.n, x.w)) > gn.w_threshold_rad_s)
+        grow = gn.factor_per_tick ** (dt / gn.tick_s)
+        self.f_d = self.cap(np.where(slipping, self.f_d * grow, self.f_d))
+        zero = np.zeros(self.n)
+        return LawOutput(self.inner(fa, self.f_d), self.f_d.copy(), self.f_d.copy(), zero,
+                         zero, zero)
+
+
+LAWS = ("switched", "switched_fn3", "nested", "backstepping", "fixed", "slip_servo")
+
+
+@dataclass(frozen=True)
+class LawConfig:
+    """Which law and its gains, as the controller node and the harness build it."""
+
+    name: str = "switched"
+    switched: SwitchedGains = field(default_factory=SwitchedGains)
+    nested: NestedGains = field(default_factory=NestedGains)
+    backstepping: BacksteppingGains = field(default_factory=BacksteppingGains)
+    fixed_force_n: float | None = None
+    limits: Limits = field(default_factory=Limits)
+
+
+def make_law(config: LawConfig, n: int = 1) -> ForceLaw:
+    """Build the law named by ``config.name`` for ``n`` objects."""
+    if config.name == "switched":
+        return SwitchedAdaptiveLaw(n, config.switched, config.limits)
+    if config.name == "switched_fn3":
+        return SwitchedAdaptiveLaw(n, config.switched, config.limits, footnote3=True)
+    if config.name == "nested":
+        return NestedAdaptiveLaw(n, config.nested, config.limits)
+    if config.name == "backstepping":
+        return BacksteppingLaw(n, config.backstepping, config.limits)
+    if config.name == "fixed":
+        return FixedForceLaw(n, config.fixed_force_n, config.limits, config.switched.k3)
+    if config.name == "slip_servo":
+        return SlipServoLaw(n, SlipServoGains(k_inner_cm=config.switched.k3), config.limits)
+    raise ValueError(f"unknown law '{config.name}'; choose one of {', '.join(LAWS)}")

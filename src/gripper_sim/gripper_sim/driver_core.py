@@ -1,0 +1,67 @@
+"""Gripper driver core: the limits that protect the hardware, and the command watchdog.
+
+Every command passes :func:`limit_command` before it reaches the gripper: the speed is
+capped, closing stops at the maximum force (measured by the FSR or the gripper's own
+effort) and at the end of the travel, and opening stops when fully open. The watchdog
+stops the fingers where they are when no command arrived for ``watchdog_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class DriverLimits:
+    max_speed_m_s: float = 0.05
+    max_force_n: float = 30.0
+    min_gap_m: float = 0.0
+    max_gap_m: float = 0.09
+    force_margin_n: float = 0.5  # closing slows over this band below the force limit
+    watchdog_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not (0 < self.max_speed_m_s <= 1.0):
+            raise ValueError("max_speed_m_s must be in (0, 1] m/s")
+        if not (0 < self.max_force_n <= 111.0):
+            raise ValueError("max_force_n must be in (0, 111] N")
+        if not (0 <= self.min_gap_m < self.max_gap_m):
+            raise ValueError("travel limits need 0 <= min_gap_m < max_gap_m")
+        if not (self.force_margin_n > 0 and self.watchdog_s > 0):
+            raise ValueError("force_margin_n and watchdog_s must be > 0")
+
+
+def limit_command(v_cmd, force_n, gap_m, limits: DriverLimits) -> np.ndarray:
+    """The closing velocity the gripper may execute (arrays or scalars).
+
+    Closing (positive) is scaled to zero across the last ``force_margin_n`` below the
+    force limit and is zero at or above it; it is also zero at the closed end of the travel.
+    Opening is zero at the open end. A non-finite command is zero.
+    """
+    v = np.asarray(v_cmd, dtype=float)
+    v = np.where(np.isfinite(v), v, 0.0)
+    v = np.clip(v, -limits.max_speed_m_s, limits.max_speed_m_s)
+    f = np.asarray(force_n, dtype=float)
+    f = np.where(np.isfinite(f), f, limits.max_force_n)  # unknown force: no closing
+    headroom = np.clip((limits.max_force_n - f) / limits.force_margin_n, 0.0, 1.0)
+    gap = np.asarray(gap_m, dtype=float)
+    closing = np.where(gap <= limits.min_gap_m, 0.0, np.maximum(v, 0.0) * headroom)
+    opening = np.where(gap >= limits.max_gap_m, 0.0, np.minimum(v, 0.0))
+    return closing + opening
+
+
+@dataclass
+class Watchdog:
+    """Trips when no command arrived for ``timeout_s``."""
+
+    timeout_s: float = 0.05
+    last_t: float = -math.inf
+
+    def feed(self, t: float) -> None:
+        self.last_t = t
+
+    def tripped(self, t: float) -> bool:
+        return t - self.last_t > self.timeout_s
