@@ -14,9 +14,10 @@ Shared memory: with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` this rmw_fastrtp
 Fast DDS 2.14) uses the shared-memory transport even when a UDP-only profile is given
 (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` or ``FASTRTPS_DEFAULT_PROFILES_FILE`` remove it only
 for the other discovery ranges), so a SIGKILLed node leaves ``/dev/shm/fastrtps_*`` files.
-:func:`cleanup_shm` removes the ones created since a snapshot whose owner is gone (the
-``_el``/``_sl`` lock file is no longer locked: the check Fast DDS' own ``fastdds shm clean``
-uses); ``tests/conftest.py`` runs it at the end of the session.
+:func:`cleanup_shm` removes the ones created since a snapshot whose owner is gone: the
+``_el``/``_sl`` lock file is free (the check Fast DDS' own ``fastdds shm clean`` makes),
+or, for a port left without a lock file, no live process maps it. ``tests/conftest.py``
+runs it at the end of the session.
 """
 
 from __future__ import annotations
@@ -79,20 +80,51 @@ def is_locked(path: Path) -> bool:
     return False
 
 
+def _mapped_shm_names() -> set[str]:
+    """Names of /dev/shm files that some live process has mapped (from /proc/*/maps)."""
+    mapped: set[str] = set()
+    prefix = f"{SHM_DIR}/"
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            with open(f"/proc/{pid}/maps") as f:
+                for line in f:
+                    at = line.find(prefix)
+                    if at >= 0:
+                        mapped.add(line[at + len(prefix):].strip())
+        except OSError:
+            continue
+    return mapped
+
+
 def cleanup_shm(before: set[str]) -> list[str]:
-    """Remove Fast DDS segments and ports created since ``before`` whose owners are gone."""
+    """Remove Fast DDS segments and ports created since ``before`` whose owners are gone.
+
+    A file with a lock file counts as gone when the lock is free; a port left without its
+    lock file counts as gone when no live process maps it.
+    """
     removed: list[str] = []
-    for name in sorted(shm_snapshot() - before):
-        if not (name.startswith("fastrtps_") and name.endswith(("_el", "_sl"))):
-            continue
-        lock = SHM_DIR / name
-        if is_locked(lock):
-            continue
-        base = name[:-3]
-        for victim in (base, name, f"sem.{base}_mutex"):
+
+    def remove(*names: str) -> None:
+        for victim in names:
             with contextlib.suppress(FileNotFoundError):
                 (SHM_DIR / victim).unlink()
                 removed.append(victim)
+
+    for name in sorted(shm_snapshot() - before):
+        is_lock = name.startswith("fastrtps_") and name.endswith(("_el", "_sl"))
+        if is_lock and not is_locked(SHM_DIR / name):
+            base = name[:-3]
+            remove(base, name, f"sem.{base}_mutex")
+    orphans = [n for n in shm_snapshot() - before if n.startswith("fastrtps_port")
+               and not n.endswith(("_el", "_sl"))
+               and not (SHM_DIR / f"{n}_el").exists() and not (SHM_DIR / f"{n}_sl").exists()]
+    if orphans:
+        mapped = _mapped_shm_names()
+        for name in orphans:
+            if name not in mapped and f"sem.{name}_mutex" not in mapped:
+                remove(name, f"sem.{name}_mutex")
     return removed
 
 

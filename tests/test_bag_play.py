@@ -6,6 +6,7 @@ received by an in-test subscriber that stamps each arrival with its own clock.
 
 from __future__ import annotations
 
+import itertools
 import statistics
 import subprocess
 import sys
@@ -104,8 +105,8 @@ def test_play_timing_rate_remap_latched_and_clock(tmp_path: Path, ros_env: dict,
     assert [round(v) for _, v in arrivals] == list(range(N_FORCE))
     assert [m.data for m in states.messages] == list(STATES)
 
-    want = [(b - a) * 1e-9 / RATE for a, b in zip(log_times, log_times[1:], strict=False)]
-    have = [b - a for (a, _), (b, _) in zip(arrivals, arrivals[1:], strict=False)]
+    want = [(b - a) * 1e-9 / RATE for a, b in itertools.pairwise(log_times)]
+    have = [b - a for (a, _), (b, _) in itertools.pairwise(arrivals)]
     errors = [abs(h - w) for h, w in zip(have, want, strict=True)]
     print(f"interval error median {statistics.median(errors) * 1e3:.2f} ms, "
           f"max {max(errors) * 1e3:.2f} ms over {len(errors)} intervals")
@@ -129,3 +130,30 @@ def test_play_rejects_unknown_topic_and_bad_remap(tmp_path: Path) -> None:
                              text=True, timeout=60)
         assert run.returncode == 2, run.stderr
         assert needle in run.stderr and "Traceback" not in run.stderr, run.stderr
+
+
+def test_player_start_offset_skips_the_beginning(tmp_path: Path, domain_id: int) -> None:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    from grasp_bringup.bag.play import Player
+    from grasp_common.bag_reader import open_bag
+
+    bag = tmp_path / "offset"
+    log_times = make_bag(bag)
+    offset_s = 0.3
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("bag_offset_test", context=context)
+    try:
+        player = Player(node, open_bag(bag), rate=20.0, start_offset_s=offset_s,
+                        topics=["fsr/force"])
+        stats = player.run()
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+    expected = sum(1 for t in log_times if t >= log_times[0] + int(offset_s * 1e9))
+    assert 0 < expected < N_FORCE
+    assert stats.per_topic == {"/fsr/force": expected} and stats.loops == 1

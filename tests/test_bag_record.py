@@ -151,6 +151,82 @@ def test_round_trip_every_contract_topic(tmp_path: Path, ros_env: dict, domain_i
     assert png.stat().st_size > 20_000
 
 
+def test_all_picks_up_late_topics_and_sigterm_closes_the_bag(tmp_path: Path, ros_env: dict
+                                                             ) -> None:
+    """``grasp_bag record -o DIR --all`` (the graph runner's --record process)."""
+    bag = tmp_path / "late"
+    recorder = rosgraph.start_process([GRASP_BAG, "record", "-o", str(bag), "--all"], ros_env,
+                                      name="grasp_bag_record")
+    late = None
+    try:
+        assert rosgraph.wait_for(lambda: (bag / "late_0.mcap").is_file(), 20.0), \
+            recorder.text()
+        # the topic appears only now, after the recorder started
+        late = rosgraph.start_process([*PUBLISHER, "late", "--topic", "/bag_test/late",
+                                       "--count", "30"], ros_env, name="late_publisher")
+        assert late.wait_for_output("DONE", 30.0), late.text()
+        recorder.send_signal(signal.SIGTERM)
+        assert recorder.wait(20.0) == 0, recorder.text()
+    finally:
+        for proc in (recorder, late):
+            if proc is not None:
+                proc.stop()
+    decoded = _decode_mcap(bag / "late_0.mcap")
+    assert [m.data for m in decoded["/bag_test/late"]] == [f"late#{i}" for i in range(30)]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    entry = next(t for t in meta["topics_with_message_count"]
+                 if t["topic_metadata"]["name"] == "/bag_test/late")
+    assert entry["message_count"] == 30
+    assert entry["topic_metadata"]["type"] == "std_msgs/msg/String"
+    assert entry["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "reliable"
+
+
+def test_queue_overflow_is_counted_and_reported(tmp_path: Path, domain_id: int) -> None:
+    """With the writer blocked, callbacks beyond the queue size drop and count messages."""
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.serialization import serialize_message
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import String
+
+    from grasp_bringup.bag.record import Recorder
+
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("bag_drop_test", context=context)
+    try:
+        recorder = Recorder(node, tmp_path / "drops", ["grasp/state"], queue_size=5)
+        release = threading.Event()
+        real_write = recorder._writer.write
+
+        def blocked_write(*args, **kwargs):
+            release.wait(10.0)
+            real_write(*args, **kwargs)
+
+        recorder._writer.write = blocked_write
+        callback = recorder._topics["/grasp/state"].subscription.callback
+        for i in range(20):
+            callback(serialize_message(String(data=f"s{i}")))
+        stats = recorder.stats
+        assert stats.received == 20
+        assert 14 <= stats.dropped <= 15  # 5 queued, and 1 more if the writer took one
+        level, message, values = recorder._report()
+        assert level == 1 and f"dropped {stats.dropped}" in message
+        assert values["dropped /grasp/state"] == stats.dropped
+        release.set()
+        final = recorder.close()
+        assert final.written == 20 - final.dropped
+        assert f"DROPPED {final.dropped}" in final.summary()
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+    meta = yaml.safe_load((tmp_path / "drops" / "metadata.yaml").read_text())
+    assert meta["rosbag2_bagfile_information"]["message_count"] == 20 - final.dropped
+
+
 CHUNK_DURATION_S = 0.5
 # Messages can be lost only from the chunk being filled (at most CHUNK_DURATION_S old) and
 # from the recorder's queue; the margin covers reception and queue latency on a loaded

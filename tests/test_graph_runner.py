@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from rcl_interfaces.srv import GetParameters
 from rosgraph import RosClient, leftover_pids, running, start_process, wait_for
 from std_msgs.msg import String
 
@@ -308,6 +309,14 @@ def test_python_api_start_graph_output_and_stop(
             handle.output("listener")
         assert handle.alive()
         assert handle.poll() is None
+        # the talker's own parameter service reports the values the runner passed
+        with RosClient(domain_id) as client:
+            reply = client.call(GetParameters, "/talker/get_parameters",
+                                GetParameters.Request(names=["message", "rate_hz"]), 20.0)
+            assert [v.string_value for v in reply.values][:1] == ["from_file"]
+            assert reply.values[1].double_value == 20.0
+            with pytest.raises(TimeoutError, match="not available"):
+                client.call(GetParameters, "/nobody/get_parameters", timeout=0.5)
     assert handle.exit_codes == {"talker": 0, "listener": 0}
     assert handle.poll() == 0 and handle.failure is None  # a stop asked for
     assert not handle.alive("talker") and not handle.alive("listener")

@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'grasp_bringup'
@@ -11,6 +13,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        # The workspace's graph descriptions and parameter files (ros2_ws/).
+        ('share/' + package_name + '/graphs', glob('../../ros2_ws/graphs/*.yaml')),
+        ('share/' + package_name + '/params', glob('../../ros2_ws/params/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

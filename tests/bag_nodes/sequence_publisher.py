@@ -4,6 +4,9 @@
 :func:`bag_sequences.fields` on every topic (round robin, ``--rate`` messages/s in
 total) with the topic's real type, print ``DONE <count>``, and stay up until SIGINT.
 
+``late`` mode: std_msgs/String ``late#i`` on ``--topic`` (a name outside the contract)
+once a subscriber appears, ``--count`` messages, then stay up until SIGINT.
+
 ``stream`` mode: publish geometry_msgs/TwistStamped on ``--topic`` at ``--rate`` Hz with
 ``header.stamp`` = wall time of publication and ``header.frame_id`` = sequence number
 until SIGINT/SIGTERM; on exit write ``seq stamp_ns`` lines to ``--log``.
@@ -113,9 +116,31 @@ def run_stream(node, name: str, rate: float, log: Path) -> None:
         log.write_text("".join(f"{i} {t}\n" for i, t in sent))
 
 
+def run_late(node, name: str, count: int, timeout: float) -> None:
+    """std_msgs/String ``late#i`` on a topic outside the contract, once it is subscribed."""
+    from std_msgs.msg import String
+
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(String, name, qos)
+    deadline = time.monotonic() + timeout
+    while pub.get_subscription_count() == 0:
+        if time.monotonic() > deadline:
+            print(f"NO SUBSCRIBER on {name}", flush=True)
+            sys.exit(3)
+        time.sleep(0.02)
+    print("READY", flush=True)
+    for i in range(count):
+        pub.publish(String(data=f"late#{i}"))
+        time.sleep(0.005)
+    print(f"DONE {count}", flush=True)
+    while rclpy.ok():
+        time.sleep(0.05)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("mode", choices=("sequence", "stream"))
+    parser.add_argument("mode", choices=("sequence", "stream", "late"))
     parser.add_argument("--topics", nargs="*", default=None)
     parser.add_argument("--topic", default="gripper/command")
     parser.add_argument("--count", type=int, default=10)
@@ -130,6 +155,8 @@ def main() -> None:
             topics = ([contract.topic(n) for n in ns.topics] if ns.topics
                       else list(contract.TOPICS))
             run_sequence(node, topics, ns.count, ns.rate, ns.timeout)
+        elif ns.mode == "late":
+            run_late(node, ns.topic, ns.count, ns.timeout)
         else:
             run_stream(node, ns.topic, ns.rate, ns.log)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,10 +1,10 @@
 """The grasp supervisor: the flowcharts of figures 2.4 and 3.16 as a pure state machine.
 
 One click (``start``) runs: CLOSING (initial grasp: close slowly until the FSR reads more
-than ``contact_force_n`` and a mouse sees at least ``contact_slip_m_s`` of surface motion:
-bilateral contact) -> LIFTING (the lift is requested; the contact force is held) ->
-REGRASP (the adaptive law runs once slip is seen) -> HOLD (slip has ceased,
-v, w -> 0, and |F_e| is small for ``settle_s``). Around it:
+than ``contact_force_n`` and a mouse has seen at least ``contact_slip_m_s`` of surface
+motion since the closing began: bilateral contact) -> LIFTING (the lift is requested; the
+contact force is held) -> REGRASP (the adaptive law runs once slip is seen) -> HOLD (slip
+has ceased, v, w -> 0, and |F_e| is small for ``settle_s``). Around it:
 
 * TIMEOUT: the grasp did not finish within ``timeout_s`` (10 s in the thesis) of the
   lift: the force is held and the user is asked to intervene.
@@ -178,6 +178,7 @@ class Supervisor:
         self.flat_rate = np.full(n, math.inf)
         self.slip_onset_t = nan.copy()
         self.hold_t = nan.copy()
+        self.slip_seen = np.zeros(n, bool)  # the mouse finger has touched (latched)
         self.avg_v = np.zeros(n)  # exponential averages of |v|, |w|, |F_e| for settling
         self.avg_w = np.zeros(n)
         self.avg_fe = np.zeros(n)
@@ -254,8 +255,10 @@ class Supervisor:
         go(watched & ~(np.isfinite(f) & np.isfinite(v) & np.isfinite(w)), State.FAULT,
            R_NONFINITE)
         # Initial grasp: bilateral contact.
-        seen = np.maximum(np.abs(v1), np.abs(v2)) >= c.contact_slip_m_s
-        go(is_[State.CLOSING] & (f > self.contact_force) & seen, State.LIFTING, R_CONTACT)
+        # The FSR confirms one finger, the mice (any motion seen while closing) the other.
+        closing = is_[State.CLOSING]
+        self.slip_seen |= closing & (np.maximum(np.abs(v1), np.abs(v2)) >= c.contact_slip_m_s)
+        go(closing & (f > self.contact_force) & self.slip_seen, State.LIFTING, R_CONTACT)
         # Timeout after the lift.
         since_lift = np.where(np.isfinite(self.lift_t), t - self.lift_t, 0.0)
         working = (is_[State.LIFTING] | is_[State.REGRASP] | is_[State.OPEN_LOOP_REGRASP]
@@ -336,6 +339,7 @@ class Supervisor:
         self.hold_t[to[State.HOLD]] = t
         for arr in (self.lift_t, self.slip_onset_t, self.hold_t):
             arr[to[State.CLOSING]] = math.nan
+        self.slip_seen[to[State.CLOSING]] = False
         self.history.extend(out)
         return out
 
@@ -347,8 +351,7 @@ class Supervisor:
 
 def _reason(code_: int, c: SupervisorConfig, f, v, w, v1, v2, f_age, s_age) -> str:
     if code_ == R_CONTACT:
-        return (f"bilateral contact: F = {f:.2f} N, slip "
-                f"{max(abs(v1), abs(v2)) * 1e3:.2f} mm/s")
+        return f"bilateral contact: F = {f:.2f} N and surface motion seen by the mice"
     if code_ == R_SLIP:
         return f"slip detected: v = {v * 1e3:.2f} mm/s, w = {w:.3f} rad/s"
     if code_ == R_FORCE_STALE:

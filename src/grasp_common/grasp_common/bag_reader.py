@@ -16,6 +16,7 @@ The module imports no ROS so replay sources, plotting and offline analysis share
 from __future__ import annotations
 
 import heapq
+import itertools
 import os
 import struct
 from collections.abc import Iterable, Iterator
@@ -24,10 +25,11 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Footer, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Footer, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -146,10 +148,39 @@ def _scan_mcap(path: Path) -> _McapFile:
 
 
 def _iter_file(path: Path, topics: set[str] | None):
+    """``(schema, channel, message)`` of one file in log-time order.
+
+    When the chunks do not overlap in time (a recorder writes them so) they are read in
+    order and sorted one at a time, which is faster than the reader's general k-way merge.
+    """
     with path.open("rb") as f:
         reader = make_reader(f)
-        yield from reader.iter_messages(topics=sorted(topics) if topics is not None else None,
-                                        log_time_order=True)
+        summary = reader.get_summary()
+        chunks = sorted(summary.chunk_indexes, key=lambda c: c.message_start_time) \
+            if summary else []
+        if not chunks or any(b.message_start_time < a.message_end_time
+                             for a, b in itertools.pairwise(chunks)):
+            yield from reader.iter_messages(
+                topics=sorted(topics) if topics is not None else None, log_time_order=True)
+            return
+        channels = summary.channels
+        wanted = None if topics is None else {
+            cid for cid, ch in channels.items() if ch.topic in topics}
+        for index in chunks:
+            if wanted is not None and index.message_index_offsets and not (
+                    wanted & index.message_index_offsets.keys()):
+                continue
+            f.seek(index.chunk_start_offset + 1 + 8)
+            chunk = Chunk.read(ReadDataStream(f))
+            messages = [r for r in breakup_chunk(chunk) if isinstance(r, Message)
+                        and (wanted is None or r.channel_id in wanted)]
+            messages.sort(key=_log_time)
+            for m in messages:
+                yield None, channels[m.channel_id], m
+
+
+def _log_time(message: Message) -> int:
+    return message.log_time
 
 
 def _load_metadata(bag_dir: Path) -> dict[str, Any]:
@@ -231,7 +262,7 @@ class BagReader:
         try:
             return self._topics[topic]
         except KeyError:
-            raise BagError(f"{self.path} has no topic '{topic}'") from None
+            raise BagError(f"{self.path} has no topic {topic}") from None
 
     def count(self, topic: str | None = None) -> int:
         """Number of messages on ``topic`` (all topics when None)."""

@@ -137,23 +137,23 @@ def rotational(name: str, mass_kg: float, f_gt: float, initial: float, *,
 def _catalog() -> dict[str, GraspObject]:
     objs = [
         # Table 3.1 (translational), initial forces from figures 3.6 and 3.7.
-        translational("box1", 0.340, 5.10, 1.70, size=(0.19, 0.05), stiffness=5000.0,
+        translational("box1", 0.340, 5.10, 1.70, size=(0.19, 0.05), stiffness=8000.0,
                       source="table 3.1, figure 3.6: 340 g box of sand"),
         translational("sand_bottle_284", 0.284, 4.20, 1.70, size=(0.18, 0.065),
-                      stiffness=6000.0, source="table 3.1, figure 3.7: 284 g sand bottle"),
+                      stiffness=8000.0, source="table 3.1, figure 3.7: 284 g sand bottle"),
         # Table 3.2 (rotational), initial forces from figures 3.9-3.12.
-        rotational("box2", 0.068, 3.30, 1.85, size=(0.16, 0.04), stiffness=2500.0,
+        rotational("box2", 0.068, 3.30, 1.85, size=(0.16, 0.04), stiffness=5000.0,
                    source="table 3.2, figure 3.9: 68 g box"),
         rotational("box3", 0.113, 5.40, 2.00, size=(0.19, 0.05), stiffness=1500.0,
                    source="table 3.2, figure 3.10: 113 g box (low deformation)"),
-        rotational("sand_bottle_113", 0.113, 6.80, 1.80, size=(0.15, 0.05), stiffness=6000.0,
+        rotational("sand_bottle_113", 0.113, 6.80, 1.80, size=(0.15, 0.05), stiffness=9000.0,
                    source="table 3.2, figure 3.11: 113 g sand bottle"),
         rotational("water_bottle_113", 0.113, 8.00, 1.84, size=(0.15, 0.05), stiffness=2000.0,
                    source="table 3.2, figure 3.12: 113 g water bottle (low deformation)"),
         # Table 3.3: cylindrical bottle (translational) and box 3 with a 30 degree roll.
         translational("water_bottle_cyl", 0.275, 4.10, 2.17, size=(0.20, 0.065),
-                      stiffness=4000.0, source="table 3.3, figure 3.14: 275 g cylindrical bottle"),
-        rotational("box3_rolled30", 0.113, 4.00, 1.60, size=(0.19, 0.05), stiffness=3000.0,
+                      stiffness=6000.0, source="table 3.3, figure 3.14: 275 g cylindrical bottle"),
+        rotational("box3_rolled30", 0.113, 4.00, 1.60, size=(0.19, 0.05), stiffness=6000.0,
                    roll=math.radians(30.0),
                    source="table 3.3, figure 3.15: 113 g box, gripper rolled 30 degrees"),
         # Table 2.5 (chapter 2), initial forces from figures 2.8 and 2.9; mu = 1.5.

@@ -21,9 +21,10 @@ State and equations (thesis chapter 3), per object, at a fixed step ``dt``:
   text of chapter 3). The base blocks rotation.
 * Sensors see: the surface displacement under the two mice,
   ``y_i = s + x_i theta + c`` with ``s`` the translational slip, ``x_i`` the mouse's
-  offset from the rotation axis (mouse 2 on the COM side) and ``c`` the small tangential
-  creep the pads cause while they squeeze the surface (what makes the contact visible to
-  the mice during the initial grasp).
+  offset from the rotation axis (mouse 2 on the COM side) and ``c`` the apparent motion a
+  mouse reports while the surface comes into focus: during the first ``acquisition_m`` of
+  squeeze the pads report ``creep_ratio`` times the closing speed (this is what makes the
+  contact visible to the mice during the initial grasp); deeper in contact, none.
 
 Positive y is along gravity (the object moving down relative to the fingers).
 """
@@ -56,7 +57,8 @@ class GripperParams:
     pad_stiffness_n_per_m: float = 6000.0
     actuator_tau_s: float = 0.004
     initial_clearance_m: float = 0.004  # gap - object width at the start
-    creep_ratio: float = 0.05  # tangential surface creep per unit of squeeze velocity
+    creep_ratio: float = 0.1  # apparent surface motion per unit of closing speed ...
+    acquisition_m: float = 3e-4  # ... during the first 0.3 mm of squeeze
     sensor_separation_m: float = SENSOR_SEPARATION_M
     pad_length_m: float = 0.040  # slip beyond this and the object leaves the fingers
 
@@ -222,7 +224,8 @@ class GripperPlant:
         s.finger_velocity[at_end] = 0.0
         f = self.force()
         in_contact = f > 0.0
-        s.creep += np.where(in_contact, gp.creep_ratio * np.abs(s.finger_velocity) * dt, 0.0)
+        acquiring = in_contact & (self.width - s.gap <= gp.acquisition_m)
+        s.creep += np.where(acquiring, gp.creep_ratio * np.abs(s.finger_velocity) * dt, 0.0)
         # Lift profile.
         lift_v = np.where(s.lifting, self.lift.speed_m_s, 0.0)
         s.lift_height += lift_v * dt

@@ -224,3 +224,58 @@ def _metrics(objects, plant: GripperPlant, sup: Supervisor, ctrl: GraspControlle
             "lift_speed_m_s": cfg.lift.speed_m_s,
         })
     return rows
+
+
+@dataclass
+class RegraspResult:
+    """Chapter-2 style run: the law alone from the moment the object starts to slip."""
+
+    t: np.ndarray
+    force: np.ndarray  # (steps, n) true F_a
+    f_d: np.ndarray
+    v: np.ndarray  # true slip velocity
+    v_g: np.ndarray
+    b_hat: np.ndarray
+    metrics: list[dict]
+
+
+def simulate_regrasp(objects: Sequence[GraspObject], law, gripper: GripperParams,
+                     duration_s: float = 3.0, dt: float = 1e-3, g: float = 9.81,
+                     initial_force: Sequence[float] | None = None) -> RegraspResult:
+    """Chapter-2 simulation (figure 2.6): ideal sensors, the base gone at t = 0.
+
+    The fingers start squeezing with ``initial_force`` (F_a(0), table 2.1) and ``law``
+    (any :class:`~adaptive_grasp.laws.ForceLaw`) acts on the true F_a and v from t = 0.
+    """
+    from gripper_sim.plant import LiftMode
+
+    objects = list(objects)
+    plant = GripperPlant(objects, gripper, LiftParams(mode=LiftMode.REMOVE_BASE), dt, g)
+    f0 = [o.initial_force_n for o in objects] if initial_force is None else initial_force
+    plant.set_contact_force(np.asarray(f0, float))
+    plant.start_lift()
+    steps = round(duration_s / dt)
+    n = len(objects)
+    rec = {k: np.zeros((steps, n)) for k in ("force", "f_d", "v", "v_g", "b_hat")}
+    out = plant.output()
+    for k in range(steps):
+        lo = law.step(LawInput(force=out.force, v=out.v, w=out.w), dt)
+        rec["f_d"][k], rec["v_g"][k], rec["b_hat"][k] = lo.f_d, lo.v_g, lo.a_hat_g
+        out = plant.step(lo.v_g)
+        rec["force"][k], rec["v"][k] = out.force, out.v
+    t = (np.arange(steps) + 1) * dt
+    metrics = []
+    for i, obj in enumerate(objects):
+        moving = np.flatnonzero(rec["v"][:, i] > 1e-6)
+        stop = float(t[moving[-1]] + dt) if moving.size else 0.0
+        metrics.append({
+            "object": obj.name,
+            "immobilised_s": stop,
+            "slip_distance_m": float(plant.state.slip[i]),
+            "peak_gripper_speed_m_s": float(np.abs(rec["v_g"][:, i]).max()),
+            "final_force_n": float(rec["force"][-1, i]),
+            "final_estimate_n": float(rec["b_hat"][-1, i]),
+            "f_gt": obj.f_gt_n,
+        })
+    return RegraspResult(t, rec["force"], rec["f_d"], rec["v"], rec["v_g"], rec["b_hat"],
+                         metrics)

@@ -422,6 +422,10 @@ class Recorder:
         if self._closed:
             return self.stats
         self._closed = True
+        with contextlib.suppress(Exception):  # stop discovery and diagnostics on a shared node
+            self.node.destroy_timer(self._timer)
+            self.node.destroy_timer(self._health._timer)
+            self.node.destroy_publisher(self._health._pub)
         for topic in self._topics.values():
             if topic.subscription is not None:
                 with contextlib.suppress(Exception):  # the context may be shut down already
@@ -450,6 +454,21 @@ def _header_stamp(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec if sec >= 0 else 0
 
 
+def _executor():
+    """rclpy's C++ EventsExecutor unless ``GRASP_EXECUTOR`` asks otherwise.
+
+    At the graph's ~7 kHz of messages the recorder needs about 30 % of a core with it and
+    about 85 % with the default SingleThreadedExecutor (benchmarks/bag_throughput.py).
+    """
+    from grasp_common.runtime import make_executor
+
+    if "GRASP_EXECUTOR" in os.environ:
+        return make_executor()
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor()
+
+
 def record(out_dir: str | os.PathLike[str], topics: Sequence[str] | None = None, *,
            duration_s: float | None = None, args: list[str] | None = None,
            **options: Any) -> RecordStats:
@@ -460,14 +479,12 @@ def record(out_dir: str | os.PathLike[str], topics: Sequence[str] | None = None,
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from grasp_common.runtime import make_executor
-
     rclpy.init(args=args)
     recorder: Recorder | None = None
     executor = None
     try:
         recorder = Recorder(None, out_dir, topics, **options)
-        executor = make_executor()
+        executor = _executor()
         executor.add_node(recorder.node)
         deadline = None if duration_s is None else time.monotonic() + duration_s
         while rclpy.ok() and recorder.error is None:

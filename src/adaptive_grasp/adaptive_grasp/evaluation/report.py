@@ -1,0 +1,187 @@
+"""Writers for the evaluation: Markdown table, CSV, JSON and PNG figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from adaptive_grasp.evaluation.thesis import deformation_label
+from adaptive_grasp.supervisor import STATES
+
+
+def _num(x, fmt: str = ".2f") -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return format(x, fmt)
+
+
+def _clean(obj):
+    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(_clean(data), indent=2, sort_keys=True) + "\n")
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys and not isinstance(r[k], dict)]
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k) for k in keys})
+
+
+def ch3_markdown(result: dict) -> str:
+    """The chapter-3 table, one row per object, ours beside the thesis' values."""
+    lines = [
+        f"Chapter-3 experiments, switched law (3.27) with gains (3.30) (the chapter-2 "
+        "bottles: nested law (2.22), table 2.4); lift mode "
+        f"`{result['lift_mode']}` at {result['lift_speed_m_s'] * 1e3:g} mm/s; realistic "
+        "sensors (FSR 62.5 Hz, two mice 1 kHz, slip filter).",
+        "",
+        "| object | F_d | F_a | F_gt | F_dev | %F_dev | thesis %F_dev | settling s (thesis) "
+        "| slip mm | angle rad | peak N | deformation mm | outcome |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in result["rows"]:
+        th = r.get("thesis", {})
+        within = th.get("settle_within_s")
+        deform_mm = r["deformation_m"] * 1e3
+        lines.append(
+            f"| {r['object']} | {_num(r['f_d'])} | {_num(r['f_a'])} | {_num(r['f_gt'])} | "
+            f"{_num(r['f_dev'])} | {_num(r['pct_f_dev'], '.1f')} | "
+            f"{_num(th.get('pct'), '.2f')} | {_num(r['settling_s'])} "
+            f"({'<= ' + format(within, 'g') if within else '-'}) | "
+            f"{_num(r['slip_distance_m'] * 1e3, '.1f')} | {_num(r['slip_angle_rad'], '.3f')} | "
+            f"{_num(r['peak_force_n'])} | {_num(deform_mm, '.1f')} "
+            f"({deformation_label(deform_mm)}; thesis {th.get('deformation', '-')}) | "
+            f"{r['outcome']} |")
+    return "\n".join(lines) + "\n"
+
+
+def ch2_markdown(result: dict) -> str:
+    th = result["thesis"]
+    lines = [
+        "Chapter-2 simulation (tables 2.1, 2.2; ideal sensors, the base gone at t = 0, "
+        f"F_a(0) = 2 N; initial kappa_hat = {result['kappa_hat0']:g} N/m, not given by the "
+        "thesis).",
+        "",
+        "| law | immobilised s | slip cm | peak gripper speed cm/s | final F_a N | "
+        "final estimate N | W/mu N |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in result["rows"]:
+        lines.append(
+            f"| {r['law']} | {r['immobilised_s']:.3f} | {r['slip_distance_m'] * 100:.2f} | "
+            f"{r['peak_gripper_speed_m_s'] * 100:.2f} | {r['final_force_n']:.3f} | "
+            f"{r['final_estimate_n']:.3f} | {r['f_gt']:.3f} |")
+    lines.append(f"| thesis (backstepping) | {th['immobilised_s']} | "
+                 f"{th['slip_distance_m'] * 100:.1f} | {th['peak_gripper_speed_m_s'] * 100:.1f}"
+                 f" | - | {th['f_gt']} | - |")
+    return "\n".join(lines) + "\n"
+
+
+def mc_markdown(result: dict) -> str:
+    lines = [
+        f"Monte Carlo: {result['n']} random novel objects (seed {result['seed']}), "
+        f"{result['duration_s']:g} s each, lift {result['lift_speed_m_s'] * 1e3:g} mm/s; one "
+        "fixed set of gains per controller.",
+        "",
+        "| controller | success | median %F_dev | p95 %F_dev | median settling s | "
+        "p95 settling s | median slip mm | p95 slip mm | peak force N | outcomes |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for law, s in result["summaries"].items():
+        p, st, sl = s["pct_f_dev"], s["settling_s"], s["slip_distance_m"]
+        outcomes = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
+        lines.append(
+            f"| {law} | {s['success_rate'] * 100:.1f} % | {_num(p['median'], '.1f')} | "
+            f"{_num(p['p95'], '.1f')} | {_num(st['median'])} | {_num(st['p95'])} | "
+            f"{_num(_mm(sl['median']), '.1f')} | {_num(_mm(sl['p95']), '.1f')} | "
+            f"{s['peak_force_n']['max']:.1f} | {outcomes} |")
+    return "\n".join(lines) + "\n"
+
+
+def _mm(x: float | None) -> float | None:
+    return None if x is None else x * 1e3
+
+
+def plot_run(result, index: int, out_png: Path, title: str) -> None:
+    """Thesis-style figure of one recorded object of a :class:`RunResult`."""
+    from grasp_common.plotting import plot_grasp
+
+    s = result.series
+    col = s.index.index(index)
+    t = s.t
+    series = {"F_a": (t, s.force[:, col]), "F_d": (t, s.f_d[:, col]),
+              "F_d^v": (t, s.f_dv[:, col]), "F_d^w": (t, s.f_dw[:, col]),
+              "v": (t, s.v[:, col] * 1e3), "w": (t, s.w[:, col])}
+    codes = s.state[:, col].astype(int)
+    change = np.flatnonzero(np.diff(codes, prepend=-1))
+    states = [(float(t[k]), STATES[codes[k]].value) for k in change]
+    plot_grasp(series, states, out_png, title)
+
+
+def plot_sweep(rows: list[dict], out_png: Path) -> None:
+    """%F_dev against lift speed, one line per object."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name in dict.fromkeys(r["object"] for r in rows):
+        pts = sorted((r["lift_speed_m_s"] * 1e3, r["pct_f_dev"]) for r in rows
+                     if r["object"] == name)
+        ax.plot(*zip(*pts, strict=True), marker="o", label=name)
+    ax.axhline(0, color="0.5", linewidth=0.6)
+    ax.set_xlabel("lift speed [mm/s]")
+    ax.set_ylabel("%F_dev")
+    ax.set_title("Force deviation against lift speed (switched law, gains (3.30))")
+    ax.grid(True, linewidth=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
+
+
+def plot_ch2(result: dict, out_png: Path) -> None:
+    """Figure 2.6 style: F_a, F_d, estimate, v and v_g for both chapter-2 laws."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
+    for name, run in result["runs"].items():
+        axes[0].plot(run.t, run.force[:, 0], label=f"F_a ({name})")
+        axes[0].plot(run.t, run.f_d[:, 0], "--", label=f"F_d ({name})")
+        axes[1].plot(run.t, run.v[:, 0] * 100, label=f"v ({name})")
+        axes[2].plot(run.t, run.v_g[:, 0] * 100, label=f"v_g ({name})")
+    axes[0].set_ylabel("force [N]")
+    axes[1].set_ylabel("v [cm/s]")
+    axes[2].set_ylabel("v_g [cm/s]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, linewidth=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Chapter-2 simulation: backstepping (2.14) and nested (2.22) laws")
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,145 @@
+"""The evaluation scenarios: thesis chapter 2, thesis chapter 3, and Monte Carlo.
+
+Each returns plain dicts (rows and summaries) that :mod:`report` writes as Markdown,
+CSV, JSON and PNG.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from adaptive_grasp.controller import ControllerConfig
+from adaptive_grasp.evaluation import thesis
+from adaptive_grasp.evaluation.harness import RunConfig, RunResult, simulate, simulate_regrasp
+from adaptive_grasp.laws import (
+    BacksteppingLaw,
+    LawConfig,
+    Limits,
+    NestedAdaptiveLaw,
+    NestedGains,
+)
+from gripper_sim.objects import CATALOG, CH2_SIM, CHAPTER2, CHAPTER3, random_objects
+from gripper_sim.plant import GripperParams, LiftParams
+
+DEFAULT_LIFT_SPEED = 0.005
+LIFT_SWEEP = (0.002, 0.005, 0.01, 0.02)
+
+# Chapter-2 simulation gripper (table 2.1): kappa = 15 N/cm, an ideal fast actuator.
+CH2_GRIPPER = GripperParams(pad_stiffness_n_per_m=1500.0, actuator_tau_s=1e-4,
+                            max_speed_m_s=1.0)
+CH2_G = 9.8  # table 2.1
+
+
+def thesis_ch2() -> dict:
+    """Table 2.1/2.2: backstepping law and nested law side by side, ideal sensors."""
+    limits = Limits(max_speed_m_s=1.0)
+    laws = {"backstepping": BacksteppingLaw(1, limits=limits),
+            "nested": NestedAdaptiveLaw(1, NestedGains.table_2_2(), limits=limits)}
+    rows, runs = [], {}
+    for name, law in laws.items():
+        res = simulate_regrasp([CH2_SIM], law, CH2_GRIPPER, duration_s=3.0, g=CH2_G)
+        m = dict(res.metrics[0], law=name)
+        m["f_gt"] = CH2_SIM.mass_kg * CH2_G / CH2_SIM.mu
+        rows.append(m)
+        runs[name] = res
+    return {"scenario": "thesis-ch2", "rows": rows, "runs": runs,
+            "thesis": thesis.CH2_SIM, "kappa_hat0": laws["backstepping"].gains.kappa_hat0}
+
+
+def ch3_config(lift_speed: float = DEFAULT_LIFT_SPEED, law: str = "switched",
+               seed: int = 0, duration_s: float = 15.0) -> RunConfig:
+    base = RunConfig()
+    sensors = replace(base.sensors, seed=seed)
+    return replace(base, lift=LiftParams(speed_m_s=lift_speed), sensors=sensors,
+                   duration_s=duration_s,
+                   controller=ControllerConfig(law=LawConfig(name=law)))
+
+
+def ch2_bottles_config(lift_speed: float = DEFAULT_LIFT_SPEED, seed: int = 0) -> RunConfig:
+    """The chapter-2 experiments: nested law (2.22) with table 2.4, 0.5 N contact."""
+    cfg = ch3_config(lift_speed, law="nested", seed=seed)
+    return replace(cfg, supervisor=replace(cfg.supervisor, contact_force_n=0.5))
+
+
+def thesis_ch3(lift_speed: float = DEFAULT_LIFT_SPEED, sweep: Sequence[float] = LIFT_SWEEP,
+               seed: int = 0, progress: Callable[[float], None] | None = None) -> dict:
+    """Every chapter-3 experiment with realistic sensors, and the chapter-2 bottles with
+    the chapter-2 nested law (2.22) and its gains (table 2.4)."""
+    objects = [CATALOG[n] for n in CHAPTER3]
+    main = simulate(objects, ch3_config(lift_speed, seed=seed), record=range(len(objects)),
+                    progress=progress)
+    bottles = simulate([CATALOG[n] for n in CHAPTER2], ch2_bottles_config(lift_speed, seed),
+                       record=range(len(CHAPTER2)))
+    rows = []
+    for m in main.metrics:
+        rows.append(dict(m, law="switched", thesis=thesis.CH3[m["object"]]))
+    for m in bottles.metrics:
+        rows.append(dict(m, law="nested", thesis=thesis.CH2_BOTTLES[m["object"]]))
+    sweep_rows = []
+    for speed in sweep:
+        res = main if math.isclose(speed, lift_speed) else simulate(
+            objects, ch3_config(speed, seed=seed))
+        for m in res.metrics:
+            sweep_rows.append({"object": m["object"], "lift_speed_m_s": speed,
+                               "pct_f_dev": m["pct_f_dev"], "outcome": m["outcome"],
+                               "settling_s": m["settling_s"]})
+    sources = [(main, i) for i in range(len(main.objects))] + [
+        (bottles, i) for i in range(len(bottles.objects))]
+    return {"scenario": "thesis-ch3", "rows": rows, "sources": sources, "sweep": sweep_rows,
+            "lift_speed_m_s": lift_speed, "lift_mode": main.config.lift.mode.value}
+
+
+MC_LAWS = ("switched", "switched_fn3", "nested", "backstepping", "slip_servo", "fixed")
+
+
+def monte_carlo(n: int, seed: int = 0, laws: Sequence[str] = MC_LAWS,
+                duration_s: float = 10.0, lift_speed: float = DEFAULT_LIFT_SPEED,
+                progress: Callable[[float], None] | None = None) -> dict:
+    """``n`` random novel objects, every controller with one fixed set of gains."""
+    objects = random_objects(n, seed)
+    summaries, per_law = {}, {}
+    for i, law in enumerate(laws):
+        cfg = ch3_config(lift_speed, law=law, seed=seed, duration_s=duration_s)
+
+        def part(f: float, i: int = i) -> None:
+            if progress is not None:
+                progress((i + f) / len(laws))
+
+        res = simulate(objects, cfg, progress=part)
+        per_law[law] = res
+        summaries[law] = summarise(res)
+    return {"scenario": "monte-carlo", "n": n, "seed": seed, "duration_s": duration_s,
+            "lift_speed_m_s": lift_speed, "summaries": summaries, "runs": per_law}
+
+
+def _stats(values: np.ndarray) -> dict:
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return {"median": None, "p95": None, "count": 0}
+    return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
+            "count": int(v.size)}
+
+
+def summarise(res: RunResult) -> dict:
+    """Per-controller summary with stable keys (documented in the README)."""
+    m = res.metrics
+    outcome = np.array([r["outcome"] for r in m])
+    held = outcome == "held"
+    pct = np.array([r["pct_f_dev"] for r in m])
+    settle = np.array([r["settling_s"] for r in m])
+    slip = np.array([r["slip_distance_m"] for r in m])
+    peak = np.array([r["peak_force_n"] for r in m])
+    return {
+        "objects": len(m),
+        "success_rate": float(held.mean()),
+        "outcomes": {o: int((outcome == o).sum()) for o in sorted(set(outcome))},
+        "pct_f_dev": _stats(pct[held]),
+        "abs_pct_f_dev": _stats(np.abs(pct[held])),
+        "settling_s": _stats(settle[held]),
+        "slip_distance_m": _stats(slip[held]),
+        "peak_force_n": {"max": float(peak.max())},
+    }

@@ -1,0 +1,274 @@
+"""``gripper_driver``: the gripper driver node, between the controller and the gripper.
+
+Every ``gripper/command`` (TwistStamped, twist.linear.x = closing velocity v_g, m/s) passes
+:func:`gripper_sim.driver_core.limit_command` (speed, force and travel limits; the force is
+the larger of the backend's effort and the latest ``fsr/force``) before it reaches the
+backend. A :class:`~gripper_sim.driver_core.Watchdog` stops the fingers where they are
+when no command arrived for ``watchdog_timeout`` and says so in ``/diagnostics``. The
+node publishes ``gripper/joint_states`` (finger_gap: opening m, its rate of change m/s,
+effort = applied force N) at ``joint_state_rate_hz``.
+
+The backend is a small seam (:class:`Backend`): ``sim`` talks to ``gripper_sim`` over
+``sim/gripper/velocity_command`` and ``sim/gripper/state``; a hardware backend implements
+the same three methods without touching the controller.
+"""
+
+from __future__ import annotations
+
+import math
+
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from grasp_common import contract
+from grasp_common.params import ParameterError, ParamSpec, declare
+from grasp_common.qos import RELIABLE, SENSOR_DATA, for_topic
+from grasp_common.runtime import Health, node_main
+from gripper_sim.driver_core import DriverLimits, Watchdog, limit_command
+
+SIM_VELOCITY_COMMAND = "sim/gripper/velocity_command"  # TwistStamped, linear.x = v, m/s
+SIM_GRIPPER_STATE = "sim/gripper/state"  # JointState finger_gap: gap, d(gap)/dt, true force
+JOINT_NAME = "finger_gap"
+BACKENDS = ("sim",)
+
+
+class LatestSample:
+    """The newest message of a topic, taken on demand instead of one callback per message.
+
+    A fast stream read by a slow loop (a 1 kHz topic sampled at 62.5 or 100 Hz) costs an
+    executor wake-up per message with a plain subscription. This subscription lives on a
+    helper node that no executor spins; :meth:`take` drains the reader and returns the
+    newest message (or None). The topic is resolved by the owning node, so its remappings
+    and namespace apply.
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str, qos) -> None:
+        helper = getattr(node, "_latest_sample_helper", None)
+        if helper is None:
+            helper = Node(f"{node.get_name()}_sampler", namespace=node.get_namespace(),
+                          context=node.context, cli_args=[], use_global_arguments=False,
+                          enable_rosout=False, start_parameter_services=False)
+            node._latest_sample_helper = helper
+        self.topic = node.resolve_topic_name(topic)
+        self._type = msg_type
+        self._sub = helper.create_subscription(msg_type, self.topic, _never_called, qos)
+        self.received = 0
+
+    def take(self):
+        """The newest message since the last call, or None when none arrived."""
+        newest = None
+        handle = self._sub.handle
+        with handle:
+            while True:
+                got = handle.take_message(self._type, False)
+                if got is None:
+                    return newest
+                newest = got[0]
+                self.received += 1
+
+    @staticmethod
+    def close(node: Node) -> None:
+        """Destroy the helper node of ``node`` (if it made one)."""
+        helper = getattr(node, "_latest_sample_helper", None)
+        if helper is not None:
+            helper.destroy_node()
+            node._latest_sample_helper = None
+
+
+def _never_called(_msg) -> None:  # pragma: no cover - the helper node is never spun
+    pass
+
+
+class Backend:
+    """What the driver needs from a gripper: a velocity command and the current state."""
+
+    name = "backend"
+
+    def command(self, velocity_m_s: float) -> None:
+        """Command the finger closing velocity, m/s (positive closes)."""
+        raise NotImplementedError
+
+    def state(self) -> tuple[float, float, float] | None:
+        """``(gap m, d(gap)/dt m/s, effort N)``, or None before the first reading."""
+        raise NotImplementedError
+
+    def age(self, now_ns: int) -> float:
+        """Seconds since the last state reading (inf before the first)."""
+        raise NotImplementedError
+
+
+class SimBackend(Backend):
+    """The simulated gripper of ``gripper_sim``."""
+
+    name = "sim"
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._pub = node.create_publisher(TwistStamped, SIM_VELOCITY_COMMAND, SENSOR_DATA)
+        self._msg = TwistStamped()
+        self._msg.header.frame_id = contract.GRIPPER_FRAME
+        self._state = LatestSample(node, JointState, SIM_GRIPPER_STATE, SENSOR_DATA)
+        self._last: tuple[float, float, float] | None = None
+        self._last_ns = None
+
+    def command(self, velocity_m_s: float) -> None:
+        now = self._node.get_clock().now().nanoseconds
+        stamp = self._msg.header.stamp
+        stamp.sec, stamp.nanosec = divmod(now, 1_000_000_000)
+        self._msg.twist.linear.x = velocity_m_s
+        self._pub.publish(self._msg)
+
+    def state(self) -> tuple[float, float, float] | None:
+        msg = self._state.take()
+        if msg is not None and msg.position:
+            self._last = (msg.position[0], msg.velocity[0], msg.effort[0])
+            self._last_ns = self._node.get_clock().now().nanoseconds
+        return self._last
+
+    def age(self, now_ns: int) -> float:
+        return math.inf if self._last_ns is None else (now_ns - self._last_ns) * 1e-9
+
+
+def make_backend(name: str, node: Node) -> Backend:
+    """The backend called ``name`` (ParameterError naming the parameter if unknown)."""
+    if name == "sim":
+        return SimBackend(node)
+    raise ParameterError(f"parameter 'backend' = {name!r} is not one of {list(BACKENDS)}")
+
+
+class GripperDriverNode(Node):
+    """Gripper driver: limits every gripper/command, watchdog, gripper/joint_states."""
+
+    PARAMS = [
+        ParamSpec("backend", "sim", "gripper backend", choices=BACKENDS, read_only=True),
+        ParamSpec("max_speed", 0.05, "finger speed limit", 1e-4, 1.0, unit="m/s"),
+        ParamSpec("max_force", 30.0, "grip force limit: closing stops here", 0.5, 111.0,
+                  unit="N"),
+        ParamSpec("force_margin", 0.5, "closing slows over this band below max_force",
+                  0.01, 10.0, unit="N"),
+        ParamSpec("min_gap", 0.0, "closed end of the travel", 0.0, 0.2, unit="m"),
+        ParamSpec("max_gap", 0.09, "open end of the travel", 0.001, 0.2, unit="m"),
+        ParamSpec("watchdog_timeout", 0.05, "no command for this long stops the fingers",
+                  0.005, 5.0, unit="s"),
+        ParamSpec("joint_state_rate_hz", 200.0, "gripper/joint_states rate (and the "
+                  "watchdog check)", 100.0, 1000.0, unit="Hz", read_only=True),
+        ParamSpec("fsr_timeout", 0.1, "an fsr/force sample older than this is ignored",
+                  0.01, 5.0, unit="s"),
+    ]
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("gripper_driver", **kwargs)
+        self.params = declare(self, self.PARAMS, on_change=self._reconfigure)
+        self.limits = self._limits(self.params)
+        self.backend = make_backend(self.params["backend"], self)
+        self.watchdog = Watchdog(self.limits.watchdog_s)
+        self.trips = 0
+        self.tripped = False
+        self.commands = 0
+        self.nonfinite = 0
+        self.limited = 0
+        self._fsr = math.nan
+        self._fsr_ns = 0
+        self._js = JointState(name=[JOINT_NAME], position=[0.0], velocity=[0.0], effort=[0.0])
+        self._js.header.frame_id = contract.GRIPPER_FRAME
+        self._js_pub = self.create_publisher(
+            JointState, contract.GRIPPER_JOINT_STATES.name,
+            for_topic(contract.GRIPPER_JOINT_STATES))
+        self.create_subscription(TwistStamped, contract.GRIPPER_COMMAND.name, self._on_command,
+                                 RELIABLE)
+        self.create_subscription(WrenchStamped, contract.FSR_FORCE.name, self._on_fsr,
+                                 SENSOR_DATA)
+        self.create_timer(1.0 / self.params["joint_state_rate_hz"], self._tick)
+        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
+                             hardware_id=f"gripper/{self.backend.name}")
+
+    @staticmethod
+    def _limits(values: dict) -> DriverLimits:
+        try:
+            return DriverLimits(max_speed_m_s=values["max_speed"],
+                                  max_force_n=values["max_force"],
+                                  min_gap_m=values["min_gap"], max_gap_m=values["max_gap"],
+                                  force_margin_n=values["force_margin"],
+                                  watchdog_s=values["watchdog_timeout"])
+        except ValueError as exc:
+            raise ParameterError(f"gripper_driver limits: {exc}") from None
+
+    def _reconfigure(self, values: dict) -> None:
+        try:
+            self.limits = self._limits(values)
+        except ParameterError as exc:
+            self.get_logger().error(f"{exc}; keeping the previous limits")
+            return
+        self.params = values
+        self.watchdog.timeout_s = self.limits.watchdog_s
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_fsr(self, msg: WrenchStamped) -> None:
+        f = msg.wrench.force.z
+        if math.isfinite(f):
+            self._fsr = f
+            self._fsr_ns = self.get_clock().now().nanoseconds
+
+    def _force(self, now_ns: int, effort: float) -> float:
+        fresh = (now_ns - self._fsr_ns) * 1e-9 <= self.params["fsr_timeout"]
+        return max(effort, self._fsr) if fresh and math.isfinite(self._fsr) else effort
+
+    def _on_command(self, msg: TwistStamped) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        self.commands += 1
+        v = msg.twist.linear.x
+        if not math.isfinite(v):
+            self.nonfinite += 1
+            v = 0.0
+        self.watchdog.feed(now_ns * 1e-9)
+        self.tripped = False
+        state = self.backend.state()
+        if state is None:  # no reading of the gripper yet: do not move it
+            self.backend.command(0.0)
+            return
+        gap, _, effort = state
+        out = float(limit_command(v, self._force(now_ns, effort), gap, self.limits))
+        if out != v:
+            self.limited += 1
+        self.backend.command(out)
+
+    def _tick(self) -> None:
+        now = self._now_s()
+        if self.watchdog.last_t > -math.inf and self.watchdog.tripped(now):
+            if not self.tripped:
+                self.trips += 1
+                self.tripped = True
+                self.get_logger().warning(
+                    f"watchdog: no {contract.GRIPPER_COMMAND.name} for "
+                    f"{self.limits.watchdog_s * 1e3:.0f} ms; fingers stopped")
+            self.backend.command(0.0)
+        state = self.backend.state()
+        if state is not None:
+            self._js.position[0], self._js.velocity[0], self._js.effort[0] = state
+            self._js.header.stamp = self.get_clock().now().to_msg()
+            self._js_pub.publish(self._js)
+
+    def _report(self) -> tuple[int, str, dict]:
+        now_ns = self.get_clock().now().nanoseconds
+        values = {"commands": self.commands, "watchdog_trips": self.trips,
+                  "nonfinite_commands": self.nonfinite, "limited_commands": self.limited,
+                  "backend": self.backend.name, "max_force_n": self.limits.max_force_n,
+                  "backend_state_age_s": self.backend.age(now_ns)}
+        if self.tripped:
+            age = now_ns * 1e-9 - self.watchdog.last_t
+            return 2, (f"watchdog tripped: no gripper/command for {age:.2f} s, fingers "
+                       f"stopped ({self.trips} trips)"), values
+        if self.backend.age(now_ns) > 0.5:
+            return 2, "no state from the gripper backend", values
+        if self.watchdog.last_t == -math.inf:
+            return 0, "waiting for the first gripper/command", values
+        return 0, "ok", values
+
+    def close(self) -> None:
+        LatestSample.close(self)
+
+
+main = node_main(GripperDriverNode)
