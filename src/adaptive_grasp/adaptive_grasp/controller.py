@@ -98,7 +98,9 @@ class GraspController:
             default=0.0)
         f_d = np.select([adaptive, mode == _M[Mode.HOLD_FORCE], mode == _M[Mode.HARDWARE_LIMIT]],
                         [out.f_d, self.held_force, hw], default=force)
-        self.last = LawOutput(v_g, np.where(adaptive, out.f_d, self.last.f_d), out.f_dv,
-                              out.f_dw, out.a_hat_g, out.b_hat)
-        return ControlOutput(v_g, f_d, np.where(adaptive, out.f_dv, f_d),
-                             np.where(adaptive, out.f_dw, 0.0), out.a_hat_g, out.b_hat)
+        # Outside ADAPTIVE the law's demands stay at their last values (shown frozen).
+        f_dv = np.where(adaptive, out.f_dv, self.last.f_dv)
+        f_dw = np.where(adaptive, out.f_dw, self.last.f_dw)
+        self.last = LawOutput(v_g, np.where(adaptive, out.f_d, self.last.f_d), f_dv, f_dw,
+                              out.a_hat_g, out.b_hat)
+        return ControlOutput(v_g, f_d, f_dv, f_dw, out.a_hat_g, out.b_hat)

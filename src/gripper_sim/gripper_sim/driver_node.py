@@ -16,6 +16,7 @@ the same three methods without touching the controller.
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rclpy.node import Node
@@ -66,6 +67,18 @@ class LatestSample:
                     return newest
                 newest = got[0]
                 self.received += 1
+
+    def drain(self) -> list:
+        """Every message since the last call, oldest first (up to the reader's depth)."""
+        out = []
+        handle = self._sub.handle
+        with handle:
+            while True:
+                got = handle.take_message(self._type, False)
+                if got is None:
+                    self.received += len(out)
+                    return out
+                out.append(got[0])
 
     @staticmethod
     def close(node: Node) -> None:
@@ -140,7 +153,7 @@ def make_backend(name: str, node: Node) -> Backend:
 class GripperDriverNode(Node):
     """Gripper driver: limits every gripper/command, watchdog, gripper/joint_states."""
 
-    PARAMS = [
+    PARAMS: ClassVar[list[ParamSpec]] = [
         ParamSpec("backend", "sim", "gripper backend", choices=BACKENDS, read_only=True),
         ParamSpec("max_speed", 0.05, "finger speed limit", 1e-4, 1.0, unit="m/s"),
         ParamSpec("max_force", 30.0, "grip force limit: closing stops here", 0.5, 111.0,

@@ -204,6 +204,8 @@ def _metrics(objects, plant: GripperPlant, sup: Supervisor, ctrl: GraspControlle
             outcome = "held" if state is State.HOLD else state.value
         onset, hold = sup.slip_onset_t[i], sup.hold_t[i]
         slip = s.slip[i] - slip_at_onset[i] if math.isfinite(slip_at_onset[i]) else 0.0
+        # Minimal force in the final pose: the gravity torque falls with cos(theta).
+        f_gt_final = max(obj.f_translational_n, obj.f_rotational_n * math.cos(s.theta[i]))
         rows.append({
             "object": obj.name,
             "f_d": float(ctrl.last.f_d[i]),
@@ -212,6 +214,9 @@ def _metrics(objects, plant: GripperPlant, sup: Supervisor, ctrl: GraspControlle
             "f_gt": f_gt,
             "f_dev": float(f_true[i] - f_gt),
             "pct_f_dev": float(100.0 * (f_true[i] - f_gt) / f_gt),
+            "f_gt_final": f_gt_final,
+            "pct_f_dev_final": float(100.0 * (f_true[i] - f_gt_final) / f_gt_final),
+            "regrasped": bool(math.isfinite(onset)),
             "settling_s": float(hold - onset) if math.isfinite(onset + hold) else math.nan,
             "slip_onset_s": float(onset),
             "slip_distance_m": float(slip),

@@ -101,18 +101,23 @@ def mc_markdown(result: dict) -> str:
     lines = [
         f"Monte Carlo: {result['n']} random novel objects (seed {result['seed']}), "
         f"{result['duration_s']:g} s each, lift {result['lift_speed_m_s'] * 1e3:g} mm/s; one "
-        "fixed set of gains per controller.",
+        "fixed set of gains per controller. Success: held at the end. Force, settling and slip "
+        "statistics: objects held after an adaptive regrasp; %F_dev against F_gt of the "
+        "initial pose (and of the final pose, where rotation lowered the demand).",
         "",
-        "| controller | success | median %F_dev | p95 %F_dev | median settling s | "
-        "p95 settling s | median slip mm | p95 slip mm | peak force N | outcomes |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| controller | success | regrasped | median %F_dev | p95 %F_dev | p95 %F_dev final "
+        "pose | median settling s | p95 settling s | median slip mm | p95 slip mm | peak force "
+        "N | outcomes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for law, s in result["summaries"].items():
         p, st, sl = s["pct_f_dev"], s["settling_s"], s["slip_distance_m"]
         outcomes = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
         lines.append(
-            f"| {law} | {s['success_rate'] * 100:.1f} % | {_num(p['median'], '.1f')} | "
-            f"{_num(p['p95'], '.1f')} | {_num(st['median'])} | {_num(st['p95'])} | "
+            f"| {law} | {s['success_rate'] * 100:.1f} % | {s['regrasped']} | "
+            f"{_num(p['median'], '.1f')} | {_num(p['p95'], '.1f')} | "
+            f"{_num(s['pct_f_dev_final_pose']['p95'], '.1f')} | {_num(st['median'])} | "
+            f"{_num(st['p95'])} | "
             f"{_num(_mm(sl['median']), '.1f')} | {_num(_mm(sl['p95']), '.1f')} | "
             f"{s['peak_force_n']['max']:.1f} | {outcomes} |")
     return "\n".join(lines) + "\n"

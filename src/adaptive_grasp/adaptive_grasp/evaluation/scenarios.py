@@ -125,19 +125,28 @@ def _stats(values: np.ndarray) -> dict:
 
 
 def summarise(res: RunResult) -> dict:
-    """Per-controller summary with stable keys (documented in the README)."""
+    """Per-controller summary with stable keys (documented in the README).
+
+    Force, settling and slip statistics are over the objects that were held after an
+    adaptive regrasp (objects the initial grasp already held say nothing about a law).
+    """
     m = res.metrics
     outcome = np.array([r["outcome"] for r in m])
-    held = outcome == "held"
+    regrasped = np.array([r["regrasped"] for r in m])
+    ok = outcome == "held"
+    held = ok & regrasped
     pct = np.array([r["pct_f_dev"] for r in m])
+    pct_final = np.array([r["pct_f_dev_final"] for r in m])
     settle = np.array([r["settling_s"] for r in m])
     slip = np.array([r["slip_distance_m"] for r in m])
     peak = np.array([r["peak_force_n"] for r in m])
     return {
         "objects": len(m),
-        "success_rate": float(held.mean()),
+        "success_rate": float(ok.mean()),
+        "regrasped": int(regrasped.sum()),
         "outcomes": {o: int((outcome == o).sum()) for o in sorted(set(outcome))},
         "pct_f_dev": _stats(pct[held]),
+        "pct_f_dev_final_pose": _stats(pct_final[held]),
         "abs_pct_f_dev": _stats(np.abs(pct[held])),
         "settling_s": _stats(settle[held]),
         "slip_distance_m": _stats(slip[held]),

@@ -1,0 +1,292 @@
+"""``grasp_controller``: the grasp controller, once per slip sample.
+
+For every ``slip/velocity`` sample it runs :class:`adaptive_grasp.controller.GraspController`
+(n = 1) in the mode of the supervisor's ``grasp/state`` (via ``MODE_OF_STATE``) with the
+latest valid ``fsr/force`` and publishes ``gripper/command`` (TwistStamped, twist.linear.x =
+closing velocity v_g m/s, header.stamp = the slip sample's stamp), ``grasp/desired_force``
+(F_d), ``grasp/desired_force_v`` (F_d^v), ``grasp/desired_force_w`` (F_d^w) and, at a tenth
+of the rate, ``grasp/estimates`` (vector.x = a_hat g, vector.y = b_hat, vector.z = phi).
+
+* Law: parameter ``law`` (``laws.LAWS``; the switched law (3.27) by default) with the
+  gains of (3.30) (or table 2.4 for the nested law) as parameters. Gain changes at run
+  time apply when the controller is next idle (mode ``stop``).
+* F_a: ``fsr/force`` samples that are non-finite or outside [0, 111] N are dropped and
+  counted; with no valid sample for ``fsr_timeout`` the command is 0.
+* theta of (3.27) is the integral of w over the slip samples since the grasp started
+  (the sum ``slip/distance`` point.z carries); phi is ``roll`` or ``gripper/roll``.
+* ``/diagnostics`` carries the estimates, drop counts and the latency from the slip
+  sample's stamp to the command's publication (p50, p99, max).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+from std_msgs.msg import Float64, String
+
+from adaptive_grasp.controller import ControllerConfig, GraspController
+from adaptive_grasp.laws import LAWS, LawConfig, LawInput, Limits, NestedGains, SwitchedGains
+from adaptive_grasp.supervisor import MODE_OF_STATE, Mode, State
+from fsr_driver.fsr_model import FULL_SCALE_N
+from grasp_common import contract
+from grasp_common.params import ParameterError, ParamSpec, declare
+from grasp_common.qos import for_topic
+from grasp_common.runtime import Health, node_main
+
+_MODES = list(Mode)
+_STOP = _MODES.index(Mode.STOP)
+_CLOSE = _MODES.index(Mode.CLOSE)
+_SW = SwitchedGains()
+_NE = NestedGains()
+_LATENCY_WINDOW = 8192
+_ESTIMATE_EVERY = 10
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def config_from_params(p: dict) -> ControllerConfig:
+    """The controller configuration of a parameter snapshot (ParameterError if invalid)."""
+    try:
+        switched = SwitchedGains(k1=p["k1"], k2=p["k2"], k3=p["k3"], gamma1=p["gamma1"],
+                                 gamma2=p["gamma2"], a_hat0_g=p["a_hat0_g"],
+                                 b_hat0=p["b_hat0"], slip_deadband_m_s=p["slip_deadband"],
+                                 w_deadband_rad_s=p["w_deadband"])
+        nested = NestedGains(k1=p["nested_k1"], k2=p["nested_k2"], gamma1=p["nested_gamma1"],
+                             b_hat0=p["nested_b_hat0"])
+        law = LawConfig(name=p["law"], switched=switched, nested=nested,
+                        fixed_force_n=p["fixed_force"] if p["fixed_force"] > 0 else None,
+                        limits=Limits(max_force_n=p["max_force"], max_speed_m_s=p["max_speed"]))
+        return ControllerConfig(law=law, close_speed_m_s=p["close_speed"],
+                                slow_close_speed_m_s=p["slow_close_speed"],
+                                open_speed_m_s=p["open_speed"],
+                                hardware_force_n=p["hardware_force"])
+    except ValueError as exc:
+        raise ParameterError(f"grasp_controller parameters: {exc}") from None
+
+
+class GraspControllerNode(Node):
+    """The switched adaptive law (3.27) and the supervisor's modes, at the slip rate."""
+
+    PARAMS: ClassVar[list[ParamSpec]] = [
+        ParamSpec("law", "switched", "control law", choices=LAWS),
+        ParamSpec("k1", _SW.k1, "translational gain k1 of (3.27)", 1e-3, 1e5, unit="N/(m/s)"),
+        ParamSpec("k2", _SW.k2, "rotational gain k2 of (3.27)", 1e-3, 1e4, unit="N/(rad/s)"),
+        ParamSpec("k3", _SW.k3, "inner-loop gain k3 of (3.27)", 1e-3, 100.0, unit="(cm/s)/N"),
+        ParamSpec("gamma1", _SW.gamma1, "adaptation gain gamma1 of (3.27)", 1e-3, 1e5),
+        ParamSpec("gamma2", _SW.gamma2, "adaptation gain gamma2 of (3.27)", 1e-3, 1e5),
+        ParamSpec("a_hat0_g", _SW.a_hat0_g, "initial estimate a_hat(0) g (3.30)", 0.0, 111.0,
+                  unit="N"),
+        ParamSpec("b_hat0", _SW.b_hat0, "initial estimate b_hat(0) (3.30)", 0.0, 111.0,
+                  unit="N"),
+        ParamSpec("slip_deadband", 0.0, "adaptation ignores |v| below this", 0.0, 0.1,
+                  unit="m/s"),
+        ParamSpec("w_deadband", 0.0, "adaptation ignores |w| below this", 0.0, 10.0,
+                  unit="rad/s"),
+        ParamSpec("nested_k1", _NE.k1, "nested law (2.22) gain k1", 1e-3, 1e5, unit="N/(m/s)"),
+        ParamSpec("nested_k2", _NE.k2, "nested law (2.22) inner gain", 1e-3, 100.0,
+                  unit="(cm/s)/N"),
+        ParamSpec("nested_gamma1", _NE.gamma1, "nested law (2.22) adaptation gain", 1e-3,
+                  1e6, unit="N/m"),
+        ParamSpec("nested_b_hat0", _NE.b_hat0, "nested law (2.22) initial estimate", 0.0,
+                  111.0, unit="N"),
+        ParamSpec("fixed_force", 0.0, "force of the 'fixed' baseline (0: hardware_force)",
+                  0.0, 111.0, unit="N"),
+        ParamSpec("max_force", 25.0, "cap on every force demand", 0.1, FULL_SCALE_N, unit="N"),
+        ParamSpec("max_speed", 0.05, "cap on the velocity command", 1e-4, 1.0, unit="m/s"),
+        ParamSpec("close_speed", 0.004, "approach speed of the initial grasp", 1e-5, 1.0,
+                  unit="m/s"),
+        ParamSpec("slow_close_speed", 0.002, "closing speed of the open-loop regrasp", 1e-5,
+                  1.0, unit="m/s"),
+        ParamSpec("open_speed", 0.02, "opening speed of the release", 1e-5, 1.0, unit="m/s"),
+        ParamSpec("hardware_force", 25.0, "force of the hardware-limited regrasp", 0.1,
+                  FULL_SCALE_N, unit="N"),
+        ParamSpec("roll", 0.0, "gripper roll phi (g cos(phi) in (3.27))", -1.55, 1.55,
+                  unit="rad"),
+        ParamSpec("roll_from_topic", False, "take phi from gripper/roll (std_msgs/Float64)",
+                  read_only=True),
+        ParamSpec("fsr_timeout", 0.1, "fsr/force older than this: command 0", 0.01, 5.0,
+                  unit="s"),
+    ]
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("grasp_controller", **kwargs)
+        self.params = declare(self, self.PARAMS, on_change=self._on_params)
+        self.ctrl = GraspController(config_from_params(self.params), n=1)
+        self._pending_config: ControllerConfig | None = None
+        self.phi = self.params["roll"]
+        self.state = State.IDLE
+        self.mode_code = _STOP
+        self.force = math.nan
+        self._force_ns: int | None = None
+        self._last_slip_ns: int | None = None
+        self.theta = 0.0
+        self.fsr_dropped = 0
+        self.stale_commands = 0
+        self.unknown_states = 0
+        self.commands = 0
+        self._lat = np.zeros(_LATENCY_WINDOW)
+        self._lat_n = 0
+        self._latency = (math.nan, math.nan, math.nan)
+        self._out = None
+        self._make_messages()
+        self._pub_cmd = self.create_publisher(TwistStamped, contract.GRIPPER_COMMAND.name,
+                                              for_topic(contract.GRIPPER_COMMAND))
+        self._pub_fd = self.create_publisher(WrenchStamped, contract.DESIRED_FORCE.name,
+                                             for_topic(contract.DESIRED_FORCE))
+        self._pub_fdv = self.create_publisher(WrenchStamped, contract.DESIRED_FORCE_V.name,
+                                              for_topic(contract.DESIRED_FORCE_V))
+        self._pub_fdw = self.create_publisher(WrenchStamped, contract.DESIRED_FORCE_W.name,
+                                              for_topic(contract.DESIRED_FORCE_W))
+        self._pub_est = self.create_publisher(Vector3Stamped, contract.ESTIMATES.name,
+                                              for_topic(contract.ESTIMATES))
+        self.create_subscription(WrenchStamped, contract.FSR_FORCE.name, self._on_fsr,
+                                 for_topic(contract.FSR_FORCE))
+        self.create_subscription(String, contract.GRASP_STATE.name, self._on_state,
+                                 for_topic(contract.GRASP_STATE))
+        if self.params["roll_from_topic"]:
+            self.create_subscription(Float64, contract.ROLL.name, self._on_roll,
+                                     for_topic(contract.ROLL))
+        self.create_subscription(TwistStamped, contract.SLIP_VELOCITY.name, self._on_slip,
+                                 for_topic(contract.SLIP_VELOCITY))
+        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
+                             hardware_id="grasp_controller")
+
+    def _make_messages(self) -> None:
+        self._m_cmd = TwistStamped()
+        self._m_fd, self._m_fdv, self._m_fdw = WrenchStamped(), WrenchStamped(), WrenchStamped()
+        self._m_est = Vector3Stamped()
+        for m in (self._m_cmd, self._m_fd, self._m_fdv, self._m_fdw, self._m_est):
+            m.header.frame_id = contract.GRIPPER_FRAME
+
+    # ------------------------------------------------------------------ inputs
+    def _on_params(self, values: dict) -> None:
+        try:
+            config = config_from_params(values)
+        except ParameterError as exc:
+            self.get_logger().error(f"{exc}; keeping the previous configuration")
+            return
+        self.params = values
+        if not values["roll_from_topic"]:
+            self.phi = values["roll"]
+        self._pending_config = config
+
+    def _on_fsr(self, msg: WrenchStamped) -> None:
+        f = msg.wrench.force.z
+        if not (math.isfinite(f) and 0.0 <= f <= FULL_SCALE_N):
+            self.fsr_dropped += 1
+            return
+        self.force = f
+        self._force_ns = self.get_clock().now().nanoseconds
+
+    def _on_roll(self, msg: Float64) -> None:
+        if math.isfinite(msg.data) and abs(msg.data) < math.pi / 2:
+            self.phi = msg.data
+
+    def _on_state(self, msg: String) -> None:
+        try:
+            state = State(msg.data)
+        except ValueError:
+            self.unknown_states += 1
+            self.get_logger().warning(f"unknown grasp state {msg.data!r}; fingers stop")
+            state, mode = None, Mode.STOP
+        else:
+            mode = MODE_OF_STATE[state]
+        self.state = state
+        self.mode_code = _MODES.index(mode)
+
+    # ------------------------------------------------------------------ control
+    def _on_slip(self, msg: TwistStamped) -> None:
+        t_ns = _ns(msg.header.stamp)
+        now_ns = self.get_clock().now().nanoseconds
+        dt = 1e-3 if self._last_slip_ns is None else (t_ns - self._last_slip_ns) * 1e-9
+        self._last_slip_ns = t_ns
+        if not 0.0 < dt <= 0.05:  # reordered or after a gap: one nominal step
+            dt = 1e-3
+        v, w = msg.twist.linear.y, msg.twist.angular.z
+        fresh = (self._force_ns is not None
+                 and (now_ns - self._force_ns) * 1e-9 <= self.params["fsr_timeout"])
+        if self.mode_code == _STOP and self._pending_config is not None:
+            self.ctrl = GraspController(self._pending_config, n=1)
+            self._pending_config = None
+        if fresh and math.isfinite(v) and math.isfinite(w):
+            if self.mode_code == _CLOSE and self.ctrl.mode[0] != _CLOSE:
+                self.theta = 0.0
+            self.ctrl.set_mode(self.mode_code, self.force)
+            self.theta += w * dt
+            out = self._out = self.ctrl.step(
+                LawInput(force=self.force, v=v, w=w, theta=self.theta, phi=self.phi), dt)
+            v_g = float(out.v_g[0])
+        else:
+            self.stale_commands += 1
+            v_g = 0.0
+        self._publish(msg.header.stamp, v_g)
+        lat = (self.get_clock().now().nanoseconds - t_ns) * 1e-9
+        self._lat[self._lat_n % _LATENCY_WINDOW] = lat
+        self._lat_n += 1
+
+    def _publish(self, stamp, v_g: float) -> None:
+        c = self._m_cmd
+        c.header.stamp = stamp
+        c.twist.linear.x = v_g
+        self._pub_cmd.publish(c)
+        self.commands += 1
+        out = self._out
+        if out is None:
+            return
+        for m, pub, value in ((self._m_fd, self._pub_fd, out.f_d),
+                              (self._m_fdv, self._pub_fdv, out.f_dv),
+                              (self._m_fdw, self._pub_fdw, out.f_dw)):
+            m.header.stamp = stamp
+            m.wrench.force.z = float(value[0])
+            pub.publish(m)
+        if self.commands % _ESTIMATE_EVERY == 0:
+            e = self._m_est
+            e.header.stamp = stamp
+            e.vector.x = float(out.a_hat_g[0])
+            e.vector.y = float(out.b_hat[0])
+            e.vector.z = float(self.phi)
+            self._pub_est.publish(e)
+
+    # ------------------------------------------------------------------ health
+    def latency(self) -> tuple[float, float, float]:
+        """p50, p99 and max of the slip-stamp-to-command latency since the last call, s."""
+        n = min(self._lat_n, _LATENCY_WINDOW)
+        if n:
+            lat = self._lat[:n]
+            self._latency = (float(np.percentile(lat, 50)), float(np.percentile(lat, 99)),
+                             float(lat.max()))
+        self._lat_n = 0
+        return self._latency
+
+    def _report(self) -> tuple[int, str, dict]:
+        p50, p99, worst = self.latency()
+        out = self._out
+        values = {
+            "state": self.state.value if self.state is not None else "unknown",
+            "law": self.ctrl.law.name, "commands": self.commands,
+            "fsr_dropped": self.fsr_dropped, "stale_fsr_commands": self.stale_commands,
+            "unknown_states": self.unknown_states, "force_n": self.force,
+            "latency_p50_ms": p50 * 1e3, "latency_p99_ms": p99 * 1e3,
+            "latency_max_ms": worst * 1e3, "phi_rad": self.phi, "theta_rad": self.theta,
+        }
+        if out is not None:
+            values.update({"f_d_n": float(out.f_d[0]), "f_dv_n": float(out.f_dv[0]),
+                           "f_dw_n": float(out.f_dw[0]), "a_hat_g_n": float(out.a_hat_g[0]),
+                           "b_hat_n": float(out.b_hat[0]), "v_g_m_s": float(out.v_g[0])})
+        if self._force_ns is None:
+            return 1, "no valid fsr/force yet: commands are 0", values
+        age = (self.get_clock().now().nanoseconds - self._force_ns) * 1e-9
+        if age > self.params["fsr_timeout"]:
+            return 2, f"fsr/force stale ({age:.2f} s): commands are 0", values
+        if self.fsr_dropped:
+            return 1, f"{self.fsr_dropped} invalid fsr/force samples dropped", values
+        return 0, "ok", values
+
+
+main = node_main(GraspControllerNode)

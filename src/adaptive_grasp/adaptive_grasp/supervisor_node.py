@@ -1,0 +1,229 @@
+"""``grasp_supervisor``: the flowchart of figure 3.16 as a node.
+
+Steps :class:`adaptive_grasp.supervisor.Supervisor` (n = 1) on a ``rate_hz`` timer with the
+newest ``fsr/force``, ``slip/velocity``, ``slip/distance`` and ``grasp/desired_force``;
+the ages of the force and slip streams are measured on the node clock, so a stream that
+stops drives an active grasp to FAULT within ``stale_s`` plus one period. Publishes
+``grasp/state`` (std_msgs/String, reliable + transient local) on every change and
+``grasp/event`` ("from -> to: reason"); every transition is logged.
+
+Services (std_srvs/Trigger): ``grasp/start`` (one click: close, detect contact, lift,
+regrasp, hold) and ``grasp/release``. On entering LIFTING it calls the Trigger service
+``lift_service`` (``sim/lift`` by default; a real arm's service works the same)
+asynchronously, never blocking the executor.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import ClassVar
+
+from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from adaptive_grasp.supervisor import Inputs, State, Supervisor, SupervisorConfig
+from grasp_common import contract
+from grasp_common.params import ParameterError, ParamSpec, declare
+from grasp_common.qos import for_topic
+from grasp_common.runtime import Health, node_main
+from gripper_sim.driver_node import LatestSample
+
+_DEFAULTS = SupervisorConfig()
+_DESCRIPTIONS = {
+    "contact_force_n": ("initial grasp ends above this force (1.5 N in ch. 3)", "N"),
+    "contact_slip_m_s": ("... and with this much surface motion seen (0.1 mm/s)", "m/s"),
+    "slip_detect_m_s": ("translational slip that starts the adaptive regrasp", "m/s"),
+    "slip_detect_rad_s": ("rotational slip that starts the adaptive regrasp", "rad/s"),
+    "settle_slip_m_s": ("v below this counts as stopped", "m/s"),
+    "settle_rad_s": ("w below this counts as stopped", "rad/s"),
+    "settle_force_frac": ("|F_e| <= this fraction of F_d counts as settled", ""),
+    "settle_s": ("calm for this long -> hold", "s"),
+    "settle_tau_s": ("averaging time of |v|, |w|, |F_e| for the settle test", "s"),
+    "lift_settle_s": ("calm this long after the lift without slip -> hold", "s"),
+    "lift_duration_s": ("expected lift time", "s"),
+    "timeout_s": ("grasp not settled this long after the lift -> timeout (10 s)", "s"),
+    "slip_limit_m": ("slip beyond this -> the next fallback regrasp", "m"),
+    "angle_limit_rad": ("rotation beyond this -> the next fallback regrasp", "rad"),
+    "flat_rate_n_s": ("|dF/dt| below this counts as force-flat", "N/s"),
+    "flat_window_s": ("window of the force-flatness test", "s"),
+    "stale_s": ("a stream without a sample this long -> fault", "s"),
+    "release_force_n": ("release ends below this force", "N"),
+    "release_min_s": ("shortest release", "s"),
+    "release_max_s": ("longest release", "s"),
+    "hardware_force_n": ("force of the hardware-limited regrasp", "N"),
+}
+_MAX_BY_UNIT = {"N": 111.0, "m/s": 1.0, "rad/s": 100.0, "s": 600.0, "m": 1.0, "rad": 3.2,
+                "N/s": 1000.0, "": 1.0}
+
+
+def _config_specs() -> list[ParamSpec]:
+    specs = []
+    for f in dataclasses.fields(SupervisorConfig):
+        text, unit = _DESCRIPTIONS[f.name]
+        default = float(getattr(_DEFAULTS, f.name))
+        specs.append(ParamSpec(f.name, default, text, 1e-6, _MAX_BY_UNIT[unit], unit=unit))
+    return specs
+
+
+def config_from_params(p: dict) -> SupervisorConfig:
+    """The supervisor configuration of a parameter snapshot (ParameterError if invalid)."""
+    try:
+        return SupervisorConfig(**{f.name: p[f.name] for f in dataclasses.fields(
+            SupervisorConfig)})
+    except ValueError as exc:
+        raise ParameterError(f"grasp_supervisor parameters: {exc}") from None
+
+
+class GraspSupervisorNode(Node):
+    """Figure 3.16: one-click grasp, fallbacks, timeout, fault and release."""
+
+    PARAMS: ClassVar[list[ParamSpec]] = [
+        ParamSpec("rate_hz", 100.0, "supervisor step rate", 10.0, 1000.0, unit="Hz",
+                  read_only=True),
+        ParamSpec("lift_service", contract.SIM_LIFT, "Trigger service that starts the lift",
+                  read_only=True),
+        *_config_specs(),
+    ]
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("grasp_supervisor", **kwargs)
+        self.params = declare(self, self.PARAMS, on_change=self._on_params)
+        if not self.params["lift_service"]:
+            raise ParameterError("parameter 'lift_service' must name a service")
+        self.sup = Supervisor(config_from_params(self.params), n=1)
+        self._pub_state = self.create_publisher(String, contract.GRASP_STATE.name,
+                                                for_topic(contract.GRASP_STATE))
+        self._pub_event = self.create_publisher(String, contract.GRASP_EVENT.name,
+                                                for_topic(contract.GRASP_EVENT))
+        self._slip = LatestSample(self, TwistStamped, contract.SLIP_VELOCITY.name,
+                                  for_topic(contract.SLIP_VELOCITY))
+        self._dist = LatestSample(self, PointStamped, contract.SLIP_DISTANCE.name,
+                                  for_topic(contract.SLIP_DISTANCE))
+        self._fd = LatestSample(self, WrenchStamped, contract.DESIRED_FORCE.name,
+                                for_topic(contract.DESIRED_FORCE))
+        self.create_subscription(WrenchStamped, contract.FSR_FORCE.name, self._on_fsr,
+                                 for_topic(contract.FSR_FORCE))
+        self._lift = self.create_client(Trigger, self.params["lift_service"])
+        self.create_service(Trigger, contract.GRASP_START, self._on_start)
+        self.create_service(Trigger, contract.GRASP_RELEASE, self._on_release)
+        self.force = math.nan
+        self._force_ns: int | None = None
+        self.v = self.w = 0.0
+        self.distance = self.angle = 0.0
+        self.f_d = 0.0
+        self._slip_ns: int | None = None
+        self.last_event = ""
+        self.lift_calls = 0
+        self.lift_failures = 0
+        self._publish_state(self.sup.state)
+        self.create_timer(1.0 / self.params["rate_hz"], self._tick)
+        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
+                             hardware_id="grasp_supervisor")
+
+    # ------------------------------------------------------------------ inputs
+    def _on_params(self, values: dict) -> None:
+        try:
+            config = config_from_params(values)
+        except ParameterError as exc:
+            self.get_logger().error(f"{exc}; keeping the previous configuration")
+            return
+        self.params = values
+        self.sup.config = config
+
+    def _on_fsr(self, msg: WrenchStamped) -> None:
+        self.force = msg.wrench.force.z
+        self._force_ns = self.get_clock().now().nanoseconds
+
+    def _read_streams(self, now_ns: int) -> None:
+        slip = self._slip.take()
+        if slip is not None:
+            self.v, self.w = slip.twist.linear.y, slip.twist.angular.z
+            self._slip_ns = now_ns
+        dist = self._dist.take()
+        if dist is not None:
+            self.distance, self.angle = dist.point.y, dist.point.z
+        fd = self._fd.take()
+        if fd is not None:
+            self.f_d = fd.wrench.force.z
+
+    # ------------------------------------------------------------------ services
+    def _on_start(self, _req, resp):
+        ok, text = self.sup.start()
+        resp.success, resp.message = bool(ok), text
+        self.get_logger().info(f"grasp/start: {text}")
+        return resp
+
+    def _on_release(self, _req, resp):
+        ok, text = self.sup.release()
+        resp.success, resp.message = bool(ok), text
+        self.get_logger().info(f"grasp/release: {text}")
+        return resp
+
+    def _request_lift(self) -> None:
+        self.lift_calls += 1
+        name = self.params["lift_service"]
+        if not self._lift.service_is_ready():
+            self.lift_failures += 1
+            self._event(f"lift service '{name}' is not available")
+            self.get_logger().error(f"lift service '{name}' is not available")
+            return
+        future = self._lift.call_async(Trigger.Request())
+        future.add_done_callback(self._lift_done)
+
+    def _lift_done(self, future) -> None:
+        resp = future.result()
+        if resp is None or not resp.success:
+            self.lift_failures += 1
+            why = "no answer" if resp is None else resp.message
+            self.get_logger().error(f"lift request failed: {why}")
+        else:
+            self.get_logger().info(f"lift: {resp.message}")
+
+    # ------------------------------------------------------------------ loop
+    def _tick(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        self._read_streams(now_ns)
+        t = now_ns * 1e-9
+
+        def age(ns: int | None) -> float:
+            return math.inf if ns is None else (now_ns - ns) * 1e-9
+
+        out = self.sup.update(t, Inputs(
+            force=self.force, f_d=self.f_d, v=self.v, w=self.w, slip_distance=self.distance,
+            slip_angle=self.angle, force_age=age(self._force_ns), slip_age=age(self._slip_ns)))
+        for tr in out.transitions:
+            text = str(tr)
+            self.get_logger().info(text)
+            self._event(text)
+        if out.transitions:
+            self._publish_state(self.sup.state)
+        if out.request_lift[0]:
+            self._request_lift()
+
+    def _publish_state(self, state: State) -> None:
+        self._pub_state.publish(String(data=state.value))
+
+    def _event(self, text: str) -> None:
+        self.last_event = text
+        self._pub_event.publish(String(data=text))
+
+    def _report(self) -> tuple[int, str, dict]:
+        state = self.sup.state
+        values = {"state": state.value, "last_event": self.last_event,
+                  "transitions": len(self.sup.history), "lift_calls": self.lift_calls,
+                  "lift_failures": self.lift_failures, "force_n": self.force,
+                  "v_m_s": self.v, "w_rad_s": self.w, "f_d_n": self.f_d}
+        if state is State.FAULT:
+            return 2, f"fault: {self.last_event}", values
+        if state is State.TIMEOUT:
+            return 1, "grasp timed out: user intervention needed", values
+        return 0, state.value, values
+
+    def close(self) -> None:
+        LatestSample.close(self)
+
+
+main = node_main(GraspSupervisorNode)

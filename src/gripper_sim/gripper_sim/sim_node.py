@@ -1,0 +1,254 @@
+"""``gripper_sim``: the simulated gripper and object, in real time (or publishing /clock).
+
+A 1 ms timer steps :class:`gripper_sim.plant.GripperPlant` (n = 1) as many 1 ms steps as
+the steady clock says are due, so the simulation keeps real time despite timer jitter
+(at most ``max_catch_up_steps`` per tick; a longer stall is skipped and counted). Each
+step is stamped ``t0 + k dt`` and publishes the ground truth (``sim/contact_force``,
+``sim/surface``, ``sim/slip``); the gripper backend state ``sim/gripper/state``
+(JointState finger_gap: gap m, d(gap)/dt m/s, effort = true force N) goes out every
+``1000 / state_rate_hz`` steps. The finger velocity comes from the gripper driver on
+``sim/gripper/velocity_command`` (linear.x, m/s, positive closes), read once per tick;
+without a command for ``command_timeout`` the simulated gripper stops by itself.
+
+With ``publish_clock: true`` the stamps are simulated time from 0 and ``/clock`` is
+published every step, for nodes running with ``use_sim_time``.
+
+Services: ``sim/lift`` (std_srvs/Trigger: the arm lift starts, or the base is removed,
+per ``lift_mode``) and ``sim/reset`` (object back on its base, fingers open).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import ClassVar
+
+from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from grasp_common import contract
+from grasp_common.params import ParameterError, ParamSpec, declare
+from grasp_common.qos import RELIABLE, SENSOR_DATA, for_topic
+from grasp_common.runtime import Health, node_main
+from gripper_sim.driver_node import (
+    JOINT_NAME,
+    SIM_GRIPPER_STATE,
+    SIM_VELOCITY_COMMAND,
+    LatestSample,
+)
+from gripper_sim.objects import CATALOG, GraspObject, get_object, random_objects
+from gripper_sim.plant import GripperParams, GripperPlant, LiftMode, LiftParams
+
+DT_S = 1e-3
+DT_NS = 1_000_000
+OBJECT_CHOICES = (*CATALOG, "random")
+
+
+def _stamp(header, ns: int) -> None:
+    header.stamp.sec, header.stamp.nanosec = divmod(ns, 1_000_000_000)
+
+
+def choose_object(name: str, seed: int) -> GraspObject:
+    """A catalog object, or a random novel object drawn with ``seed``."""
+    if name == "random":
+        return random_objects(1, seed=seed)[0]
+    return get_object(name)
+
+
+class GripperSimNode(Node):
+    """The plant of (3.4), (3.5), (3.7) in real time, with its ground truth on sim/*."""
+
+    PARAMS: ClassVar[list[ParamSpec]] = [
+        ParamSpec("object", "box1", "object from the catalog, or 'random'",
+                  choices=OBJECT_CHOICES, read_only=True),
+        ParamSpec("seed", 0, "seed of the random object", 0, 2**31 - 1, read_only=True),
+        ParamSpec("lift_mode", "arm", "arm: the fingers rise at lift_speed; remove_base: "
+                  "the base is taken away at once", choices=tuple(m.value for m in LiftMode),
+                  read_only=True),
+        ParamSpec("lift_speed", 0.005, "arm lift speed", 1e-4, 0.2, unit="m/s",
+                  read_only=True),
+        ParamSpec("lift_height", 0.02, "arm lift height", 1e-3, 0.5, unit="m",
+                  read_only=True),
+        ParamSpec("max_speed", 0.05, "finger speed limit of the simulated gripper", 1e-3,
+                  1.0, unit="m/s", read_only=True),
+        ParamSpec("travel", 0.09, "finger travel (largest opening)", 0.01, 0.3, unit="m",
+                  read_only=True),
+        ParamSpec("publish_clock", False, "publish /clock (simulated time from 0) every step",
+                  read_only=True),
+        ParamSpec("state_rate_hz", 1000.0, "rate of sim/gripper/state", 10.0, 1000.0,
+                  unit="Hz", read_only=True),
+        ParamSpec("command_timeout", 0.1, "the simulated gripper stops without a velocity "
+                  "command for this long", 0.01, 5.0, unit="s"),
+        ParamSpec("max_catch_up_steps", 50, "most 1 ms steps per timer tick; a longer stall "
+                  "is skipped", 1, 1000),
+    ]
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("gripper_sim", **kwargs)
+        p = self.params = declare(self, self.PARAMS, on_change=self._on_params)
+        try:
+            self.object = choose_object(p["object"], p["seed"])
+            lift = LiftParams(LiftMode(p["lift_mode"]), p["lift_speed"], p["lift_height"])
+            gripper = GripperParams(max_speed_m_s=p["max_speed"], travel_m=p["travel"])
+            self.plant = GripperPlant([self.object], gripper, lift, dt=DT_S)
+        except (KeyError, ValueError) as exc:
+            raise ParameterError(f"parameter 'object' ({p['object']}): {exc}") from None
+        self.sim_time = p["publish_clock"]
+        self.state_every = max(1, round(1000.0 / p["state_rate_hz"]))
+        self._make_messages()
+        self._pub_force = self.create_publisher(
+            WrenchStamped, contract.SIM_CONTACT_FORCE.name, for_topic(contract.SIM_CONTACT_FORCE))
+        self._pub_surface = self.create_publisher(
+            PointStamped, contract.SIM_SURFACE.name, for_topic(contract.SIM_SURFACE))
+        self._pub_slip = self.create_publisher(
+            TwistStamped, contract.SIM_SLIP.name, for_topic(contract.SIM_SLIP))
+        self._pub_state = self.create_publisher(JointState, SIM_GRIPPER_STATE, SENSOR_DATA)
+        self._pub_object = self.create_publisher(
+            String, contract.SIM_OBJECT.name, for_topic(contract.SIM_OBJECT))
+        self._pub_clock = (self.create_publisher(Clock, "/clock", RELIABLE)
+                           if self.sim_time else None)
+        self._command = LatestSample(self, TwistStamped, SIM_VELOCITY_COMMAND, SENSOR_DATA)
+        self.create_service(Trigger, contract.SIM_LIFT, self._on_lift)
+        self.create_service(Trigger, contract.SIM_RESET, self._on_reset)
+        self.v_cmd = 0.0
+        self._cmd_ns = -1
+        self.skipped_steps = 0
+        self.steps = 0
+        self._t0_ns = 0 if self.sim_time else self.get_clock().now().nanoseconds
+        self._mono0 = time.monotonic_ns()
+        self._publish_object()
+        self.create_timer(DT_S, self._tick)
+        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
+                             hardware_id="sim")
+        self.get_logger().info(
+            f"object {self.object.name}: F_gt = {self.object.f_gt_n:.2f} N, lift "
+            f"{lift.mode.value} at {lift.speed_m_s * 1e3:g} mm/s"
+            f"{', publishing /clock' if self.sim_time else ''}")
+
+    # ------------------------------------------------------------------ set-up
+    def _make_messages(self) -> None:
+        self._m_force = WrenchStamped()
+        self._m_force.header.frame_id = contract.FSR_FRAME
+        self._m_surface = PointStamped()
+        self._m_surface.header.frame_id = contract.FINGER_FRAME
+        self._m_slip = TwistStamped()
+        self._m_slip.header.frame_id = contract.FINGER_FRAME
+        self._m_state = JointState(name=[JOINT_NAME], position=[0.0], velocity=[0.0],
+                                   effort=[0.0])
+        self._m_state.header.frame_id = contract.GRIPPER_FRAME
+        self._m_clock = Clock()
+
+    def _on_params(self, values: dict) -> None:
+        self.params = values
+
+    def _publish_object(self) -> None:
+        lift = self.plant.lift
+        info = {**self.object.to_dict(), "lift_mode": lift.mode.value,
+                "lift_speed_m_s": lift.speed_m_s, "lift_height_m": lift.height_m,
+                "max_speed_m_s": self.plant.gripper.max_speed_m_s,
+                "travel_m": self.plant.gripper.travel_m}
+        self._pub_object.publish(String(data=json.dumps(info)))
+
+    # ------------------------------------------------------------------ services
+    def _on_lift(self, _req, resp):
+        s = self.plant.state
+        if bool(s.lifting[0]) or (bool(s.lifted_off[0]) and self.plant.lift.mode is
+                LiftMode.REMOVE_BASE):
+            resp.success, resp.message = False, "the lift has already started"
+            return resp
+        self.plant.start_lift()
+        lift = self.plant.lift
+        resp.success = True
+        resp.message = (f"lift started ({lift.mode.value}, {lift.speed_m_s * 1e3:g} mm/s)"
+                        if lift.mode is LiftMode.ARM else "base removed")
+        self.get_logger().info(resp.message)
+        return resp
+
+    def _on_reset(self, _req, resp):
+        self.plant.reset()
+        self.v_cmd = 0.0
+        self._publish_object()
+        resp.success, resp.message = True, "object back on its base, fingers open"
+        self.get_logger().info(resp.message)
+        return resp
+
+    # ------------------------------------------------------------------ loop
+    def _read_command(self, now_ns: int) -> None:
+        msg = self._command.take()
+        if msg is not None:
+            v = msg.twist.linear.x
+            self.v_cmd = v if math.isfinite(v) else 0.0
+            self._cmd_ns = now_ns
+        elif self._cmd_ns < 0 or (now_ns - self._cmd_ns) * 1e-9 > self.params["command_timeout"]:
+            self.v_cmd = 0.0
+
+    def _tick(self) -> None:
+        due = (time.monotonic_ns() - self._mono0) // DT_NS - self.steps
+        if due <= 0:
+            return
+        limit = self.params["max_catch_up_steps"]
+        if due > limit:  # a stall longer than the catch-up budget: skip it
+            self.skipped_steps += due - limit
+            self.steps += due - limit
+            due = limit
+        self._read_command(time.monotonic_ns())
+        for _ in range(due):
+            self._step()
+
+    def _step(self) -> None:
+        out = self.plant.step(self.v_cmd)
+        self.steps += 1
+        ns = self._t0_ns + self.steps * DT_NS
+        if self._pub_clock is not None:
+            self._m_clock.clock.sec, self._m_clock.clock.nanosec = divmod(ns, 1_000_000_000)
+            self._pub_clock.publish(self._m_clock)
+        force = float(out.force[0])
+        m = self._m_force
+        _stamp(m.header, ns)
+        m.wrench.force.z = force
+        self._pub_force.publish(m)
+        m = self._m_surface
+        _stamp(m.header, ns)
+        m.point.x = float(out.surface[0, 0])
+        m.point.y = float(out.surface[0, 1])
+        m.point.z = 1.0 if out.in_contact[0] else 0.0
+        self._pub_surface.publish(m)
+        m = self._m_slip
+        _stamp(m.header, ns)
+        m.twist.linear.y = float(out.v[0])
+        m.twist.angular.z = float(out.w[0])
+        m.twist.linear.z = float(out.object_height[0])
+        m.twist.linear.x = float(out.deformation[0])
+        self._pub_slip.publish(m)
+        if self.steps % self.state_every == 0:
+            m = self._m_state
+            _stamp(m.header, ns)
+            m.position[0] = float(out.gap[0])
+            m.velocity[0] = -float(out.finger_velocity[0])
+            m.effort[0] = force
+            self._pub_state.publish(m)
+
+    def _report(self) -> tuple[int, str, dict]:
+        s = self.plant.state
+        values = {"object": self.object.name, "f_gt_n": self.object.f_gt_n,
+                  "force_n": float(self.plant.force()[0]), "peak_force_n": float(s.peak_force[0]),
+                  "sim_time_s": self.steps * DT_S, "skipped_steps": self.skipped_steps,
+                  "on_base": bool(s.on_base[0]), "lifting": bool(s.lifting[0]),
+                  "object_height_m": float(s.object_height[0]), "crushed": bool(s.crushed[0]),
+                  "lost": bool(s.lost[0]), "velocity_command_m_s": self.v_cmd}
+        if s.crushed[0]:
+            return 1, "object crushed", values
+        if s.lost[0]:
+            return 1, "object slipped out of the fingers", values
+        return 0, "ok", values
+
+    def close(self) -> None:
+        LatestSample.close(self)
+
+
+main = node_main(GripperSimNode)
