@@ -113,6 +113,13 @@ MODE_CODES = np.array([_MODE_IDX[MODE_OF_STATE[s]] for s in STATES], dtype=np.in
 _ACTIVE = np.array([s in ACTIVE for s in STATES])
 
 
+def _arr(x, n: int) -> np.ndarray:
+    """``x`` as a float array of shape (n,) (no copy when it already is one)."""
+    if isinstance(x, np.ndarray) and x.shape == (n,) and x.dtype == float:
+        return x
+    return np.broadcast_to(np.asarray(x, float), (n,))
+
+
 def code(state: State) -> int:
     """The integer code of a state in the supervisor's state array."""
     return _IDX[state]
@@ -222,18 +229,12 @@ class Supervisor:
     def update(self, t: float, x: Inputs) -> Output:
         """Advance every machine to time ``t`` with the latest inputs."""
         c, n = self.config, self.n
-        f = np.broadcast_to(np.asarray(x.force, float), (n,))
-        fd = np.broadcast_to(np.asarray(x.f_d, float), (n,))
-        v = np.broadcast_to(np.asarray(x.v, float), (n,))
-        w = np.broadcast_to(np.asarray(x.w, float), (n,))
-        v1 = np.broadcast_to(np.asarray(x.v1, float), (n,))
-        v2 = np.broadcast_to(np.asarray(x.v2, float), (n,))
+        f, fd, v, w = _arr(x.force, n), _arr(x.f_d, n), _arr(x.v, n), _arr(x.w, n)
+        v1, v2 = _arr(x.v1, n), _arr(x.v2, n)
         v1 = np.where(np.isnan(v1), v, v1)
         v2 = np.where(np.isnan(v2), v, v2)
-        dist = np.broadcast_to(np.asarray(x.slip_distance, float), (n,))
-        ang = np.broadcast_to(np.asarray(x.slip_angle, float), (n,))
-        f_age = np.broadcast_to(np.asarray(x.force_age, float), (n,))
-        s_age = np.broadcast_to(np.asarray(x.slip_age, float), (n,))
+        dist, ang = _arr(x.slip_distance, n), _arr(x.slip_angle, n)
+        f_age, s_age = _arr(x.force_age, n), _arr(x.slip_age, n)
         st = self.codes
         target = np.full(n, -1, dtype=np.int8)
         reason = np.zeros(n, dtype=np.int8)

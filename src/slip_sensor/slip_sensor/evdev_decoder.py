@@ -150,14 +150,13 @@ class MouseDecoder:
         self.discarded_events = 0
         self.time_steps_back = 0
         self.last_time: tuple[int, int] | None = None
-        self._pending_along = 0
-        self._pending_cross = 0
+        self._pending_along = self._pending_cross = self._pending_events = 0
         self._pending_rel = False
         self._dropping = False
 
     def resync(self) -> None:
         """Forget the frame in progress (after a reconnect); the position is kept."""
-        self._pending_along = self._pending_cross = 0
+        self._pending_along = self._pending_cross = self._pending_events = 0
         self._pending_rel = False
         self._dropping = False
 
@@ -177,9 +176,8 @@ class MouseDecoder:
         if etype == EV_SYN:
             if code == SYN_DROPPED:
                 self.drops += 1
-                self.discarded_events += int(self._pending_rel)
-                self._pending_along = self._pending_cross = 0
-                self._pending_rel = False
+                self.discarded_events += self._pending_events
+                self.resync()
                 self._dropping = True
                 return None
             if code != SYN_REPORT:
@@ -191,6 +189,7 @@ class MouseDecoder:
         if self._dropping:
             self.discarded_events += 1
             return None
+        self._pending_events += 1
         if etype == EV_REL:
             m = self.mapping
             if code == m.along_code:
@@ -212,12 +211,12 @@ class MouseDecoder:
 
     def _close_frame(self, sec: int, usec: int) -> PositionSample | None:
         if not self._pending_rel:
+            self.resync()
             return None
         m = self.mapping
         self.counts_y += m.sign * self._pending_along
         self.counts_x += m.cross_sign * self._pending_cross
-        self._pending_along = self._pending_cross = 0
-        self._pending_rel = False
+        self.resync()
         if self.last_time is not None and (sec, usec) < self.last_time:
             self.time_steps_back += 1
         self.last_time = (sec, usec)

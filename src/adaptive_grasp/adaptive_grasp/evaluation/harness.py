@@ -25,6 +25,7 @@ from slip_sensor.mouse_model import MousePair, MouseParams
 from slip_sensor.slip_filter import SlipFilter, SlipFilterParams, slip_velocities
 
 FSR_PERIOD_STEPS = 16  # 62.5 Hz at a 1 kHz step
+SUPERVISOR_PERIOD_STEPS = 10  # the supervisor runs at 100 Hz, as its node's timer does
 
 
 @dataclass(frozen=True)
@@ -146,13 +147,15 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
             v, w = slip_velocities(v1, v2, cfg.gripper.sensor_separation_m)
             dist, ang = plant.state.slip, plant.state.theta
             f_meas = out.force
-        so = sup.update(t, Inputs(force=f_meas, f_d=ctrl.last.f_d, v=v, w=w, v1=v1, v2=v2,
-                                  slip_distance=dist, slip_angle=ang, force_age=f_age))
-        if so.request_lift.any():
-            plant.start_lift(so.request_lift)
-        onset = (so.state == onset_code) & np.isnan(slip_at_onset)
-        slip_at_onset[onset] = plant.state.slip[onset]
-        ctrl.set_mode(so.mode, f_meas)
+        if k % SUPERVISOR_PERIOD_STEPS == 0:
+            so = sup.update(t, Inputs(force=f_meas, f_d=ctrl.last.f_d, v=v, w=w, v1=v1,
+                                      v2=v2, slip_distance=dist, slip_angle=ang,
+                                      force_age=f_age))
+            if so.request_lift.any():
+                plant.start_lift(so.request_lift)
+            onset = (so.state == onset_code) & np.isnan(slip_at_onset)
+            slip_at_onset[onset] = plant.state.slip[onset]
+            ctrl.set_mode(so.mode, f_meas)
         co = ctrl.step(LawInput(force=f_meas, v=v, w=w, theta=ang, phi=phi), cfg.dt)
         effort = np.maximum(f_meas, out.force)  # the gripper's own effort reading
         v_cmd = limit_command(co.v_g, effort, out.gap, cfg.driver)
