@@ -13,4 +13,4 @@
     publish_clock: false  # publish /clock (simulated time from 0) every step
     state_rate_hz: 1000.0  # rate of sim/gripper/state [Hz] range [10, 1000]
     command_timeout: 0.1  # the simulated gripper stops without a velocity command for this long [s] range [0.01, 5]
-    max_catch_up_steps: 50  # most 1 ms steps per timer tick; a longer stall is skipped range [1, 1000]
+    max_catch_up_steps: 10  # most 1 ms steps per timer tick; a longer stall is skipped range [1, 1000]

@@ -84,7 +84,7 @@ class GripperSimNode(Node):
                   unit="Hz", read_only=True),
         ParamSpec("command_timeout", 0.1, "the simulated gripper stops without a velocity "
                   "command for this long", 0.01, 5.0, unit="s"),
-        ParamSpec("max_catch_up_steps", 50, "most 1 ms steps per timer tick; a longer stall "
+        ParamSpec("max_catch_up_steps", 10, "most 1 ms steps per timer tick; a longer stall "
                   "is skipped", 1, 1000),
     ]
 

@@ -1,0 +1,87 @@
+"""One-click grasps of the live sim_grasp graph over DDS (composed, EventsExecutor).
+
+For a translational (box1), a rotational (box2) and the 30-degree rolled object
+(box3_rolled30): ``grasp/start`` once -> ``hold``; the final true force is within 10 % of
+the object's F_gt (the thesis' %F_dev are 2.8-7.8 %, tables 3.1-3.3; the offline harness
+reaches 0-4 % with the same cores, the graph adds DDS and scheduling delays); the object
+is off its base and in the fingers; the plant's force never exceeded the driver's limit;
+``grasp/release`` opens the fingers and the supervisor returns to ``idle``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph import RosClient, ros_env
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from grasp_bringup.graph_runner import start_graph
+from grasp_common.qos import SENSOR_DATA
+from gripper_sim.objects import get_object
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DRIVER_MAX_FORCE_N = 30.0  # gripper_driver's max_force default (ros2_ws/params/driver.yaml)
+F_DEV_TOL = 0.10
+
+
+def grasp_overrides(name: str) -> dict:
+    """The parameters the protocol sets per object: roll from the arm, initial grasp force."""
+    obj = get_object(name)
+    return {"sets": [("gripper_sim", "object", name),
+                     ("grasp_controller", "roll", repr(float(obj.roll_rad))),
+                     ("grasp_supervisor", "contact_force_n",
+                      repr(float(max(1.5, obj.initial_force_n))))]}
+
+
+def states_of(collector) -> list[str]:
+    return [m.data for m in collector.messages]
+
+
+@pytest.mark.parametrize("name", ["box1", "box2", "box3_rolled30"])
+def test_one_click_grasp_holds_with_near_minimal_force(name: str, domain_id: int) -> None:
+    obj = get_object(name)
+    env = ros_env(domain_id, {"GRASP_EXECUTOR": "events"})
+    graph = start_graph("sim_grasp", composed=True, env=env, overrides=grasp_overrides(name))
+    try:
+        with RosClient(domain_id) as client:
+            state = client.subscribe("grasp/state", String, LATCHED)
+            force = client.subscribe("sim/contact_force", WrenchStamped, SENSOR_DATA)
+            truth = client.subscribe("sim/slip", TwistStamped, SENSOR_DATA)
+            joints = client.subscribe("gripper/joint_states", JointState, SENSOR_DATA)
+            assert state.wait_until(lambda m: m and m[-1].data == "idle", 30), graph.output(
+                "composed")[-20:]
+            assert force.wait_for_count(200, 10), "no sim/contact_force"
+            assert client.call(Trigger, "grasp/start", timeout=10).success
+            done = state.wait_until(
+                lambda m: m[-1].data in ("hold", "fault", "timeout"), 30)
+            assert done and states_of(state)[-1] == "hold", states_of(state)
+            assert {"closing", "lifting", "regrasp"} <= set(states_of(state))
+            n = len(force)
+            assert force.wait_for_count(n + 500, 5)  # half a second of hold
+            final = force.messages[-1].wrench.force.z
+            assert abs(final - obj.f_gt_n) <= F_DEV_TOL * obj.f_gt_n, (final, obj.f_gt_n)
+            peak = max(m.wrench.force.z for m in force.messages)
+            assert peak < DRIVER_MAX_FORCE_N, peak
+            height = truth.messages[-1].twist.linear.z
+            assert height > 0.0, "the object is back on its base (dropped)"
+            assert all(math.isfinite(m.wrench.force.z) for m in force.messages)
+            # release: the fingers open and the supervisor is idle again
+            gap_hold = joints.messages[-1].position[0]
+            t_rel = time.monotonic()
+            assert client.call(Trigger, "grasp/release", timeout=10).success
+            assert state.wait_until(lambda m: m[-1].data == "idle", 10), states_of(state)
+            assert time.monotonic() - t_rel < 10
+            assert joints.messages[-1].position[0] > gap_hold + 0.005
+            assert force.messages[-1].wrench.force.z == 0.0
+    finally:
+        codes = graph.stop()
+    assert codes == {"composed": 0}, codes
