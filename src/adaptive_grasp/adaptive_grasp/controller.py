@@ -61,6 +61,7 @@ class GraspController:
         self.held_force = np.zeros(n)
         self.last = LawOutput(*(np.zeros(n) for _ in range(6)))
         self.adapted = np.zeros(n, bool)  # the law has run since the last fresh grasp
+        self.theta = np.zeros(n)  # latest slip angle
 
     def set_mode(self, modes: np.ndarray, force: np.ndarray) -> None:
         """Apply new mode codes; entering a force-holding mode freezes the force to hold."""
@@ -70,8 +71,12 @@ class GraspController:
             return
         f = np.broadcast_to(np.asarray(force, float), (self.n,))
         hold = changed & (modes == _M[Mode.HOLD_FORCE])
-        # Hold what the law last asked for once it has run, else the measured force.
-        self.held_force[hold] = np.where(self.adapted[hold], self.last.f_d[hold], f[hold])
+        # Once the law has run, hold its adapted estimate of the minimal force: F_d with the
+        # velocity terms (zero at rest) left out, max(a_hat g cos(phi), b_hat cos(theta)), so
+        # a noise spike of v or w at the moment of the switch is not frozen in; before that,
+        # hold the measured force.
+        estimate = np.maximum(self.last.a_hat_g, self.last.b_hat * np.cos(self.theta))
+        self.held_force[hold] = np.where(self.adapted[hold], estimate[hold], f[hold])
         fresh = changed & (modes == _M[Mode.ADAPTIVE]) & ~self.adapted
         if fresh.any():
             self.law.reset(force=f, mask=fresh)
@@ -84,6 +89,7 @@ class GraspController:
         """One control tick: the command for every object in its current mode."""
         c, mode = self.config, self.mode
         adaptive = mode == _M[Mode.ADAPTIVE]
+        self.theta = np.broadcast_to(np.asarray(x.theta, float), (self.n,))
         out = self.law.step(x, np.where(adaptive, dt, 0.0))
         force = np.broadcast_to(np.asarray(x.force, float), (self.n,))
         inner = self.law.inner

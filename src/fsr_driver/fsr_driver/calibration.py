@@ -543,3 +543,93 @@ def simulate_readings(masses_g: ArrayLike, kind: str = "voltage",
     model = FsrModel(params, n=m.size, seed=seed)
     volts = model.measure(m * 1e-3 * g).voltage_v
     return volts if kind == "voltage" else volts / params.supply_v
+
+
+# --- applying to a live stream ---------------------------------------------------------
+@dataclass(frozen=True)
+class ForceSample:
+    """One calibrated reading of a hardware source.
+
+    ``t`` is the host's monotonic receive time, s; ``t_device`` the time the device
+    printed, if any; ``reading`` is in the calibration's input kind.
+    """
+
+    t: float
+    force_n: float
+    reading: float
+    saturated: bool
+    out_of_range: bool
+    t_device: float | None = None
+
+
+class CalibratedStream:
+    """Readings of one hardware channel -> calibrated forces, with staleness and counts.
+
+    Thread-safe: a reader thread or device callback calls :meth:`push`; the node's timer
+    calls :meth:`latest` or :meth:`drain`.
+
+    Parameters
+    ----------
+    calibration : Calibration
+        Curve applied to every reading.
+    kind : str
+        Kind of the pushed readings (``voltage`` or ``ratio``), converted if it differs
+        from the calibration's.
+    stale_after_s : float
+        :meth:`latest` returns None once the newest reading is older than this.
+    keep : int
+        Readings kept for :meth:`drain` (oldest dropped first).
+    """
+
+    def __init__(self, calibration: Calibration, kind: str = "voltage",
+                 stale_after_s: float = 0.1, keep: int = 256) -> None:
+        import threading
+        from collections import deque
+
+        _check_kind(kind)
+        if not stale_after_s > 0:
+            raise CalibrationError(f"stale_after_s must be > 0, got {stale_after_s!r}")
+        self.calibration = calibration
+        self.kind = kind
+        self.stale_after_s = float(stale_after_s)
+        self._lock = threading.Lock()
+        self._queue: deque[ForceSample] = deque(maxlen=keep)
+        self._latest: ForceSample | None = None
+        self.readings = 0
+        self.saturated = 0
+        self.out_of_range = 0
+
+    def push(self, reading: float, t: float, t_device: float | None = None) -> ForceSample:
+        """Calibrate one reading received at monotonic time ``t``."""
+        x = float(self.calibration.convert(reading, self.kind))
+        cal = self.calibration
+        sample = ForceSample(t, float(cal.to_force(x)), x, bool(cal.saturated(x)),
+                             bool(cal.out_of_range(x)), t_device)
+        with self._lock:
+            self._queue.append(sample)
+            self._latest = sample
+            self.readings += 1
+            self.saturated += sample.saturated
+            self.out_of_range += sample.out_of_range
+        return sample
+
+    def latest(self, now: float) -> ForceSample | None:
+        """The newest sample if it is at most ``stale_after_s`` old at ``now``, else None."""
+        with self._lock:
+            s = self._latest
+        if s is None or now - s.t > self.stale_after_s:
+            return None
+        return s
+
+    def drain(self) -> list[ForceSample]:
+        """Every sample pushed since the last call, oldest first."""
+        with self._lock:
+            out = list(self._queue)
+            self._queue.clear()
+        return out
+
+    def invalidate(self) -> None:
+        """Forget the newest sample (the device went away): :meth:`latest` gives None."""
+        with self._lock:
+            self._latest = None
+            self._queue.clear()
