@@ -3,7 +3,7 @@
 # them with `grasp_graph sim_grasp --set grasp_supervisor.NAME=VALUE`.
 /**:
   ros__parameters:
-    rate_hz: 100.0  # supervisor step rate [Hz] range [10, 1000]
+    rate_hz: 200.0  # supervisor step rate [Hz] range [10, 1000]
     lift_service: sim/lift  # Trigger service that starts the lift
     contact_force_n: 1.5  # initial grasp ends above this force (1.5 N in ch. 3) [N] range [1e-06, 111]
     contact_slip_m_s: 0.0001  # ... and with this much surface motion seen (0.1 mm/s) [m/s] range [1e-06, 1]

@@ -71,11 +71,10 @@ class GraspController:
             return
         f = np.broadcast_to(np.asarray(force, float), (self.n,))
         hold = changed & (modes == _M[Mode.HOLD_FORCE])
-        # Once the law has run, hold its adapted estimate of the minimal force: F_d with the
-        # velocity terms (zero at rest) left out, max(a_hat g cos(phi), b_hat cos(theta)), so
-        # a noise spike of v or w at the moment of the switch is not frozen in; before that,
-        # hold the measured force.
-        estimate = np.maximum(self.last.a_hat_g, self.last.b_hat * np.cos(self.theta))
+        # Hold the measured force, which has just been seen to immobilise the object, and once
+        # the law has run at least what it asks for at rest (its adapted estimate of the
+        # minimal force, ForceLaw.hold_force). A noise spike of F_d is not frozen in.
+        estimate = np.maximum(self.law.hold_force(self.last, self.theta), f)
         self.held_force[hold] = np.where(self.adapted[hold], estimate[hold], f[hold])
         fresh = changed & (modes == _M[Mode.ADAPTIVE]) & ~self.adapted
         if fresh.any():

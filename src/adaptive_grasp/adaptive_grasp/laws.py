@@ -115,6 +115,10 @@ class ForceLaw:
         """The initial estimate arrays, by attribute name."""
         return {}
 
+    def hold_force(self, out: LawOutput, theta: np.ndarray) -> np.ndarray:
+        """The force to hold once slip has stopped: by default the last F_d."""
+        return out.f_d
+
     def inner(self, force: np.ndarray, f_d: np.ndarray) -> np.ndarray:
         """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
         vmax = self.limits.max_speed_m_s
@@ -195,6 +199,11 @@ class SwitchedAdaptiveLaw(ForceLaw):
         return LawOutput(self.inner(_as(self.n, x.force), f_d), f_d, f_dv, f_dw, a_n,
                          self.b_hat.copy())
 
+    def hold_force(self, out: LawOutput, theta: np.ndarray) -> np.ndarray:
+        """(3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)), so a noise
+        spike of v or w at the moment of the switch is not frozen in."""
+        return self.cap(np.maximum(out.a_hat_g, out.b_hat * np.cos(theta)))
+
 
 @dataclass(frozen=True)
 class NestedGains:
@@ -235,6 +244,10 @@ class NestedAdaptiveLaw(ForceLaw):
         zero = np.zeros(self.n)
         return LawOutput(self.inner(_as(self.n, x.force), f_d), f_d, f_d, zero,
                          self.b_hat.copy(), zero)
+
+    def hold_force(self, out: LawOutput, theta: np.ndarray) -> np.ndarray:
+        """(2.22) at rest (v = 0): b_hat."""
+        return self.cap(out.a_hat_g)
 
 
 @dataclass(frozen=True)
@@ -297,6 +310,10 @@ class BacksteppingLaw(ForceLaw):
                                  gn.theta_bound)
         zero = np.zeros(self.n)
         return LawOutput(v_g, f_d, f_d, zero, self.b_hat.copy(), zero)
+
+    def hold_force(self, out: LawOutput, theta: np.ndarray) -> np.ndarray:
+        """(2.5) at rest (v = 0): b_hat."""
+        return self.cap(out.a_hat_g)
 
 
 class FixedForceLaw(ForceLaw):

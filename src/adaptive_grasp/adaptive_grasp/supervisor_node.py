@@ -81,7 +81,7 @@ class GraspSupervisorNode(Node):
     """Figure 3.16: one-click grasp, fallbacks, timeout, fault and release."""
 
     PARAMS: ClassVar[list[ParamSpec]] = [
-        ParamSpec("rate_hz", 500.0, "supervisor step rate", 10.0, 1000.0, unit="Hz",
+        ParamSpec("rate_hz", 200.0, "supervisor step rate", 10.0, 1000.0, unit="Hz",
                   read_only=True),
         ParamSpec("lift_service", contract.SIM_LIFT, "Trigger service that starts the lift",
                   read_only=True),

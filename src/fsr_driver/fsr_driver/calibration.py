@@ -599,9 +599,10 @@ class CalibratedStream:
         self.saturated = 0
         self.out_of_range = 0
 
-    def push(self, reading: float, t: float, t_device: float | None = None) -> ForceSample:
-        """Calibrate one reading received at monotonic time ``t``."""
-        x = float(self.calibration.convert(reading, self.kind))
+    def push(self, reading: float, t: float, t_device: float | None = None,
+             kind: str | None = None) -> ForceSample:
+        """Calibrate one reading (of ``kind``, default the stream's) received at ``t``."""
+        x = float(self.calibration.convert(reading, kind or self.kind))
         cal = self.calibration
         sample = ForceSample(t, float(cal.to_force(x)), x, bool(cal.saturated(x)),
                              bool(cal.out_of_range(x)), t_device)

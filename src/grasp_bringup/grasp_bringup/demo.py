@@ -24,6 +24,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from gripper_sim.driver_node import LatestSample
 from gripper_sim.objects import CATALOG, get_object
 
 PROG = "grasp_demo"
@@ -76,6 +77,7 @@ class _Client:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5.0)
+        LatestSample.close(self.node)
         self._executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         self.context.try_shutdown()
@@ -86,9 +88,8 @@ class _Recorder:
 
     def __init__(self, client: _Client) -> None:
         from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
-        from std_msgs.msg import String
-
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
 
         from grasp_common import contract
         from grasp_common.qos import for_topic
@@ -117,11 +118,15 @@ class _Recorder:
         def wrench(key: str):
             return lambda m: add(key, stamp(m), m.wrench.force.z)
 
+        # The 1 kHz streams are drained from deep readers by a 20 Hz timer: one wake-up per
+        # period instead of one per message, so watching does not load the machine.
+        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        streams = []
         for key, topic in (("F_a", contract.FSR_FORCE), ("F_d", contract.DESIRED_FORCE),
                            ("F_d^v", contract.DESIRED_FORCE_V),
                            ("F_d^w", contract.DESIRED_FORCE_W),
                            ("F_true", contract.SIM_CONTACT_FORCE)):
-            node.create_subscription(WrenchStamped, topic.name, wrench(key), for_topic(topic))
+            streams.append((LatestSample(node, WrenchStamped, topic.name, deep), wrench(key)))
 
         def on_slip(m) -> None:
             t = stamp(m)
@@ -131,13 +136,19 @@ class _Recorder:
         def on_truth(m) -> None:
             add("height", stamp(m), m.twist.linear.z)
 
-        node.create_subscription(TwistStamped, contract.SLIP_VELOCITY.name, on_slip,
-                                 for_topic(contract.SLIP_VELOCITY))
-        node.create_subscription(PointStamped, contract.SLIP_DISTANCE.name,
-                                 lambda m: add("distance", stamp(m), m.point.y),
-                                 for_topic(contract.SLIP_DISTANCE))
-        node.create_subscription(TwistStamped, contract.SIM_SLIP.name, on_truth,
-                                 for_topic(contract.SIM_SLIP))
+        streams += [
+            (LatestSample(node, TwistStamped, contract.SLIP_VELOCITY.name, deep), on_slip),
+            (LatestSample(node, PointStamped, contract.SLIP_DISTANCE.name, deep),
+             lambda m: add("distance", stamp(m), m.point.y)),
+            (LatestSample(node, TwistStamped, contract.SIM_SLIP.name, deep), on_truth)]
+
+        def drain() -> None:
+            for sample, handler in streams:
+                for m in sample.drain():
+                    handler(m)
+
+        self.drain = drain
+        node.create_timer(0.05, drain)
 
         def on_state(m) -> None:
             with self.lock:

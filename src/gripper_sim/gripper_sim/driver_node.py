@@ -168,6 +168,8 @@ class GripperDriverNode(Node):
                   "watchdog check)", 100.0, 1000.0, unit="Hz", read_only=True),
         ParamSpec("fsr_timeout", 0.1, "an fsr/force sample older than this is ignored",
                   0.01, 5.0, unit="s"),
+        ParamSpec("state_timeout", 0.02, "backend state older than this: no closing", 0.002,
+                  1.0, unit="s"),
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -181,6 +183,7 @@ class GripperDriverNode(Node):
         self.commands = 0
         self.nonfinite = 0
         self.limited = 0
+        self.stale_state = 0
         self._fsr = math.nan
         self._fsr_ns = 0
         self._js = JointState(name=[JOINT_NAME], position=[0.0], velocity=[0.0], effort=[0.0])
@@ -243,6 +246,9 @@ class GripperDriverNode(Node):
             self.backend.command(0.0)
             return
         gap, _, effort = state
+        if self.backend.age(now_ns) > self.params["state_timeout"]:
+            v = min(v, 0.0)  # the force is not known: opening only
+            self.stale_state += 1
         out = float(limit_command(v, self._force(now_ns, effort), gap, self.limits))
         if out != v:
             self.limited += 1
@@ -268,6 +274,7 @@ class GripperDriverNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         values = {"commands": self.commands, "watchdog_trips": self.trips,
                   "nonfinite_commands": self.nonfinite, "limited_commands": self.limited,
+                  "stale_state_commands": self.stale_state,
                   "backend": self.backend.name, "max_force_n": self.limits.max_force_n,
                   "backend_state_age_s": self.backend.age(now_ns)}
         if self.tripped:
