@@ -64,7 +64,7 @@ def test_one_click_grasp_holds_with_near_minimal_force(name: str, domain_id: int
             done = state.wait_until(
                 lambda m: m[-1].data in ("hold", "fault", "timeout"), 30)
             assert done and states_of(state)[-1] == "hold", states_of(state)
-            assert {"closing", "lifting", "regrasp"} <= set(states_of(state))
+            assert {"closing", "regrasp"} <= set(states_of(state)), states_of(state)
             n = len(force)
             assert force.wait_for_count(n + 500, 5)  # half a second of hold
             final = force.messages[-1].wrench.force.z

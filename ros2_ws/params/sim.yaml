@@ -11,6 +11,6 @@
     max_speed: 0.05  # finger speed limit of the simulated gripper [m/s] range [0.001, 1]
     travel: 0.09  # finger travel (largest opening) [m] range [0.01, 0.3]
     publish_clock: false  # publish /clock (simulated time from 0) every step
-    state_rate_hz: 1000.0  # rate of sim/gripper/state [Hz] range [10, 1000]
+    state_rate_hz: 500.0  # rate of sim/gripper/state [Hz] range [10, 1000]
     command_timeout: 0.1  # the simulated gripper stops without a velocity command for this long [s] range [0.01, 5]
     max_catch_up_steps: 10  # most 1 ms steps per timer tick; a longer stall is skipped range [1, 1000]

@@ -31,7 +31,7 @@ def test_every_chapter3_object_is_held_near_its_minimal_force(ch3):
         assert r["thesis"] == thesis.CH3[name]
 
 
-CHATTER = ("settles later than the thesis here (about 4.2 s vs 2 s): after the first swing "
+CHATTER = ("settles later than the thesis here (about 3.4 s vs 2 s): after the first swing "
            "b_hat is low and micro-slips (a stick-slip cycle at ~10 Hz against the 62.5 Hz "
            "FSR) raise it slowly")
 KNOWN_SLOW = ("box3_rolled30",)

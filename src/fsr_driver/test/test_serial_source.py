@@ -124,6 +124,7 @@ def test_stale_when_the_adc_stops_sending():
     master, path = _pty()
     src = SerialForceSource(path, nominal(), stale_after_s=0.1)
     try:
+        src.poll(0.01)  # open first: opening a port discards what was sent before
         os.write(master, b"1.0\n")
         _poll_until(src, lambda g: len(g) >= 1)
         assert src.sample() == pytest.approx(float(voltage_to_force(1.0)))
@@ -149,3 +150,22 @@ def test_background_thread_and_missing_port(tmp_path):
     finally:
         src.close()
     assert src._thread is None
+
+
+def test_plain_termios_path_without_pyserial(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "serial", None)  # import serial -> ImportError
+    master, path = _pty()
+    src = SerialForceSource(path, nominal(), kind="ratio", baudrate=9600)
+    try:
+        src.poll(0.01)
+        assert src.status()[0] == 1, src.status()
+        os.write(master, b"0.2\nbad\n")
+        got = _poll_until(src, lambda g: len(g) >= 1)
+        assert [s.force_n for s in got] == pytest.approx([float(voltage_to_force(1.0))])
+        _poll_until(src, lambda g: src.parser.malformed >= 1, timeout=1.0)
+        assert src.parser.malformed == 1
+    finally:
+        src.close()
+        os.close(master)

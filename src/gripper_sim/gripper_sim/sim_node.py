@@ -80,7 +80,7 @@ class GripperSimNode(Node):
                   read_only=True),
         ParamSpec("publish_clock", False, "publish /clock (simulated time from 0) every step",
                   read_only=True),
-        ParamSpec("state_rate_hz", 1000.0, "rate of sim/gripper/state", 10.0, 1000.0,
+        ParamSpec("state_rate_hz", 500.0, "rate of sim/gripper/state", 10.0, 1000.0,
                   unit="Hz", read_only=True),
         ParamSpec("command_timeout", 0.1, "the simulated gripper stops without a velocity "
                   "command for this long", 0.01, 5.0, unit="s"),

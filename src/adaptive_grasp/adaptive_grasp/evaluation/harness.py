@@ -178,14 +178,14 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     if buf is not None:
         series = Series(t=np.arange(k_end) * cfg.dt, index=rec,
                         **{key: arr[:k_end] for key, arr in buf.items()})
-    metrics = _metrics(objects, plant, sup, ctrl, f_meas, slip_at_onset, cfg)
+    metrics = _metrics(objects, plant, sup, co.f_d, f_meas, slip_at_onset, cfg)
     transitions = [[] for _ in range(n)]
     for tr in sup.history:
         transitions[tr.index].append(f"{tr.t:7.3f} s  {tr}")
     return RunResult(objects, metrics, transitions, series, cfg, k_end)
 
 
-def _metrics(objects, plant: GripperPlant, sup: Supervisor, ctrl: GraspController,
+def _metrics(objects, plant: GripperPlant, sup: Supervisor, f_d: np.ndarray,
              f_meas: np.ndarray, slip_at_onset: np.ndarray, cfg: RunConfig) -> list[dict]:
     s = plant.state
     f_true = plant.force()
@@ -211,7 +211,7 @@ def _metrics(objects, plant: GripperPlant, sup: Supervisor, ctrl: GraspControlle
         f_gt_final = max(obj.f_translational_n, obj.f_rotational_n * math.cos(s.theta[i]))
         rows.append({
             "object": obj.name,
-            "f_d": float(ctrl.last.f_d[i]),
+            "f_d": float(f_d[i]),
             "f_a": float(f_true[i]),
             "f_a_measured": float(f_meas[i]),
             "f_gt": f_gt,
