@@ -11,7 +11,14 @@ command -v "$PY" >/dev/null 2>&1 || need_apt+=(python3)
 if command -v "$PY" >/dev/null 2>&1 && ! "$PY" -c 'import venv, ensurepip' >/dev/null 2>&1; then
   need_apt+=(python3-venv)
 fi
-command -v gcc >/dev/null 2>&1 || need_apt+=(gcc python3-dev)
+# evdev builds a C extension: a compiler, the Python headers and linux/input.h.
+command -v gcc >/dev/null 2>&1 || need_apt+=(gcc)
+if command -v "$PY" >/dev/null 2>&1 && ! "$PY" -c 'import os, sysconfig; assert os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h"))' >/dev/null 2>&1; then
+  need_apt+=(python3-dev)
+fi
+[ -f /usr/include/linux/input.h ] || need_apt+=(linux-libc-dev)
+# The Phidget22 native library needs libusb.
+ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so' || need_apt+=(libusb-1.0-0)
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "bootstrap: installing Debian packages: ${need_apt[*]}"
   SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
