@@ -38,10 +38,20 @@ if [ -f "$stamp" ] && [ -z "$(find "${inputs[@]}" -newer "$stamp" 2>/dev/null)" 
   exit 0
 fi
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
-"$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
-"$VENV/bin/python" -m pip install -q -r requirements.txt
+log="$VENV/pip-install.log"
+pip_quiet() {  # run pip; show its log only when it fails
+  if ! "$VENV/bin/python" -m pip "$@" >>"$log" 2>&1; then
+    tail -n 40 "$log" >&2
+    echo "bootstrap: pip $* failed (full log: $log)" >&2
+    exit 1
+  fi
+}
+: >"$log"
+echo "bootstrap: installing pinned packages into $VENV (log: $log)"
+pip_quiet install -q --upgrade pip
+pip_quiet install -q -r requirements.txt
 pkgs=()
 for d in src/*/; do [ -f "$d/setup.py" ] && pkgs+=(-e "$d"); done
-"$VENV/bin/python" -m pip install -q --no-deps "${pkgs[@]}"
+pip_quiet install -q --no-deps "${pkgs[@]}"
 touch "$stamp"
 echo "bootstrap: $VENV ready"
