@@ -17,8 +17,7 @@ from fsr_driver.sources import SOURCES, make_source
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
-from grasp_common.runtime import Health, node_main
-from gripper_sim.driver_node import LatestSample
+from grasp_common.runtime import Health, LatestSample, node_main
 
 
 class FsrDriverNode(Node):

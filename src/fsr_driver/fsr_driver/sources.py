@@ -17,7 +17,7 @@ from fsr_driver.fsr_model import FsrModel, FsrParams
 from grasp_common import contract
 from grasp_common.params import ParameterError
 from grasp_common.qos import for_topic
-from gripper_sim.driver_node import LatestSample
+from grasp_common.runtime import LatestSample
 
 SOURCES = ("sim", "replay")
 

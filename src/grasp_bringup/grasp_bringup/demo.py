@@ -24,7 +24,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from gripper_sim.driver_node import LatestSample
+from grasp_common.runtime import LatestSample
 from gripper_sim.objects import CATALOG, get_object
 
 PROG = "grasp_demo"

@@ -148,3 +148,62 @@ def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
     return str(value)
+
+
+class LatestSample:
+    """The newest message of a topic, taken on demand instead of one callback per message.
+
+    A fast stream read by a slow loop (a 1 kHz topic sampled at 62.5 or 100 Hz) costs an
+    executor wake-up per message with a plain subscription. This subscription lives on a
+    helper node that no executor spins; :meth:`take` drains the reader and returns the
+    newest message (or None). The topic is resolved by the owning node, so its remappings
+    and namespace apply.
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str, qos) -> None:
+        helper = getattr(node, "_latest_sample_helper", None)
+        if helper is None:
+            helper = Node(f"{node.get_name()}_sampler", namespace=node.get_namespace(),
+                          context=node.context, cli_args=[], use_global_arguments=False,
+                          enable_rosout=False, start_parameter_services=False)
+            node._latest_sample_helper = helper
+        self.topic = node.resolve_topic_name(topic)
+        self._type = msg_type
+        self._sub = helper.create_subscription(msg_type, self.topic, _never_called, qos)
+        self.received = 0
+
+    def take(self):
+        """The newest message since the last call, or None when none arrived."""
+        newest = None
+        handle = self._sub.handle
+        with handle:
+            while True:
+                got = handle.take_message(self._type, False)
+                if got is None:
+                    return newest
+                newest = got[0]
+                self.received += 1
+
+    def drain(self) -> list:
+        """Every message since the last call, oldest first (up to the reader's depth)."""
+        out = []
+        handle = self._sub.handle
+        with handle:
+            while True:
+                got = handle.take_message(self._type, False)
+                if got is None:
+                    self.received += len(out)
+                    return out
+                out.append(got[0])
+
+    @staticmethod
+    def close(node: Node) -> None:
+        """Destroy the helper node of ``node`` (if it made one)."""
+        helper = getattr(node, "_latest_sample_helper", None)
+        if helper is not None:
+            helper.destroy_node()
+            node._latest_sample_helper = None
+
+
+def _never_called(_msg) -> None:  # pragma: no cover - the helper node is never spun
+    pass

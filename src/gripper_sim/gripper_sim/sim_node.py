@@ -34,13 +34,8 @@ from std_srvs.srv import Trigger
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import RELIABLE, SENSOR_DATA, for_topic
-from grasp_common.runtime import Health, node_main
-from gripper_sim.driver_node import (
-    JOINT_NAME,
-    SIM_GRIPPER_STATE,
-    SIM_VELOCITY_COMMAND,
-    LatestSample,
-)
+from grasp_common.runtime import Health, LatestSample, node_main
+from gripper_sim.driver_node import JOINT_NAME, SIM_GRIPPER_STATE, SIM_VELOCITY_COMMAND
 from gripper_sim.objects import CATALOG, GraspObject, get_object, random_objects
 from gripper_sim.plant import GripperParams, GripperPlant, LiftMode, LiftParams
 

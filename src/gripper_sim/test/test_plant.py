@@ -10,8 +10,8 @@ from gripper_sim.objects import (
     CH2_SIM,
     CHAPTER2,
     CHAPTER3,
-    G,
     NOVEL_RANGES,
+    G,
     GraspObject,
     get_object,
     random_objects,
@@ -108,7 +108,7 @@ def test_rotational_slip_follows_3_5_and_stops_when_the_torque_is_carried():
     for _ in range(20):
         out = p.step(0.0)
     assert out.surface[0, 1] > out.surface[0, 0]
-    p2, out2 = _held(box3, box3.f_gt_n * 1.001)
+    _, out2 = _held(box3, box3.f_gt_n * 1.001)
     assert out2.w[0] == 0.0
 
 

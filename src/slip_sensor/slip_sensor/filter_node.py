@@ -25,8 +25,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
-from grasp_common.runtime import Health, node_main
-from gripper_sim.driver_node import LatestSample
+from grasp_common.runtime import Health, LatestSample, node_main
 from slip_sensor.mouse_model import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 from slip_sensor.slip_filter import SlipFilter, SlipFilterParams
 
