@@ -4,9 +4,10 @@ Every executable is ``main = node_main(MyNode)``: init, build the node (a bad pa
 exits 2 with a message naming it), spin, and on SIGINT/SIGTERM destroy the node and shut
 down. Several nodes can share one process through :func:`spin_nodes` (composition).
 
-The executor is rclpy's ``SingleThreadedExecutor`` driven by a ``spin_once`` loop; set
-``GRASP_EXECUTOR=events`` to use ``rclpy.experimental.EventsExecutor`` in the same loop
-(its ``spin()`` hangs in rclpy 7.1.6, ``spin_once`` works).
+The executor is ``rclpy.experimental.EventsExecutor`` driven by a ``spin_once`` loop (its
+``spin()`` hangs in rclpy 7.1.6, ``spin_once`` works): it costs about half the CPU of the
+default executor per 1 kHz stream (measured, see the README). ``GRASP_EXECUTOR=single``
+selects rclpy's ``SingleThreadedExecutor`` in the same loop.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from grasp_common.params import ParameterError
 
 
 def make_executor():
-    """The executor chosen by ``GRASP_EXECUTOR`` (``single`` by default, or ``events``)."""
-    kind = os.environ.get("GRASP_EXECUTOR", "single")
+    """The executor chosen by ``GRASP_EXECUTOR`` (``events`` by default, or ``single``)."""
+    kind = os.environ.get("GRASP_EXECUTOR", "events")
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 

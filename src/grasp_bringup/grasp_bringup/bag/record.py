@@ -455,18 +455,14 @@ def _header_stamp(data: bytes) -> int:
 
 
 def _executor():
-    """rclpy's C++ EventsExecutor unless ``GRASP_EXECUTOR`` asks otherwise.
+    """The project's executor (``grasp_common.runtime.make_executor``: EventsExecutor).
 
     At the graph's ~7 kHz of messages the recorder needs about 30 % of a core with it and
     about 85 % with the default SingleThreadedExecutor (benchmarks/bag_throughput.py).
     """
     from grasp_common.runtime import make_executor
 
-    if "GRASP_EXECUTOR" in os.environ:
-        return make_executor()
-    from rclpy.experimental import EventsExecutor
-
-    return EventsExecutor()
+    return make_executor()
 
 
 def record(out_dir: str | os.PathLike[str], topics: Sequence[str] | None = None, *,
