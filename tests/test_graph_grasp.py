@@ -1,10 +1,15 @@
 """One-click grasps of the live sim_grasp graph over DDS (composed, EventsExecutor).
 
+The simulator runs in lockstep with the graph (``publish_clock`` + ``lockstep``, the other
+nodes on ``use_sim_time``): every step waits for the command computed from the previous
+step's sample, so the loop delay is one step whatever the machine's load, and the result
+does not depend on how busy the test machine is. (In real-time mode the DDS hops add a few
+milliseconds of loop delay, which the arm-lift scenario is sensitive to: see the README.)
+
 For a translational (box1), a rotational (box2) and the 30-degree rolled object
 (box3_rolled30): ``grasp/start`` once -> ``hold``; the final true force is within 10 % of
-the object's F_gt (the thesis' %F_dev are 2.8-7.8 %, tables 3.1-3.3; the offline harness
-reaches 0-4 % with the same cores, the graph adds DDS and scheduling delays); the object
-is off its base and in the fingers; the plant's force never exceeded the driver's limit;
+the object's F_gt (the thesis' %F_dev are 2.8-7.8 %, tables 3.1-3.3); the object is off
+its base and in the fingers; the plant's force never exceeded the driver's limit;
 ``grasp/release`` opens the fingers and the supervisor returns to ``idle``.
 """
 
@@ -33,10 +38,14 @@ DRIVER_MAX_FORCE_N = 30.0  # gripper_driver's max_force default (ros2_ws/params/
 F_DEV_TOL = 0.10
 
 
+LOCKSTEP = [("*", "use_sim_time", "true"), ("gripper_sim", "use_sim_time", "false"),
+            ("gripper_sim", "publish_clock", "true"), ("gripper_sim", "lockstep", "true")]
+
+
 def grasp_overrides(name: str) -> dict:
     """The parameters the protocol sets per object: roll from the arm, initial grasp force."""
     obj = get_object(name)
-    return {"sets": [("gripper_sim", "object", name),
+    return {"sets": [*LOCKSTEP, ("gripper_sim", "object", name),
                      ("grasp_controller", "roll", repr(float(obj.roll_rad))),
                      ("grasp_supervisor", "contact_force_n",
                       repr(float(max(1.5, obj.initial_force_n))))]}

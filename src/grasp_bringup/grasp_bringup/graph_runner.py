@@ -7,6 +7,7 @@ Usage::
     grasp_graph sim_grasp --namespace left --set '*.use_sim_time=true'
     grasp_graph sim_grasp --param-file gripper_sim=my_sim.yaml --only gripper_sim
     grasp_graph sim_grasp --duration 20                # stop cleanly after 20 s
+    grasp_graph sim_grasp --composed --record bags/run1 --record-zstd   # record an MCAP bag
     grasp_graph sim_grasp --dry-run                    # print the exact commands
     grasp_graph --list                                 # the graphs on the search path
 
@@ -22,8 +23,15 @@ Python API (used by tests and the demo)::
         g.alive()
     # leaving the block stops every process (SIGINT, SIGTERM, SIGKILL)
 
-``extra_processes`` (a list of :class:`ProcessSpec`) starts further processes, e.g. a bag
-recorder, supervised and stopped together with the graph.
+``extra_processes`` (a list of :class:`ProcessSpec`) starts further processes (a probe),
+supervised and stopped together with the graph. ``recorders`` (e.g. from
+:func:`recorder_process`) are started before the nodes and stopped after every other process
+has exited, so a bag holds every message the nodes published::
+
+    with start_graph("sim_grasp", composed=True,
+                     recorders=[recorder_process("out/bag", compression="zstd")]) as g:
+        ...
+    # the bag out/bag is closed (summary and metadata.yaml written) once the block is left
 """
 
 from __future__ import annotations
@@ -37,9 +45,17 @@ import sys
 import threading
 import time
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
-from grasp_bringup.graph import Graph, GraphError, NodeSpec, list_graphs, resolve_executable
+from grasp_bringup.graph import (
+    Graph,
+    GraphError,
+    NodeSpec,
+    join_namespace,
+    list_graphs,
+    resolve_executable,
+)
 from grasp_bringup.processes import (
     LineBuffer,
     LineSink,
@@ -51,10 +67,12 @@ from grasp_bringup.processes import (
 
 PROG = "grasp_graph"
 COMPOSED = "composed"
+RECORDER = "recorder"
 DEFAULT_GRACE_S = 5.0
+RECORD_COMPRESSIONS = ("none", "zstd", "lz4")
 
-__all__ = ["Graph", "GraphError", "GraphProcess", "ProcessSpec", "build_processes", "main",
-           "start_graph"]
+__all__ = ["RECORDER", "Graph", "GraphError", "GraphProcess", "ProcessSpec", "build_processes",
+           "main", "recorder_process", "start_graph"]
 
 
 # --------------------------------------------------------------------------- commands
@@ -82,6 +100,38 @@ def build_processes(graph: Graph, composed: bool = False) -> list[ProcessSpec]:
             for n in graph.nodes]
 
 
+def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
+                     compression: str = "none", name: str = RECORDER) -> ProcessSpec:
+    """The bag recorder of a graph: ``grasp_bag record -o DIR --all`` as a process spec.
+
+    It records every contract topic and every other topic that appears (``--all``), in
+    ``namespace`` (the graph's, so relative contract names resolve like the nodes'). Not
+    required: a recorder that fails is reported and the graph keeps running. Pass it to
+    :func:`start_graph` as one of its ``recorders``.
+
+    Raises
+    ------
+    GraphError
+        ``out_dir`` exists and is not an empty directory, ``compression`` is unknown, or the
+        ``grasp_bag`` executable is not installed.
+    """
+    if compression not in RECORD_COMPRESSIONS:
+        raise GraphError(f"recording compression must be one of "
+                         f"{', '.join(RECORD_COMPRESSIONS)}, not {compression!r}")
+    out = Path(out_dir)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise GraphError(f"cannot record to {out}: it exists and is not an empty directory")
+    exe = resolve_executable(NodeSpec(name=name, executable="grasp_bag",
+                                      package="grasp_bringup"))
+    cmd = [*exe, "record", "-o", str(out), "--all"]
+    if compression != "none":
+        cmd += ["--compression", compression]
+    ns = join_namespace(namespace, "")
+    if ns != "/":
+        cmd += ["--ros-args", "-r", f"__ns:={ns}"]
+    return ProcessSpec(name, cmd, required=False)
+
+
 # --------------------------------------------------------------------------- running
 class GraphProcess:
     """A running graph: its processes, their output, and a staged stop.
@@ -95,11 +145,15 @@ class GraphProcess:
         Each process's recent output lines (stdout and stderr merged).
     failure : tuple[str, int] | None
         ``(name, exit code)`` of the required process that ended the graph, if any.
+    recorders : tuple[str, ...]
+        Names of the processes stopped last (bag recorders).
     """
 
     def __init__(self, graph: Graph, processes: Sequence[ManagedProcess], composed: bool,
-                 sink: LineSink | None = None, grace: float = DEFAULT_GRACE_S) -> None:
+                 sink: LineSink | None = None, grace: float = DEFAULT_GRACE_S,
+                 recorders: Sequence[str] = ()) -> None:
         self.graph = graph
+        self.recorders = tuple(recorders)
         self.grace = grace
         self.composed = composed
         self.processes = list(processes)
@@ -175,7 +229,8 @@ class GraphProcess:
              abort: threading.Event | None = None) -> dict[str, int]:
         """Stop every process and return the exit codes.
 
-        SIGINT first, SIGTERM after ``timeout`` s (default: :attr:`grace`), then SIGKILL.
+        SIGINT first, SIGTERM after ``timeout`` s (default: :attr:`grace`), then SIGKILL;
+        the :attr:`recorders` get their SIGINT only once every other process has exited.
         """
         timeout = self.grace if timeout is None else timeout
         with self._lock:
@@ -184,7 +239,11 @@ class GraphProcess:
             self._stopped = True
             if self.status is None:
                 self.status = 0
-        self.exit_codes = stop_all(self.processes, grace=timeout, abort=abort)
+        first = [p for p in self.processes if p.name not in self.recorders]
+        last = [p for p in self.processes if p.name in self.recorders]
+        codes = stop_all(first, grace=timeout, abort=abort)
+        codes.update(stop_all(last, grace=timeout, abort=abort))
+        self.exit_codes = {p.name: codes[p.name] for p in self.processes}
         return dict(self.exit_codes)
 
     def __enter__(self) -> GraphProcess:
@@ -209,7 +268,8 @@ def start_graph(graph: Graph | str, composed: bool = False,
                 overrides: Mapping[str, Any] | None = None,
                 extra_processes: Sequence[ProcessSpec] = (),
                 sink: LineSink | None = None, buffer_lines: int = 5000,
-                grace: float = DEFAULT_GRACE_S) -> GraphProcess:
+                grace: float = DEFAULT_GRACE_S,
+                recorders: Sequence[ProcessSpec] = ()) -> GraphProcess:
     """Start ``graph`` and return its handle.
 
     Parameters
@@ -230,12 +290,15 @@ def start_graph(graph: Graph | str, composed: bool = False,
         Called from reader threads with every output line (the CLI prints ``[name] line``).
     grace : float
         Seconds between SIGINT and SIGTERM when the graph is stopped.
+    recorders : sequence of ProcessSpec
+        Processes started before the nodes and stopped after all others (see
+        :func:`recorder_process`), so they see the graph from its first to its last message.
     """
     if not isinstance(graph, Graph):
         graph = Graph.load(graph)
     if overrides:
         graph = graph.with_overrides(**overrides)
-    specs = [*build_processes(graph, composed), *extra_processes]
+    specs = [*recorders, *build_processes(graph, composed), *extra_processes]
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         raise GraphError(f"process names must be unique: {', '.join(names)}")
@@ -249,7 +312,8 @@ def start_graph(graph: Graph | str, composed: bool = False,
     except OSError as exc:
         stop_all(started, grace=2.0)
         raise GraphError(f"cannot start {spec.name}: {exc}") from None
-    return GraphProcess(graph, started, composed, sink=sink, grace=grace)
+    return GraphProcess(graph, started, composed, sink=sink, grace=grace,
+                        recorders=[r.name for r in recorders])
 
 
 # --------------------------------------------------------------------------- CLI
@@ -279,6 +343,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="stop cleanly after S seconds")
     parser.add_argument("--grace", type=_positive_float, default=DEFAULT_GRACE_S, metavar="S",
                         help=f"SIGINT-to-SIGTERM grace period (default {DEFAULT_GRACE_S:g} s)")
+    parser.add_argument("--record", metavar="DIR",
+                        help="record every topic to a new rosbag2 MCAP bag DIR (the recorder "
+                             "starts before the nodes and stops after them)")
+    parser.add_argument("--record-zstd", action="store_true",
+                        help="zstd-compress the recorded bag's chunks")
     parser.add_argument("--list", action="store_true",
                         help="list the graph's nodes (or, without GRAPH, the known graphs)")
     parser.add_argument("--dry-run", action="store_true", help="print the commands and exit")
@@ -286,8 +355,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def extra_processes_from_args(args: argparse.Namespace, graph: Graph) -> list[ProcessSpec]:
-    """Processes that command-line options add beside the nodes (none yet)."""
-    return []
+    """Processes that command-line options add beside the nodes: the ``--record`` recorder.
+
+    They are passed to :func:`start_graph` as ``recorders`` (started first, stopped last).
+    Raises GraphError for a bad combination or an unusable bag directory.
+    """
+    if args.record is None:
+        if args.record_zstd:
+            raise GraphError("--record-zstd needs --record DIR")
+        return []
+    return [recorder_process(args.record, graph.namespace,
+                             compression="zstd" if args.record_zstd else "none")]
 
 
 def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
@@ -409,8 +487,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if args.list:
             _print_list(graph)
             return 0
-        extra = extra_processes_from_args(args, graph)
-        specs = [*build_processes(graph, args.composed), *extra]
+        recorders = extra_processes_from_args(args, graph)
+        specs = [*recorders, *build_processes(graph, args.composed)]
     except GraphError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
@@ -432,7 +510,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
-            handle = start_graph(graph, composed=args.composed, extra_processes=extra,
+            handle = start_graph(graph, composed=args.composed, recorders=recorders,
                                  sink=printer, grace=args.grace)
         except GraphError as exc:
             print(f"{PROG}: error: {exc}", file=sys.stderr)

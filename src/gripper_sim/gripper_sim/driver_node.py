@@ -39,8 +39,11 @@ class Backend:
 
     name = "backend"
 
-    def command(self, velocity_m_s: float) -> None:
-        """Command the finger closing velocity, m/s (positive closes)."""
+    def command(self, velocity_m_s: float, stamp=None) -> None:
+        """Command the finger closing velocity, m/s (positive closes).
+
+        ``stamp`` is the stamp of the sample the command was computed from (None: now).
+        """
         raise NotImplementedError
 
     def state(self) -> tuple[float, float, float] | None:
@@ -66,10 +69,13 @@ class SimBackend(Backend):
         self._last: tuple[float, float, float] | None = None
         self._last_ns = None
 
-    def command(self, velocity_m_s: float) -> None:
-        now = self._node.get_clock().now().nanoseconds
-        stamp = self._msg.header.stamp
-        stamp.sec, stamp.nanosec = divmod(now, 1_000_000_000)
+    def command(self, velocity_m_s: float, stamp=None) -> None:
+        if stamp is None:
+            now = self._node.get_clock().now().nanoseconds
+            header = self._msg.header.stamp
+            header.sec, header.nanosec = divmod(now, 1_000_000_000)
+        else:  # the sample's stamp travels on, so a lockstep simulator can match it
+            self._msg.header.stamp = stamp
         self._msg.twist.linear.x = velocity_m_s
         self._pub.publish(self._msg)
 
@@ -184,7 +190,7 @@ class GripperDriverNode(Node):
         self.tripped = False
         state = self.backend.state()
         if state is None:  # no reading of the gripper yet: do not move it
-            self.backend.command(0.0)
+            self.backend.command(0.0, msg.header.stamp)
             return
         gap, _, effort = state
         if self.backend.age(now_ns) > self.params["state_timeout"]:
@@ -193,7 +199,7 @@ class GripperDriverNode(Node):
         out = float(limit_command(v, self._force(now_ns, effort), gap, self.limits))
         if out != v:
             self.limited += 1
-        self.backend.command(out)
+        self.backend.command(out, msg.header.stamp)
 
     def _tick(self) -> None:
         now = self._now_s()

@@ -11,7 +11,14 @@ step is stamped ``t0 + k dt`` and publishes the ground truth (``sim/contact_forc
 without a command for ``command_timeout`` the simulated gripper stops by itself.
 
 With ``publish_clock: true`` the stamps are simulated time from 0 and ``/clock`` is
-published every step, for nodes running with ``use_sim_time``.
+published every step, for nodes running with ``use_sim_time``. With ``lockstep: true`` as
+well, the simulation is synchronous: step k+1 runs as soon as the velocity command computed
+from step k's sample arrives (the driver carries the sample's stamp through), so the loop
+delay is exactly one step whatever the machine's load, as in the evaluation harness; if
+no such command arrives within ``lockstep_timeout`` (wall time) the step runs anyway with
+the last command, so the graph never stalls. The simulation then runs as fast as the graph
+closes the loop (about real time on two cores), and every node that uses ``use_sim_time``
+sees the same, reproducible time.
 
 Services: ``sim/lift`` (std_srvs/Trigger: the arm lift starts, or the base is removed,
 per ``lift_mode``) and ``sim/reset`` (object back on its base, fingers open).
@@ -25,6 +32,8 @@ import time
 from typing import ClassVar
 
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -81,6 +90,10 @@ class GripperSimNode(Node):
                   "command for this long", 0.01, 5.0, unit="s"),
         ParamSpec("max_catch_up_steps", 10, "most 1 ms steps per timer tick; a longer stall "
                   "is skipped", 1, 1000),
+        ParamSpec("lockstep", False, "step on the command of the previous step (needs "
+                  "publish_clock; the others run with use_sim_time)", read_only=True),
+        ParamSpec("lockstep_timeout", 0.02, "lockstep: step anyway after this long without "
+                  "the command", 0.001, 1.0, unit="s"),
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -94,6 +107,9 @@ class GripperSimNode(Node):
         except (KeyError, ValueError) as exc:
             raise ParameterError(f"parameter 'object' ({p['object']}): {exc}") from None
         self.sim_time = p["publish_clock"]
+        self.lockstep = p["lockstep"]
+        if self.lockstep and not self.sim_time:
+            raise ParameterError("parameter 'lockstep' needs publish_clock: true")
         self.state_every = max(1, round(1000.0 / p["state_rate_hz"]))
         self._make_messages()
         self._pub_force = self.create_publisher(
@@ -107,17 +123,28 @@ class GripperSimNode(Node):
             String, contract.SIM_OBJECT.name, for_topic(contract.SIM_OBJECT))
         self._pub_clock = (self.create_publisher(Clock, "/clock", RELIABLE)
                            if self.sim_time else None)
-        self._command = LatestSample(self, TwistStamped, SIM_VELOCITY_COMMAND, SENSOR_DATA)
+        if self.lockstep:
+            self.create_subscription(TwistStamped, SIM_VELOCITY_COMMAND, self._on_command,
+                                     SENSOR_DATA)
+        else:
+            self._command = LatestSample(self, TwistStamped, SIM_VELOCITY_COMMAND,
+                                         SENSOR_DATA)
         self.create_service(Trigger, contract.SIM_LIFT, self._on_lift)
         self.create_service(Trigger, contract.SIM_RESET, self._on_reset)
         self.v_cmd = 0.0
         self._cmd_ns = -1
         self.skipped_steps = 0
+        self.lockstep_timeouts = 0
         self.steps = 0
         self._t0_ns = 0 if self.sim_time else self.get_clock().now().nanoseconds
         self._mono0 = time.monotonic_ns()
+        self._stepped_mono = self._mono0
         self._publish_object()
-        self.create_timer(DT_S, self._tick)
+        if self.lockstep:  # a wall-clock timer: sim time only moves when we step
+            self.create_timer(self.params["lockstep_timeout"] / 4, self._lockstep_tick,
+                              clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        else:
+            self.create_timer(DT_S, self._tick)
         self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
                              hardware_id="sim")
         self.get_logger().info(
@@ -182,6 +209,25 @@ class GripperSimNode(Node):
         elif self._cmd_ns < 0 or (now_ns - self._cmd_ns) * 1e-9 > self.params["command_timeout"]:
             self.v_cmd = 0.0
 
+    def _on_command(self, msg: TwistStamped) -> None:
+        """Lockstep: the command of the latest step's sample lets the next step run."""
+        v = msg.twist.linear.x
+        self.v_cmd = v if math.isfinite(v) else 0.0
+        stamp = msg.header.stamp
+        if stamp.sec * 1_000_000_000 + stamp.nanosec >= self._t0_ns + self.steps * DT_NS:
+            self._lockstep_step()
+
+    def _lockstep_tick(self) -> None:
+        waited = (time.monotonic_ns() - self._stepped_mono) * 1e-9
+        if waited >= self.params["lockstep_timeout"]:
+            if self.steps:
+                self.lockstep_timeouts += 1
+            self._lockstep_step()
+
+    def _lockstep_step(self) -> None:
+        self._stepped_mono = time.monotonic_ns()
+        self._step()
+
     def _tick(self) -> None:
         due = (time.monotonic_ns() - self._mono0) // DT_NS - self.steps
         if due <= 0:
@@ -233,6 +279,7 @@ class GripperSimNode(Node):
         values = {"object": self.object.name, "f_gt_n": self.object.f_gt_n,
                   "force_n": float(self.plant.force()[0]), "peak_force_n": float(s.peak_force[0]),
                   "sim_time_s": self.steps * DT_S, "skipped_steps": self.skipped_steps,
+                  "lockstep": self.lockstep, "lockstep_timeouts": self.lockstep_timeouts,
                   "on_base": bool(s.on_base[0]), "lifting": bool(s.lifting[0]),
                   "object_height_m": float(s.object_height[0]), "crushed": bool(s.crushed[0]),
                   "lost": bool(s.lost[0]), "velocity_command_m_s": self.v_cmd}
@@ -243,7 +290,7 @@ class GripperSimNode(Node):
         return 0, "ok", values
 
     def close(self) -> None:
-        LatestSample.close(self)
+        LatestSample.close(self)  # no-op in lockstep mode (no helper node)
 
 
 main = node_main(GripperSimNode)
