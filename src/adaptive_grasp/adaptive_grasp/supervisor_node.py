@@ -150,6 +150,15 @@ class GraspSupervisorNode(Node):
 
     # ------------------------------------------------------------------ services
     def _on_start(self, _req, resp):
+        now_ns = self.get_clock().now().nanoseconds
+        self._read_streams(now_ns)
+        limit = self.sup.config.stale_s
+        for name, ns in (("fsr/force", self._force_ns), ("slip/velocity", self._slip_ns)):
+            if ns is None or (now_ns - ns) * 1e-9 > limit:
+                resp.success = False
+                resp.message = f"cannot start a grasp: no recent {name} sample"
+                self.get_logger().warning(f"grasp/start: {resp.message}")
+                return resp
         ok, text = self.sup.start()
         resp.success, resp.message = bool(ok), text
         self.get_logger().info(f"grasp/start: {text}")
