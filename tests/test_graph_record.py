@@ -27,7 +27,7 @@ RUNNER = [sys.executable, "-m", "grasp_bringup.graph_runner"]
 TOPIC = "/remapped/chatter"
 TALKER_HZ = 20.0  # rate_hz of the talker in chatter.yaml
 DURATION_S = 3.0
-HEARD = re.compile(r"\[listener\] .*heard: from_file (\d+)$", re.M)
+HEARD = re.compile(r"^\[listener\] .*heard: \S+ (\d+)$", re.M)
 
 
 def run_cli(*args: str, env: dict[str, str] | None = None,
@@ -37,7 +37,7 @@ def run_cli(*args: str, env: dict[str, str] | None = None,
 
 
 def sequence(texts: list[str]) -> list[int]:
-    """The sequence numbers of the talker's "from_file <n>" messages."""
+    """The sequence numbers of the talker's "<message> <n>" messages."""
     return [int(t.rsplit(" ", 1)[1]) for t in texts]
 
 

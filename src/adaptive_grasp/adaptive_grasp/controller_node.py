@@ -4,8 +4,9 @@ For every ``slip/velocity`` sample it runs :class:`adaptive_grasp.controller.Gra
 (n = 1) in the mode of the supervisor's ``grasp/state`` (via ``MODE_OF_STATE``) with the
 latest valid ``fsr/force`` and publishes ``gripper/command`` (TwistStamped, twist.linear.x =
 closing velocity v_g m/s, header.stamp = the slip sample's stamp), ``grasp/desired_force``
-(F_d), ``grasp/desired_force_v`` (F_d^v), ``grasp/desired_force_w`` (F_d^w) and, at a tenth
-of the rate, ``grasp/estimates`` (vector.x = a_hat g, vector.y = b_hat, vector.z = phi).
+(F_d) and, at a tenth of the rate, ``grasp/desired_force_v`` (F_d^v),
+``grasp/desired_force_w`` (F_d^w) and ``grasp/estimates`` (vector.x = a_hat g, vector.y =
+b_hat, vector.z = phi).
 
 * Law: parameter ``law`` (``laws.LAWS``; the switched law (3.27) by default) with the
   gains of (3.30) (or table 2.4 for the nested law) as parameters. Gain changes at run
@@ -239,13 +240,16 @@ class GraspControllerNode(Node):
         out = self._out
         if out is None:
             return
-        for m, pub, value in ((self._m_fd, self._pub_fd, out.f_d),
-                              (self._m_fdv, self._pub_fdv, out.f_dv),
-                              (self._m_fdw, self._pub_fdw, out.f_dw)):
-            m.header.stamp = stamp
-            m.wrench.force.z = float(value[0])
-            pub.publish(m)
+        m = self._m_fd
+        m.header.stamp = stamp
+        m.wrench.force.z = float(out.f_d[0])
+        self._pub_fd.publish(m)
         if self.commands % _ESTIMATE_EVERY == 0:
+            for m, pub, value in ((self._m_fdv, self._pub_fdv, out.f_dv),
+                                  (self._m_fdw, self._pub_fdw, out.f_dw)):
+                m.header.stamp = stamp
+                m.wrench.force.z = float(value[0])
+                pub.publish(m)
             e = self._m_est
             e.header.stamp = stamp
             e.vector.x = float(out.a_hat_g[0])

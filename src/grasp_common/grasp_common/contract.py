@@ -48,10 +48,10 @@ GRIPPER_JOINT_STATES = Topic("gripper/joint_states", "sensor_msgs/msg/JointState
 DESIRED_FORCE = Topic("grasp/desired_force", "geometry_msgs/msg/WrenchStamped", "sensor_data",
                       CONTROL_RATE_HZ, "wrench.force.z = F_d, N")
 DESIRED_FORCE_V = Topic("grasp/desired_force_v", "geometry_msgs/msg/WrenchStamped",
-                        "sensor_data", CONTROL_RATE_HZ,
+                        "sensor_data", CONTROL_RATE_HZ / 10,
                         "wrench.force.z = F_d^v, translational demand (3.27), N")
 DESIRED_FORCE_W = Topic("grasp/desired_force_w", "geometry_msgs/msg/WrenchStamped",
-                        "sensor_data", CONTROL_RATE_HZ,
+                        "sensor_data", CONTROL_RATE_HZ / 10,
                         "wrench.force.z = F_d^w, rotational demand (3.27), N")
 ESTIMATES = Topic("grasp/estimates", "geometry_msgs/msg/Vector3Stamped", "sensor_data",
                   100.0, "vector.x = a_hat*g (N), vector.y = b_hat (N), vector.z = phi (rad)")
@@ -67,7 +67,7 @@ SIM_SURFACE = Topic("sim/surface", "geometry_msgs/msg/PointStamped", "sensor_dat
                     MOUSE_RATE_HZ,
                     "true surface displacement under the mice: point.x = mouse 1, point.y = "
                     "mouse 2 (m); point.z = 1 when the pads touch the object, else 0")
-SIM_SLIP = Topic("sim/slip", "geometry_msgs/msg/TwistStamped", "sensor_data", MOUSE_RATE_HZ,
+SIM_SLIP = Topic("sim/slip", "geometry_msgs/msg/TwistStamped", "sensor_data", 100.0,
                  "true v (linear.y, m/s), w (angular.z, rad/s), object height above its base "
                  "(linear.z, m), deformation (linear.x, m)")
 SIM_OBJECT = Topic("sim/object", "std_msgs/msg/String", "transient_local", None,

@@ -4,7 +4,7 @@ A 1 ms timer steps :class:`gripper_sim.plant.GripperPlant` (n = 1) as many 1 ms 
 the steady clock says are due, so the simulation keeps real time despite timer jitter
 (at most ``max_catch_up_steps`` per tick; a longer stall is skipped and counted). Each
 step is stamped ``t0 + k dt`` and publishes the ground truth (``sim/contact_force``,
-``sim/surface``, ``sim/slip``); the gripper backend state ``sim/gripper/state``
+``sim/surface``; ``sim/slip`` every 10th step); the gripper backend state ``sim/gripper/state``
 (JointState finger_gap: gap m, d(gap)/dt m/s, effort = true force N) goes out every
 ``1000 / state_rate_hz`` steps. The finger velocity comes from the gripper driver on
 ``sim/gripper/velocity_command`` (linear.x, m/s, positive closes), read once per tick;
@@ -50,6 +50,7 @@ from gripper_sim.plant import GripperParams, GripperPlant, LiftMode, LiftParams
 
 DT_S = 1e-3
 DT_NS = 1_000_000
+TRUTH_EVERY = 10  # sim/slip at 100 Hz (sim/contact_force and sim/surface every step)
 OBJECT_CHOICES = (*CATALOG, "random")
 
 
@@ -259,13 +260,14 @@ class GripperSimNode(Node):
         m.point.y = float(out.surface[0, 1])
         m.point.z = 1.0 if out.in_contact[0] else 0.0
         self._pub_surface.publish(m)
-        m = self._m_slip
-        _stamp(m.header, ns)
-        m.twist.linear.y = float(out.v[0])
-        m.twist.angular.z = float(out.w[0])
-        m.twist.linear.z = float(out.object_height[0])
-        m.twist.linear.x = float(out.deformation[0])
-        self._pub_slip.publish(m)
+        if self.steps % TRUTH_EVERY == 0:
+            m = self._m_slip
+            _stamp(m.header, ns)
+            m.twist.linear.y = float(out.v[0])
+            m.twist.angular.z = float(out.w[0])
+            m.twist.linear.z = float(out.object_height[0])
+            m.twist.linear.x = float(out.deformation[0])
+            self._pub_slip.publish(m)
         if self.steps % self.state_every == 0:
             m = self._m_state
             _stamp(m.header, ns)
