@@ -93,4 +93,4 @@ def test_one_click_grasp_holds_with_near_minimal_force(name: str, domain_id: int
             assert force.messages[-1].wrench.force.z == 0.0
     finally:
         codes = graph.stop()
-    assert codes == {"composed": 0}, codes
+    assert codes == {"composed": 0}, (codes, graph.output("composed")[-30:])

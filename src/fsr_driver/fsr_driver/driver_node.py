@@ -1,8 +1,19 @@
 """``fsr_driver``: the FlexiForce A201 force sensor as ``fsr/force``.
 
-Samples its source (:mod:`fsr_driver.sources`) at ``rate_hz`` (62.5 Hz, the thesis'
-Phidget rate) and publishes ``fsr/force`` (WrenchStamped, frame ``fsr_finger``,
-wrench.force.z = measured normal grip force F_a, N), stamped with the node clock.
+Polls its source (:mod:`fsr_driver.sources`, parameter ``source``) and publishes every
+sample it returns on ``fsr/force`` (WrenchStamped, frame ``fsr_finger``, wrench.force.z =
+measured normal grip force F_a, N), stamped on the node clock:
+
+* ``sim``: the sensor model on ``sim/contact_force`` at ``rate_hz`` (62.5 Hz, the thesis'
+  Phidget rate);
+* ``replay``: the ``replay_topic`` stream of ``bag`` with its recorded timing, re-stamped
+  at publication (see :mod:`fsr_driver.sources`); ``rate``, ``start_offset``,
+  ``start_time`` and ``loop`` control the playback;
+* ``serial`` / ``phidget``: the hardware of the README's "Running on hardware", calibrated
+  with ``calibration_file`` (the nominal curve when empty).
+
+``/diagnostics`` carries the source's status (ERROR while a device is missing: the stream
+stops and goes stale) and its counters.
 """
 
 from __future__ import annotations
@@ -12,8 +23,9 @@ from typing import ClassVar
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
+from fsr_driver.calibration import INPUT_KINDS
 from fsr_driver.fsr_model import FSR_RATE_HZ, FULL_SCALE_N, FsrParams
-from fsr_driver.sources import SOURCES, make_source
+from fsr_driver.sources import SOURCES, HardwareConfig, ReplayConfig, make_source
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
@@ -35,6 +47,35 @@ class FsrDriverNode(Node):
                   read_only=True),
         ParamSpec("seed", 2, "seed of the noise generator (-1: fresh entropy)", -1,
                   2**31 - 1, read_only=True),
+        # replay
+        ParamSpec("bag", "", "replay: bag directory or .mcap file", read_only=True),
+        ParamSpec("replay_topic", contract.FSR_FORCE.name, "replay: the bag's FSR topic",
+                  read_only=True),
+        ParamSpec("rate", 1.0, "replay: playback speed factor", 0.01, 100.0, read_only=True),
+        ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
+                  "message", 0.0, 1e6, unit="s", read_only=True),
+        ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
+                  "(0: at start-up); nodes given the same value replay in step", 0.0, 1e10,
+                  unit="s", read_only=True),
+        ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
+        # hardware
+        ParamSpec("calibration_file", "", "serial/phidget: calibration YAML (empty: the "
+                  "nominal curve)", read_only=True),
+        ParamSpec("phidget_channel", 0, "phidget: VoltageRatioInput channel", 0, 255,
+                  read_only=True),
+        ParamSpec("phidget_serial", -1, "phidget: device serial number (-1: any)", -1,
+                  2**31 - 1, read_only=True),
+        ParamSpec("phidget_hub_port", -1, "phidget: VINT hub port (-1: any)", -1, 15,
+                  read_only=True),
+        ParamSpec("data_interval_ms", 16, "phidget: data interval (16 ms = 62.5 Hz)", 1,
+                  60000, unit="ms", read_only=True),
+        ParamSpec("serial_port", "", "serial: port path, e.g. /dev/ttyUSB0", read_only=True),
+        ParamSpec("serial_baudrate", 115200, "serial: line speed", 50, 4_000_000,
+                  unit="baud", read_only=True),
+        ParamSpec("reading_kind", "voltage", "serial: what a bare number is",
+                  choices=INPUT_KINDS, read_only=True),
+        ParamSpec("reconnect_s", 1.0, "serial: seconds between attempts to reopen the port",
+                  0.05, 60.0, unit="s", read_only=True),
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -46,37 +87,47 @@ class FsrDriverNode(Node):
                             noise_std_v=p["noise_std_v"])
         except ValueError as exc:
             raise ParameterError(f"fsr_driver parameters: {exc}") from None
-        self.source = make_source(p["source"], self, fsr, None if p["seed"] < 0 else p["seed"])
+        replay = ReplayConfig(p["bag"], p["rate"], p["start_offset"], p["start_time"],
+                              p["loop"])
+        hardware = HardwareConfig(
+            p["calibration_file"], p["phidget_channel"], p["phidget_serial"],
+            p["phidget_hub_port"], p["data_interval_ms"], p["serial_port"],
+            p["serial_baudrate"], p["reading_kind"], p["adc_bits"], p["reconnect_s"])
+        self.source = make_source(p["source"], self, fsr, None if p["seed"] < 0 else p["seed"],
+                                  replay, p["replay_topic"], hardware)
         self._msg = WrenchStamped()
         self._msg.header.frame_id = contract.FSR_FRAME
         self._pub = self.create_publisher(WrenchStamped, contract.FSR_FORCE.name,
                                           for_topic(contract.FSR_FORCE))
         self.published = 0
         self.missed = 0
-        self.create_timer(1.0 / p["rate_hz"], self._tick)
+        self.create_timer(self.source.period_s, self._tick)
         self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
                              hardware_id=f"fsr/{self.source.name}")
 
     def _tick(self) -> None:
-        now = self.get_clock().now()
-        force = self.source.sample(now.nanoseconds)
-        if force is None:
+        samples = self.source.poll(self.get_clock().now().nanoseconds)
+        if not samples:
             self.missed += 1
             return
-        self._msg.header.stamp = now.to_msg()
-        self._msg.wrench.force.z = force
-        self._pub.publish(self._msg)
-        self.published += 1
+        msg, stamp = self._msg, self._msg.header.stamp
+        for stamp_ns, force in samples:
+            stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+            msg.wrench.force.z = force
+            self._pub.publish(msg)
+        self.published += len(samples)
 
     def _report(self) -> tuple[int, str, dict]:
+        level, message = self.source.status()
         values = {"source": self.source.name, "published": self.published,
                   "ticks_without_input": self.missed, "force_n": self._msg.wrench.force.z,
                   **self.source.describe()}
-        if self.published == 0:
+        if self.published == 0 and level == 0:
             return 1, f"no input from source '{self.source.name}' yet", values
-        return 0, "ok", values
+        return level, message, values
 
     def close(self) -> None:
+        self.source.close()
         LatestSample.close(self)
 
 

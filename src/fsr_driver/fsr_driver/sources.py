@@ -1,39 +1,84 @@
 """Where the FSR driver gets its force: one class per source, one interface.
 
-A source returns the newest raw force (N) when the driver samples it, or None when it has
-nothing new. ``sim`` applies :class:`fsr_driver.fsr_model.FsrModel` (curve, noise, ADC,
-calibration) to the plant's true contact force (``sim/contact_force``); ``replay`` (MCAP
-bags) and ``hardware`` (Phidget InterfaceKit) plug in behind the same interface.
+The driver polls its source every ``period_s`` (:meth:`ForceSource.poll`) and publishes
+every ``(stamp_ns, force_n)`` the source returns, stamped on the node clock:
+
+* ``sim``: :class:`fsr_driver.fsr_model.FsrModel` (curve, noise, ADC) applied to the
+  plant's true contact force (``sim/contact_force``), one sample per poll at ``rate_hz``;
+* ``replay``: the FSR stream of a recorded MCAP bag with its recorded timing
+  (:class:`BagReplay`, :class:`ReplayTimeline`);
+* ``serial``: a line-printing ADC on a serial port (:mod:`fsr_driver.serial_source`);
+* ``phidget``: a Phidget VoltageRatioInput (:mod:`fsr_driver.phidget_source`).
+
+Every source reports ``status()`` (level 0 OK, 1 WARN, 2 ERROR, and a message) and
+``describe()`` key/values for ``/diagnostics``. A source that cannot start raises
+:class:`grasp_common.params.ParameterError` naming the parameter at fault.
+
+Replay timing
+-------------
+:class:`BagReplay` preloads the samples of one or more topics (small bags: a minute of
+both mice is 120 000 messages, about 3 MB as arrays) and pairs topics by header stamp.
+The bag's own clock is kept: sample ``i`` sits at bag time
+``p_i = (stamp_i - stamp_0) + (log_0 - bag_start)``, i.e. header-stamp spacing, anchored
+at the log (receive) time of the first sample relative to the bag's first message, so
+streams of one bag replayed by different nodes stay in step. :class:`ReplayTimeline` plays
+``p_i`` at node time ``T0 + (p_i - start_offset) / rate`` and stamps the message with that
+time: at ``rate`` 1 the replayed stamps are the recorded ones shifted by one constant, so
+the stamp differences that filters integrate over are reproduced exactly, and a stamp is
+the node-clock time of publication (as a live sensor's), so staleness checks downstream
+behave as live. A late timer tick publishes every sample that fell due, each with its own
+scheduled stamp.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from fsr_driver.fsr_model import FsrModel, FsrParams
 from grasp_common import contract
+from grasp_common.bag_reader import BagError, open_bag
 from grasp_common.params import ParameterError
 from grasp_common.qos import for_topic
 from grasp_common.runtime import LatestSample
 
-SOURCES = ("sim", "replay")
+SOURCES = ("sim", "replay", "serial", "phidget")
+REPLAY_PERIOD_S = 0.002
+"""Poll period of the replay source (the FSR stream is 62.5 Hz: at most 2 ms late)."""
+HARDWARE_PERIOD_S = 0.004
+"""Poll period of the hardware sources (readings keep their receive time as stamp)."""
+
+Sample = tuple[int, float]
+"""``(stamp_ns, force_n)`` on the node clock."""
 
 
 class ForceSource:
     """Interface of a force source."""
 
     name = "source"
+    period_s = 0.016
 
-    def sample(self, now_ns: int) -> float | None:
-        """The measured force now, N, or None when the source has no fresh input."""
+    def poll(self, now_ns: int) -> list[Sample]:
+        """The samples to publish now (empty when the source has nothing new)."""
         raise NotImplementedError
+
+    def status(self) -> tuple[int, str]:
+        """``(level, message)`` for ``/diagnostics``: 0 OK, 1 WARN, 2 ERROR."""
+        return 0, "ok"
 
     def describe(self) -> dict:
         """Key/values for ``/diagnostics``."""
         return {}
+
+    def close(self) -> None:
+        """Release devices and threads."""
 
 
 class SimForceSource(ForceSource):
@@ -46,36 +91,446 @@ class SimForceSource(ForceSource):
 
     def __init__(self, node: Node, params: FsrParams, seed: int | None,
                  timeout_s: float = 0.1) -> None:
-        self._node = node
+        self.period_s = 1.0 / params.rate_hz
         self._model = FsrModel(params, n=1, seed=seed)
         self._truth = LatestSample(node, WrenchStamped, contract.SIM_CONTACT_FORCE.name,
                                    for_topic(contract.SIM_CONTACT_FORCE))
         self._timeout_ns = int(timeout_s * 1e9)
         self._force = math.nan
-        self._rx_ns = None
+        self._rx_ns: int | None = None
         self.saturated = 0
 
-    def sample(self, now_ns: int) -> float | None:
+    def poll(self, now_ns: int) -> list[Sample]:
         msg = self._truth.take()
         if msg is not None and math.isfinite(msg.wrench.force.z):
             self._force = msg.wrench.force.z
             self._rx_ns = now_ns
         if self._rx_ns is None or now_ns - self._rx_ns > self._timeout_ns:
-            return None
+            return []
         reading = self._model.measure(self._force)
         if reading.saturated[0]:
             self.saturated += 1
-        return float(reading.force_n[0])
+        return [(now_ns, float(reading.force_n[0]))]
+
+    def status(self) -> tuple[int, str]:
+        if self._rx_ns is None:
+            return 1, "waiting for sim/contact_force"
+        return 0, "measuring sim/contact_force"
 
     def describe(self) -> dict:
         return {"true_force_samples": self._truth.received, "saturated_samples": self.saturated}
 
 
-def make_source(name: str, node: Node, params: FsrParams, seed: int | None) -> ForceSource:
-    """The source called ``name``; ParameterError (naming 'source') if it cannot run."""
+# --- replay core (no ROS) -----------------------------------------------------------------
+def _stamp_ns(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def _bag_topic(available: dict[str, str], name: str) -> str | None:
+    """The bag's spelling of ``name`` (with or without the leading '/')."""
+    for candidate in (name, "/" + name.lstrip("/"), name.lstrip("/")):
+        if candidate in available:
+            return candidate
+    return None
+
+
+@dataclass(frozen=True)
+class BagReplay:
+    """Samples of one or more topics of a bag, paired by header stamp (no ROS).
+
+    Attributes
+    ----------
+    path : str
+        The bag.
+    topics : tuple of str
+        Topic names as stored in the bag.
+    positions_ns : numpy.ndarray
+        Bag time of each sample, ns since the bag's first message (module docstring),
+        strictly increasing.
+    stamps_ns : numpy.ndarray
+        Recorded header stamp of each sample, ns.
+    values : numpy.ndarray
+        Shape ``(n, len(topics))``: the value of each topic at that stamp.
+    unpaired : int
+        Messages dropped because another topic has no message with their stamp, or
+        because their stamp repeats an earlier one on the same topic.
+    """
+
+    path: str
+    topics: tuple[str, ...]
+    positions_ns: np.ndarray
+    stamps_ns: np.ndarray
+    values: np.ndarray
+    unpaired: int
+
+    @classmethod
+    def load(cls, path: str, topics: Sequence[tuple[str, str]], msg_type: str,
+             value: Callable[[Any], float], bag_param: str = "bag") -> BagReplay:
+        """Read ``topics`` (pairs of parameter name and topic name) of the bag at ``path``.
+
+        Raises
+        ------
+        ParameterError
+            Naming ``bag_param`` (no path, no such bag, truncated or corrupt bag) or the
+            topic's parameter (topic missing, wrong type, no messages, nothing paired).
+        """
+        where = f"parameter '{bag_param}' = {path!r}"
+        if not path:
+            raise ParameterError(f"parameter '{bag_param}' is empty: parameter 'source' = "
+                                 f"'replay' needs a bag directory or .mcap file")
+        try:
+            bag = open_bag(path)
+        except BagError as exc:
+            raise ParameterError(f"{where}: {exc}") from None
+        available = bag.topics()
+        names = []
+        for param, topic in topics:
+            name = _bag_topic(available, topic)
+            if name is None:
+                raise ParameterError(f"parameter '{param}' = {topic!r}: the bag {path} has "
+                                     f"no such topic (it has {', '.join(sorted(available))})")
+            if available[name] != msg_type:
+                raise ParameterError(f"parameter '{param}' = {topic!r}: the bag's topic is "
+                                     f"{available[name]}, not {msg_type}")
+            if bag.count(name) == 0:
+                raise ParameterError(f"parameter '{param}' = {topic!r}: the bag has no "
+                                     f"messages on it")
+            names.append(name)
+        column = {name: j for j, name in enumerate(names)}
+        stamps: list[list[int]] = [[] for _ in names]
+        logs: list[list[int]] = [[] for _ in names]
+        vals: list[list[float]] = [[] for _ in names]
+        try:
+            for topic, log_ns, msg in bag.messages(names):
+                j = column[topic]
+                stamps[j].append(_stamp_ns(msg))
+                logs[j].append(log_ns)
+                vals[j].append(float(value(msg)))
+        except BagError as exc:
+            raise ParameterError(f"{where}: {exc}") from None
+        return cls._pair(path, tuple(names), stamps, logs, vals, bag.start_ns,
+                         [p for p, _ in topics])
+
+    @classmethod
+    def _pair(cls, path: str, names: tuple[str, ...], stamps: list[list[int]],
+              logs: list[list[int]], vals: list[list[float]], bag_start_ns: int,
+              params: list[str]) -> BagReplay:
+        uniq = []
+        for s in stamps:
+            u, first = np.unique(np.asarray(s, dtype=np.int64), return_index=True)
+            uniq.append((u, first))
+        common = uniq[0][0]
+        for u, _ in uniq[1:]:
+            common = np.intersect1d(common, u, assume_unique=True)
+        if common.size == 0:
+            raise ParameterError(f"parameters {', '.join(repr(p) for p in params)}: no "
+                                 f"header stamp is shared by all of {', '.join(names)}")
+        n = common.size
+        values = np.empty((n, len(names)))
+        first_log = np.iinfo(np.int64).max
+        for j, (u, first) in enumerate(uniq):
+            idx = first[np.searchsorted(u, common)]
+            values[:, j] = np.asarray(vals[j])[idx]
+            first_log = min(first_log, int(np.asarray(logs[j], dtype=np.int64)[idx[0]]))
+        anchor = max(0, first_log - bag_start_ns)
+        positions = (common - common[0]) + anchor
+        unpaired = sum(len(s) for s in stamps) - n * len(names)
+        return cls(path, names, positions, common, values, unpaired)
+
+    def __len__(self) -> int:
+        return int(self.positions_ns.size)
+
+    @property
+    def duration_s(self) -> float:
+        """Bag time from the bag's first message to the last sample, s."""
+        return float(self.positions_ns[-1]) * 1e-9 if len(self) else 0.0
+
+
+class ReplayTimeline:
+    """When each sample of a :class:`BagReplay` plays on the node clock (no ROS).
+
+    Parameters
+    ----------
+    positions_ns : numpy.ndarray
+        Strictly increasing bag times of the samples, ns.
+    rate : float
+        Playback speed factor (2: twice as fast); the stamps follow the playback.
+    start_offset_s : float
+        Bag time (s after the bag's first message) that plays at the start time;
+        earlier samples are skipped.
+    loop : bool
+        Play again from ``start_offset_s`` after the last sample (one median sample
+        period later); stamps keep increasing.
+
+    Raises
+    ------
+    ValueError
+        A rate that is not > 0, or a start offset beyond the last sample.
+    """
+
+    def __init__(self, positions_ns: np.ndarray, rate: float = 1.0,
+                 start_offset_s: float = 0.0, loop: bool = False) -> None:
+        if not (math.isfinite(rate) and rate > 0):
+            raise ValueError(f"rate must be > 0, got {rate!r}")
+        pos = np.asarray(positions_ns, dtype=np.int64)
+        offset = self.offset_ns = round(start_offset_s * 1e9)
+        self.first = int(np.searchsorted(pos, offset))
+        if self.first >= pos.size:
+            raise ValueError(f"start offset {start_offset_s:g} s is beyond the last sample "
+                             f"({pos[-1] * 1e-9 if pos.size else 0.0:.3f} s)")
+        rel = pos[self.first:] - offset
+        self._delay = rel if rate == 1.0 else np.round(rel / rate).astype(np.int64)
+        step = int(np.median(np.diff(rel))) if rel.size > 1 else 1_000_000
+        self._pass_ns = int(self._delay[-1]) + max(1, round(step / rate))
+        self.loop = loop
+        self.rate = rate
+        self.t0_ns: int | None = None
+        self._due: np.ndarray | None = None
+        self._cursor = 0
+        self.passes = 0
+        self.published = 0
+        self.skipped = 0
+
+    def start(self, t0_ns: int, now_ns: int | None = None) -> None:
+        """Play the start offset at node time ``t0_ns``; samples already due at ``now_ns``
+        (a start time in the past) are skipped, so the replay joins in step."""
+        self.t0_ns = int(t0_ns)
+        self._due = self.t0_ns + self._delay
+        self._cursor = 0
+        if now_ns is not None and now_ns > self.t0_ns:
+            late = int(np.searchsorted(self._due, now_ns, side="right"))
+            if self.loop:
+                late = min(late, self._due.size - 1)
+            self._cursor = late
+            self.skipped += late
+
+    @property
+    def started(self) -> bool:
+        return self._due is not None
+
+    @property
+    def finished(self) -> bool:
+        """True once the last sample has played (never when looping)."""
+        return self._due is not None and not self.loop and self._cursor >= self._due.size
+
+    def due(self, now_ns: int) -> tuple[np.ndarray, np.ndarray]:
+        """Indices (into the replay's arrays) and node-clock stamps of the samples that
+        fall due up to ``now_ns``, oldest first, each returned once."""
+        if self._due is None:
+            raise RuntimeError("start() the timeline first")
+        idx, stamps = [], []
+        while True:
+            end = int(np.searchsorted(self._due, now_ns, side="right"))
+            if end > self._cursor:
+                idx.append(np.arange(self._cursor, end) + self.first)
+                stamps.append(self._due[self._cursor:end])
+                self.published += end - self._cursor
+                self._cursor = end
+            if not (self.loop and self._cursor >= self._due.size):
+                break
+            self.t0_ns += self._pass_ns
+            self._due = self.t0_ns + self._delay
+            self._cursor = 0
+            self.passes += 1
+        if not idx:
+            return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+        return np.concatenate(idx), np.concatenate(stamps)
+
+    def next_due_ns(self) -> int | None:
+        """Node time of the next sample, or None when finished."""
+        if self._due is None or self.finished:
+            return None
+        return int(self._due[min(self._cursor, self._due.size - 1)])
+
+
+# --- replay source --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ReplayConfig:
+    """The replay parameters shared by the FSR and mouse drivers."""
+
+    bag: str
+    rate: float = 1.0
+    start_offset: float = 0.0
+    start_time: float = 0.0
+    loop: bool = False
+
+
+def make_timeline(replay: BagReplay, cfg: ReplayConfig, now_ns: int) -> ReplayTimeline:
+    """A started timeline for ``replay`` (ParameterError naming 'start_offset')."""
+    try:
+        timeline = ReplayTimeline(replay.positions_ns, cfg.rate, cfg.start_offset, cfg.loop)
+    except ValueError as exc:
+        raise ParameterError(f"parameter 'start_offset' = {cfg.start_offset!r}: {exc}"
+                             ) from None
+    t0 = now_ns if cfg.start_time <= 0 else round(cfg.start_time * 1e9)
+    timeline.start(t0, now_ns)
+    return timeline
+
+
+def replay_status(timeline: ReplayTimeline, replay: BagReplay, now_ns: int) -> tuple[int, str]:
+    """``(level, message)`` of a replay: waiting, playing or at the end of the bag."""
+    name = Path(replay.path).name
+    if timeline.finished:
+        return 1, (f"end of bag {name}: {timeline.published} samples replayed, publishing "
+                   f"stopped (loop:=true repeats it)")
+    nxt = timeline.next_due_ns()
+    if timeline.published == 0 and nxt is not None and nxt > now_ns:
+        return 1, f"replay of {name} starts in {(nxt - now_ns) * 1e-9:.1f} s"
+    return 0, f"replaying {name}" + (f" (pass {timeline.passes + 1})" if timeline.loop else "")
+
+
+def replay_describe(timeline: ReplayTimeline, replay: BagReplay) -> dict:
+    """Key/values of a replay for ``/diagnostics``."""
+    out = {"bag": replay.path, "bag_topics": ",".join(replay.topics),
+           "bag_samples": len(replay), "bag_duration_s": replay.duration_s,
+           "replayed": timeline.published, "skipped_late_start": timeline.skipped,
+           "unpaired_in_bag": replay.unpaired, "loops": timeline.passes,
+           "end_of_bag": timeline.finished}
+    if timeline.t0_ns is not None and timeline.rate == 1.0:
+        # this pass's replayed stamp = recorded stamp + stamp_offset_ns, exactly
+        out["stamp_offset_ns"] = int(timeline.t0_ns - timeline.offset_ns
+                                     + replay.positions_ns[0] - replay.stamps_ns[0])
+    return out
+
+
+class ReplayForceSource(ForceSource):
+    """The FSR stream of a bag (``fsr/force`` by default), with its recorded timing."""
+
+    name = "replay"
+    period_s = REPLAY_PERIOD_S
+
+    def __init__(self, node: Node, cfg: ReplayConfig, topic: str) -> None:
+        self.cfg = cfg
+        self.replay = BagReplay.load(cfg.bag, [("replay_topic", topic)],
+                                     contract.FSR_FORCE.type, lambda m: m.wrench.force.z)
+        self.timeline = make_timeline(self.replay, cfg, node.get_clock().now().nanoseconds)
+        self._now = 0
+
+    def poll(self, now_ns: int) -> list[Sample]:
+        self._now = now_ns
+        idx, stamps = self.timeline.due(now_ns)
+        forces = self.replay.values[idx, 0]
+        return [(int(s), float(f)) for s, f in zip(stamps, forces, strict=True)]
+
+    def status(self) -> tuple[int, str]:
+        return replay_status(self.timeline, self.replay, self._now)
+
+    def describe(self) -> dict:
+        return replay_describe(self.timeline, self.replay)
+
+
+# --- hardware sources -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class HardwareConfig:
+    """The hardware parameters of the FSR driver (README, "Running on hardware")."""
+
+    calibration_file: str = ""
+    phidget_channel: int = 0
+    phidget_serial: int = -1
+    phidget_hub_port: int = -1
+    data_interval_ms: int = 16
+    serial_port: str = ""
+    serial_baudrate: int = 115200
+    reading_kind: str = "voltage"
+    adc_bits: int = 10
+    reconnect_s: float = 1.0
+
+
+def load_calibration(path: str, params: FsrParams, kind: str):
+    """The calibration in ``path``, or the sensor model's nominal curve when it is empty.
+
+    Raises ParameterError naming 'calibration_file' for a missing or malformed file.
+    """
+    from fsr_driver.calibration import Calibration, CalibrationError, nominal
+
+    if not path:
+        return nominal(params, kind)
+    try:
+        return Calibration.load(path)
+    except CalibrationError as exc:
+        raise ParameterError(f"parameter 'calibration_file' = {path!r}: {exc}") from None
+
+
+class HardwareForceSource(ForceSource):
+    """A serial or Phidget core behind the driver interface.
+
+    Each poll reads what has arrived (the serial port without blocking; the Phidget
+    library delivers from its own thread) and returns every calibrated reading, stamped
+    with its receive time moved onto the node clock. While the device is missing the
+    core returns nothing, so ``fsr/force`` goes stale, and its status is ERROR.
+    """
+
+    period_s = HARDWARE_PERIOD_S
+
+    def __init__(self, core: Any, clock: Callable[[], float]) -> None:
+        self.core = core
+        self.name = core.name
+        self._clock = clock
+        self._reads = getattr(core, "poll", None)
+
+    def poll(self, now_ns: int) -> list[Sample]:
+        if self._reads is not None:
+            self._reads(0.0)
+        mono = self._clock()
+        return [(now_ns - max(0, round((mono - s.t) * 1e9)), s.force_n)
+                for s in self.core.drain()]
+
+    def status(self) -> tuple[int, str]:
+        return self.core.status()
+
+    def describe(self) -> dict:
+        return self.core.describe()
+
+    def close(self) -> None:
+        self.core.close()
+
+
+def make_serial_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceSource:
+    """The ``serial`` source (ParameterError naming the parameter at fault)."""
+    import time
+
+    from fsr_driver.serial_source import SerialForceSource
+
+    if not hw.serial_port:
+        raise ParameterError("parameter 'serial_port' is empty: parameter 'source' = 'serial' "
+                             "needs the port's path (e.g. /dev/ttyUSB0)")
+    cal = load_calibration(hw.calibration_file, params, hw.reading_kind)
+    try:
+        core = SerialForceSource(hw.serial_port, cal, hw.reading_kind, hw.serial_baudrate,
+                                 hw.adc_bits, retry_s=hw.reconnect_s, clock=time.monotonic)
+    except ValueError as exc:
+        raise ParameterError(f"parameter 'source' = 'serial': {exc}") from None
+    return HardwareForceSource(core, time.monotonic)
+
+
+def make_phidget_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceSource:
+    """The ``phidget`` source (ParameterError naming the parameter at fault)."""
+    import time
+
+    from fsr_driver.phidget_source import PhidgetForceSource, PhidgetUnavailableError
+
+    cal = load_calibration(hw.calibration_file, params, "ratio")
+    try:
+        core = PhidgetForceSource(cal, hw.phidget_channel, hw.phidget_serial,
+                                  hw.phidget_hub_port, data_interval_ms=hw.data_interval_ms,
+                                  clock=time.monotonic)
+    except PhidgetUnavailableError as exc:
+        raise ParameterError(f"parameter 'source' = 'phidget': {exc}") from None
+    except ValueError as exc:
+        raise ParameterError(f"parameter 'data_interval_ms': {exc}") from None
+    return HardwareForceSource(core, time.monotonic)
+
+
+def make_source(name: str, node: Node, params: FsrParams, seed: int | None,
+                replay: ReplayConfig | None = None, replay_topic: str = "fsr/force",
+                hardware: HardwareConfig | None = None) -> ForceSource:
+    """The source called ``name``; ParameterError (naming the parameter) if it cannot run."""
     if name == "sim":
         return SimForceSource(node, params, seed)
     if name == "replay":
-        raise ParameterError("parameter 'source' = 'replay': the replay source is not "
-                             "available yet; use 'sim'")
+        return ReplayForceSource(node, replay or ReplayConfig(""), replay_topic)
+    if name == "serial":
+        return make_serial_source(hardware or HardwareConfig(), params)
+    if name == "phidget":
+        return make_phidget_source(hardware or HardwareConfig(), params)
     raise ParameterError(f"parameter 'source' = {name!r} is not one of {list(SOURCES)}")

@@ -3,13 +3,22 @@
 Starts the ``sim_grasp`` graph (composed in one process with rclpy's EventsExecutor by
 default; ``--processes`` for one process per node) with the chosen object, waits for the
 supervisor to be idle, calls ``grasp/start`` once, waits for ``hold`` (or a failure
-state), prints a summary (F_gt, final force, %F_dev, settling time, slip distance, the
+state), holds for ``--hold`` seconds, releases, waits for ``idle`` and stops the graph.
+Then it prints a summary (F_gt, final force, %F_dev, settling time, slip distance, the
 state history) and writes ``grasp_<object>.png`` (F_a, F_d, F_d^v, F_d^w, v, w over time,
-states shaded), then releases, waits for ``idle`` and stops the graph.
+states shaded; thesis figures 3.6-3.15) and ``grasp_<object>.json``.
 
-The controller's roll ``phi`` is set to the object's roll angle (the arm's kinematics would
-provide it) and the supervisor's contact force to the experiment's initial grasp force
-(figure captions of chapter 3), as the thesis protocol does.
+With ``--record DIR`` the graph run is recorded to the rosbag2 MCAP bag DIR by the graph
+runner's recorder (started before the nodes, stopped after them); the figure is then drawn
+from the bag, and the bag's path and a one-line summary are printed. A DIR holding a
+previous bag is replaced. ``--no-release`` stops the graph while it holds, so the bag ends
+in ``hold``.
+
+The per-experiment settings follow the thesis protocol: the controller's roll ``phi`` is the
+object's roll angle (the arm's kinematics would provide it); chapter-3 objects use the
+switched law (3.27) and the experiment's initial grasp force (figure captions, at least
+1.5 N) as the supervisor's contact force; the chapter-2 bottles (table 2.5) use the nested
+law (2.22) and a 0.5 N contact force (figure 2.4).
 """
 
 from __future__ import annotations
@@ -18,17 +27,94 @@ import argparse
 import json
 import math
 import os
+import shutil
 import sys
 import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from adaptive_grasp.laws import LAWS
 from grasp_common.runtime import LatestSample
-from gripper_sim.objects import CATALOG, get_object
+from gripper_sim.objects import CATALOG, GraspObject, get_object
 
 PROG = "grasp_demo"
 DONE_STATES = ("hold", "fault", "timeout")
+CH3_MIN_CONTACT_FORCE_N = 1.5  # figure 3.16: the initial grasp ends above 1.5 N
+CH2_CONTACT_FORCE_N = 0.5  # figure 2.4: ... and above 0.5 N in the chapter-2 experiments
+CH2_LAW = "nested"  # (2.22) with the gains of table 2.4
+CH3_LAW = "switched"  # (3.27) with the gains (3.30)
+PRE_CLICK_S = 0.5  # the streams settle this long between idle and the click
+
+
+def is_chapter2(obj: GraspObject) -> bool:
+    """Whether ``obj`` is one of the chapter-2 bottles (table 2.5)."""
+    return obj.source.startswith("table 2.")
+
+
+def experiment_overrides(obj: GraspObject, lift_mode: str = "arm", lift_speed: float = 0.005,
+                         law: str | None = None) -> tuple[list[tuple[str, str, str]], str]:
+    """The ``--set`` overrides of one experiment and the control law they select.
+
+    Parameters
+    ----------
+    obj
+        The catalog object.
+    lift_mode, lift_speed
+        The plant's lift (``gripper_sim`` parameters), m/s.
+    law
+        The controller's law; None: the experiment's (nested (2.22) for the chapter-2
+        bottles, switched (3.27) otherwise).
+
+    Returns
+    -------
+    (sets, law)
+        ``(node, parameter, yaml value)`` triples for :meth:`Graph.with_overrides`, and the
+        law's name.
+    """
+    ch2 = is_chapter2(obj)
+    law = law or (CH2_LAW if ch2 else CH3_LAW)
+    contact = CH2_CONTACT_FORCE_N if ch2 else max(CH3_MIN_CONTACT_FORCE_N, obj.initial_force_n)
+    sets = [("gripper_sim", "object", obj.name), ("gripper_sim", "lift_mode", lift_mode),
+            ("gripper_sim", "lift_speed", repr(float(lift_speed))),
+            ("grasp_controller", "law", law),
+            ("grasp_controller", "roll", repr(float(obj.roll_rad))),
+            ("grasp_supervisor", "contact_force_n", repr(float(contact)))]
+    return sets, law
+
+
+def prepare_bag_dir(path: Path) -> bool:
+    """Make ``path`` ready for a new bag; True if a previous bag there was removed.
+
+    Raises ValueError when ``path`` holds anything but a rosbag2 bag (``metadata.yaml``
+    and ``.mcap`` files), so nothing else is ever deleted.
+    """
+    if not path.exists():
+        return False
+    if not path.is_dir():
+        raise ValueError(f"--record {path}: exists and is not a directory")
+    entries = list(path.iterdir())
+    if not entries:
+        return False
+    foreign = [e.name for e in entries
+               if not e.is_file() or not (e.name == "metadata.yaml" or e.suffix == ".mcap")]
+    if foreign:
+        raise ValueError(f"--record {path}: exists and holds more than a bag "
+                         f"({', '.join(sorted(foreign)[:3])}); choose another directory")
+    shutil.rmtree(path)
+    return True
+
+
+def bag_summary(path: Path) -> str:
+    """One line in the manner of ``grasp_bag info``: duration, messages, topics, size."""
+    from grasp_bringup.bag.info import bag_info
+
+    info = bag_info(path)
+    size = info["size_bytes"]
+    size_text = f"{size / 2**20:.1f} MiB" if size >= 2**20 else f"{size / 2**10:.0f} KiB"
+    return (f"{info['path']}: rosbag2 MCAP ({info['compression']}), "
+            f"{info['duration_s']:.1f} s, {info['message_count']} messages on "
+            f"{len(info['topics'])} topics, {size_text}")
 
 
 class _Client:
@@ -83,7 +169,7 @@ class _Client:
         self.context.try_shutdown()
 
 
-class _Recorder:
+class _Signals:
     """Collects the signals of the figure and the state history."""
 
     def __init__(self, client: _Client) -> None:
@@ -192,12 +278,13 @@ def _value_at(series: tuple[list[float], list[float]], t: float) -> float:
     return value
 
 
-def summarise(rec: _Recorder, obj_name: str, f_gt: float, t0: float) -> tuple[dict, list[str]]:
-    """Key figures of the run and the printed lines."""
+def summarise(rec: _Signals, obj_name: str, f_gt: float, t0: float,
+              hold_s: float = 1.0) -> tuple[dict, list[str]]:
+    """Key figures of the run (forces ``hold_s`` after ``hold``) and the printed lines."""
     t_hold = rec.first("hold")
     t_regrasp = rec.first("regrasp")
     t_end = rec.series["F_true"][0][-1] if rec.series["F_true"][0] else t0
-    t_final = t_end if t_hold is None else min(t_end, t_hold + 1.0)
+    t_final = t_end if t_hold is None else min(t_end, t_hold + hold_s)
     f_true = _value_at(rec.series["F_true"], t_final)
     f_fsr = _value_at(rec.series["F_a"], t_final)
     f_d = _value_at(rec.series["F_d"], t_final)
@@ -232,18 +319,43 @@ def summarise(rec: _Recorder, obj_name: str, f_gt: float, t0: float) -> tuple[di
     return figures, lines
 
 
-def _plot(rec: _Recorder, figures: dict, t0: float, out_png: Path, lift: str) -> str:
-    keys = ("F_a", "F_d", "F_d^v", "F_d^w", "v", "w")
-    series = {k: ([t - t0 for t in rec.series[k][0]], list(rec.series[k][1])) for k in keys}
-    states = [(t - t0, s) for t, s in rec.states]
+def _crop(series: dict, states: list[tuple[float, str]], t_end: float
+          ) -> tuple[dict, list[tuple[float, str]]]:
+    """Keep ``0 <= t <= t_end`` (times relative to the click); the state at 0 starts at 0."""
+    cropped = {}
+    for key, (ts, ys) in series.items():
+        pairs = [(t, y) for t, y in zip(ts, ys, strict=True) if 0.0 <= t <= t_end]
+        cropped[key] = ([t for t, _ in pairs], [y for _, y in pairs])
+    before = [s for t, s in states if t < 0.0]
+    kept = [(0.0, before[-1])] if before else []
+    kept += [(t, s) for t, s in states if 0.0 <= t <= t_end]
+    return cropped, kept
+
+
+def _plot(rec: _Signals, figures: dict, t0: float, t_end: float, out_png: Path,
+          notes: list[str], bag: Path | None) -> str:
+    """The figure from the bag (if recorded) or from the collected series."""
+    from grasp_common.plotting import SERIES, plot_grasp
+
+    if bag is not None:
+        from grasp_bringup.bag.plot import series_from_bag
+        from grasp_common.bag_reader import open_bag
+
+        reader = open_bag(bag)
+        shift = reader.start_ns * 1e-9 - t0  # bag time -> time since the click
+        raw, raw_states, bag_notes = series_from_bag(reader)
+        series = {k: ([t + shift for t in ts], list(ys)) for k, (ts, ys) in raw.items()}
+        states = [(t + shift, s) for t, s in raw_states]
+        notes = [*notes, *bag_notes]
+    else:
+        series = {k: ([t - t0 for t in rec.series[k][0]], list(rec.series[k][1]))
+                  for k in SERIES}
+        states = [(t - t0, s) for t, s in rec.states]
+    series, states = _crop(series, states, t_end - t0)
     title = (f"{figures['object']}: F_gt {figures['f_gt_n']:.2f} N, final "
              f"{figures['final_force_n']:.2f} N ({figures['pct_f_dev']:+.1f} %)")
-    try:
-        from grasp_bringup.bag.plot import plot_grasp
-    except ImportError:  # pragma: no cover - the bag tools are part of this package
-        return "plot skipped: grasp_bringup.bag.plot is not available"
-    plot_grasp(series, states, out_png, title=title, notes=[lift])
-    return f"plot: {out_png}"
+    plot_grasp(series, states, out_png, title=title, notes=notes)
+    return f"plot: {out_png}" + (f" (from the bag {bag})" if bag is not None else "")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -262,7 +374,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds to wait for the grasp to finish (default 40)")
     p.add_argument("--lift-mode", choices=("arm", "remove_base"), default="arm")
     p.add_argument("--lift-speed", type=float, default=0.005, help="arm lift speed, m/s")
-    p.add_argument("--record", metavar="DIR", help="record an MCAP bag (not available yet)")
+    p.add_argument("--law", default=None, choices=LAWS,
+                   help="control law (default: nested for the chapter-2 bottles, else switched)")
+    p.add_argument("--hold", type=float, default=1.0, metavar="S",
+                   help="seconds of hold before the release (default 1)")
+    p.add_argument("--no-release", dest="release", action="store_false",
+                   help="stop the graph while holding (the bag ends in hold)")
+    p.add_argument("--record", metavar="DIR", type=Path,
+                   help="record the run to the rosbag2 MCAP bag DIR (replaces a bag there)")
+    p.add_argument("--record-zstd", action="store_true", help="zstd-compress the bag")
     return p
 
 
@@ -272,40 +392,52 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 0 < args.timeout <= 600:
         print(f"{PROG}: --timeout must be in (0, 600] s", file=sys.stderr)
         return 2
+    if not 0 <= args.hold <= 600:
+        print(f"{PROG}: --hold must be in [0, 600] s", file=sys.stderr)
+        return 2
+    if args.record_zstd and args.record is None:
+        print(f"{PROG}: --record-zstd needs --record DIR", file=sys.stderr)
+        return 2
     from std_srvs.srv import Trigger
 
-    from grasp_bringup.graph_runner import GraphError, start_graph
+    from grasp_bringup.graph_runner import GraphError, recorder_process, start_graph
 
     obj = get_object(args.object)
     out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if args.record:
-        print(f"{PROG}: --record is not available yet; running without a bag")
+    sets, law = experiment_overrides(obj, args.lift_mode, args.lift_speed, args.law)
     env = dict(os.environ, GRASP_EXECUTOR=args.executor)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     domain = int(env["ROS_DOMAIN_ID"]) if env.get("ROS_DOMAIN_ID", "").isdigit() else None
-    contact = max(1.5, obj.initial_force_n)
-    sets = [("gripper_sim", "object", obj.name), ("gripper_sim", "lift_mode", args.lift_mode),
-            ("gripper_sim", "lift_speed", repr(args.lift_speed)),
-            ("grasp_controller", "roll", repr(float(obj.roll_rad))),
-            ("grasp_supervisor", "contact_force_n", repr(float(contact)))]
+    recorders = []
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if args.record is not None:
+            if prepare_bag_dir(args.record):
+                print(f"{PROG}: replacing the previous bag in {args.record}")
+            recorders = [recorder_process(args.record,
+                                          compression="zstd" if args.record_zstd else "none")]
+    except (OSError, ValueError, GraphError) as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
     mode = "composed" if args.composed else "one process per node"
+    lift = f"lift {args.lift_mode} at {args.lift_speed * 1e3:g} mm/s"
     print(f"{PROG}: {obj.name} ({obj.source}); graph sim_grasp, {mode}, "
-          f"{args.executor} executor")
+          f"{args.executor} executor; {law} law, {lift}")
     try:
         graph = start_graph("sim_grasp", composed=args.composed, env=env,
-                            overrides={"sets": sets})
+                            overrides={"sets": sets}, recorders=recorders)
     except GraphError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
-    client = None
+    client = rec = None
     code = 0
+    t0 = t_end = time.time()
     try:
         client = _Client(domain)
-        rec = _Recorder(client)
+        rec = _Signals(client)
         if rec.wait_state(("idle",), timeout=30.0) is None or not graph.alive():
             raise RuntimeError("the graph did not come up (no grasp/state 'idle' in 30 s)")
-        time.sleep(0.5)  # let the streams settle before the click
+        time.sleep(PRE_CLICK_S)  # let the streams settle before the click
         t0 = time.time()
         resp = client.call(Trigger, "grasp/start", timeout=10.0)
         print(f"{PROG}: grasp/start -> {resp.message}")
@@ -315,19 +447,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             code = 1
         elif final != "hold":
             code = 1
-        time.sleep(1.0)  # one second of hold in the figure
-        figures, lines = summarise(rec, obj.name, obj.f_gt_n, t0)
-        lift = f"lift {args.lift_mode} at {args.lift_speed * 1e3:g} mm/s"
-        print("\n".join(lines))
-        print(_plot(rec, figures, t0, out_dir / f"grasp_{obj.name}.png", lift))
-        (out_dir / f"grasp_{obj.name}.json").write_text(json.dumps(
-            {**figures, "lift": lift, "states": [(t - t0, s) for t, s in rec.states]},
-            indent=2))
-        t_rel = time.time()
-        print(f"{PROG}: grasp/release -> {client.call(Trigger, 'grasp/release').message}")
-        if rec.wait_state(("idle",), timeout=10.0, after=t_rel) is None:
-            print(f"{PROG}: the supervisor did not return to idle", file=sys.stderr)
-            code = 1
+        time.sleep(args.hold)  # the hold in the figure
+        t_end = time.time()
+        if args.release:
+            t_rel = time.time()
+            print(f"{PROG}: grasp/release -> {client.call(Trigger, 'grasp/release').message}")
+            if rec.wait_state(("idle",), timeout=10.0, after=t_rel) is None:
+                print(f"{PROG}: the supervisor did not return to idle", file=sys.stderr)
+                code = 1
     except (RuntimeError, TimeoutError) as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         code = 1
@@ -336,8 +463,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if client is not None:
             client.close()
-        codes = graph.stop()
+        codes = graph.stop()  # the recorder last: the bag is closed when this returns
         print(f"{PROG}: graph stopped ({', '.join(f'{n} {c}' for n, c in codes.items())})")
+        for name, exit_code in codes.items():
+            if exit_code != 0:
+                tail = "\n".join(f"  [{name}] {line}" for line in graph.output(name)[-15:])
+                print(f"{PROG}: {name} exited with {exit_code}; its last output:\n{tail}",
+                      file=sys.stderr)
+    if rec is None or code == 130:
+        return code
+    return _report(args, obj, rec, graph, t0, t_end, lift, law, code)
+
+
+def _report(args: argparse.Namespace, obj: GraspObject, rec: _Signals, graph, t0: float,
+            t_end: float, lift: str, law: str, code: int) -> int:
+    """Print the summary and the bag line, write the figure and the JSON; the exit code."""
+    from grasp_common.bag_reader import BagError
+
+    figures, lines = summarise(rec, obj.name, obj.f_gt_n, t0, args.hold)
+    print("\n".join(lines))
+    out_dir = Path(args.out)
+    bag = None
+    if args.record is not None:
+        said = graph.output_lines["recorder"].find("grasp_bag record:")
+        print(f"{PROG}: recorder: {said or 'no summary line (see its output)'}")
+        try:
+            print(f"{PROG}: bag {bag_summary(args.record)}")
+            bag = args.record
+        except BagError as exc:
+            print(f"{PROG}: the bag cannot be read: {exc}", file=sys.stderr)
+            code = 1
+    print(_plot(rec, figures, t0, t_end, out_dir / f"grasp_{obj.name}.png", [f"{law} law",
+                                                                              lift], bag))
+    (out_dir / f"grasp_{obj.name}.json").write_text(json.dumps(
+        {**figures, "lift": lift, "law": law, "bag": str(bag) if bag else None,
+         "states": [(t - t0, s) for t, s in rec.states]}, indent=2))
     return code
 
 

@@ -45,6 +45,7 @@ import sys
 import threading
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -71,8 +72,8 @@ RECORDER = "recorder"
 DEFAULT_GRACE_S = 5.0
 RECORD_COMPRESSIONS = ("none", "zstd", "lz4")
 
-__all__ = ["RECORDER", "Graph", "GraphError", "GraphProcess", "ProcessSpec", "build_processes",
-           "main", "recorder_process", "start_graph"]
+__all__ = ["RECORDER", "Graph", "GraphError", "GraphProcess", "ProcessSpec", "RecorderSpec",
+           "build_processes", "main", "recorder_process", "start_graph"]
 
 
 # --------------------------------------------------------------------------- commands
@@ -100,8 +101,22 @@ def build_processes(graph: Graph, composed: bool = False) -> list[ProcessSpec]:
             for n in graph.nodes]
 
 
+RECORDER_READY_TIMEOUT_S = 30.0
+
+
+@dataclass(frozen=True)
+class RecorderSpec(ProcessSpec):
+    """A bag recorder process; :meth:`ready` once it has opened its bag and subscribed."""
+
+    out_dir: str = ""
+
+    def ready(self) -> bool:
+        """Whether the bag file exists (the recorder subscribes right after creating it)."""
+        return any(Path(self.out_dir).glob("*.mcap"))
+
+
 def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
-                     compression: str = "none", name: str = RECORDER) -> ProcessSpec:
+                     compression: str = "none", name: str = RECORDER) -> RecorderSpec:
     """The bag recorder of a graph: ``grasp_bag record -o DIR --all`` as a process spec.
 
     It records every contract topic and every other topic that appears (``--all``), in
@@ -129,7 +144,7 @@ def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
     ns = join_namespace(namespace, "")
     if ns != "/":
         cmd += ["--ros-args", "-r", f"__ns:={ns}"]
-    return ProcessSpec(name, cmd, required=False)
+    return RecorderSpec(name, cmd, required=False, out_dir=str(out))
 
 
 # --------------------------------------------------------------------------- running
@@ -293,6 +308,8 @@ def start_graph(graph: Graph | str, composed: bool = False,
     recorders : sequence of ProcessSpec
         Processes started before the nodes and stopped after all others (see
         :func:`recorder_process`), so they see the graph from its first to its last message.
+        The nodes start once every :class:`RecorderSpec` is :meth:`~RecorderSpec.ready` (at
+        most ``RECORDER_READY_TIMEOUT_S``; one that exits or is late is reported to ``sink``).
     """
     if not isinstance(graph, Graph):
         graph = Graph.load(graph)
@@ -309,11 +326,26 @@ def start_graph(graph: Graph | str, composed: bool = False,
         for spec in specs:
             started.append(ManagedProcess(spec, env=child_env, sink=sink,
                                           buffer_lines=buffer_lines))
+            if len(started) == len(recorders):
+                _wait_until_ready(started, sink)
     except OSError as exc:
         stop_all(started, grace=2.0)
         raise GraphError(f"cannot start {spec.name}: {exc}") from None
     return GraphProcess(graph, started, composed, sink=sink, grace=grace,
                         recorders=[r.name for r in recorders])
+
+
+def _wait_until_ready(procs: Sequence[ManagedProcess], sink: LineSink | None) -> None:
+    """Wait until each recorder has opened its bag, exited, or RECORDER_READY_TIMEOUT_S."""
+    deadline = time.monotonic() + RECORDER_READY_TIMEOUT_S
+    waiting = [p for p in procs if isinstance(p.spec, RecorderSpec)]
+    while waiting and time.monotonic() < deadline:
+        waiting = [p for p in waiting if p.alive() and not p.spec.ready()]
+        time.sleep(0.02)
+    for p in waiting:
+        if sink is not None:
+            sink(PROG, f"recorder '{p.name}' not ready after {RECORDER_READY_TIMEOUT_S:g} s; "
+                       "starting the nodes anyway")
 
 
 # --------------------------------------------------------------------------- CLI

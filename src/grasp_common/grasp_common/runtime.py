@@ -43,7 +43,15 @@ def spin_nodes(nodes: Iterable[Node], timeout_sec: float = 0.1) -> None:
         executor.add_node(node)
     try:
         while rclpy.ok():
-            executor.spin_once(timeout_sec=timeout_sec)
+            try:
+                executor.spin_once(timeout_sec=timeout_sec)
+            except RuntimeError:
+                # The EventsExecutor can raise from a callback caught mid-shutdown (after
+                # SIGINT/SIGTERM the context is already shut down): that is the end of
+                # spinning, not an error. While the context is alive, re-raise.
+                if rclpy.ok():
+                    raise
+                return
     finally:
         executor.shutdown(timeout_sec=1.0)
 

@@ -3,7 +3,17 @@
 Publishes ``slip_sensor/sensor1/position`` and ``slip_sensor/sensor2/position``
 (PointStamped, frame ``slip_finger``, point.y = cumulative surface displacement under the
 mouse, m, +y along gravity) at the source's rate (1000 Hz), both stamped with the sample
-time, from a source of :mod:`slip_sensor.sources`.
+time, from a source of :mod:`slip_sensor.sources` (parameter ``source``):
+
+* ``sim``: the mouse model on the plant's ``sim/surface``;
+* ``replay``: the ``replay_topic1`` / ``replay_topic2`` streams of ``bag``, paired by stamp
+  and replayed with their recorded timing (``rate``, ``start_offset``, ``start_time``,
+  ``loop``);
+* ``evdev``: the two real mice ``mouse1_device`` / ``mouse2_device`` (README, "Running on
+  hardware"), with ``mouseN_axis``, ``mouseN_sign``, ``dpi``, ``grab``, ``reconnect_s``.
+
+``/diagnostics`` carries the source's status (ERROR while a mouse is missing: nothing is
+published, so the streams go stale) and its counters.
 """
 
 from __future__ import annotations
@@ -13,12 +23,13 @@ from typing import ClassVar
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 
+from fsr_driver.sources import ReplayConfig
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
 from grasp_common.runtime import Health, node_main
 from slip_sensor.mouse_model import DPI, MouseParams
-from slip_sensor.sources import SOURCES, make_source
+from slip_sensor.sources import SOURCES, EvdevConfig, make_source
 
 
 class SlipSensorNode(Node):
@@ -35,6 +46,36 @@ class SlipSensorNode(Node):
                   read_only=True),
         ParamSpec("seed", 1, "seed of the glitch generator (-1: fresh entropy)", -1,
                   2**31 - 1, read_only=True),
+        # replay
+        ParamSpec("bag", "", "replay: bag directory or .mcap file", read_only=True),
+        ParamSpec("replay_topic1", contract.MOUSE1_POSITION.name, "replay: the bag's mouse-1 "
+                  "topic", read_only=True),
+        ParamSpec("replay_topic2", contract.MOUSE2_POSITION.name, "replay: the bag's mouse-2 "
+                  "topic", read_only=True),
+        ParamSpec("rate", 1.0, "replay: playback speed factor", 0.01, 100.0, read_only=True),
+        ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
+                  "message", 0.0, 1e6, unit="s", read_only=True),
+        ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
+                  "(0: at start-up); nodes given the same value replay in step", 0.0, 1e10,
+                  unit="s", read_only=True),
+        ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
+        # evdev
+        ParamSpec("mouse1_device", "", "evdev: selector of mouse 1 (uniq:, phys:, name: or "
+                  "a /dev/input path)", read_only=True),
+        ParamSpec("mouse2_device", "", "evdev: selector of mouse 2, on the side of the "
+                  "object's centre of mass", read_only=True),
+        ParamSpec("mouse1_axis", "y", "evdev: device axis of mouse 1 along the finger",
+                  choices=("x", "y"), read_only=True),
+        ParamSpec("mouse2_axis", "y", "evdev: device axis of mouse 2 along the finger",
+                  choices=("x", "y"), read_only=True),
+        ParamSpec("mouse1_sign", 1, "evdev: +1 or -1 so that +y is along gravity (mouse 1)",
+                  -1, 1, read_only=True),
+        ParamSpec("mouse2_sign", 1, "evdev: +1 or -1 so that +y is along gravity (mouse 2)",
+                  -1, 1, read_only=True),
+        ParamSpec("grab", True, "evdev: grab the mice so they do not move the cursor",
+                  read_only=True),
+        ParamSpec("reconnect_s", 1.0, "evdev: seconds between looks for a missing mouse",
+                  0.05, 60.0, unit="s", read_only=True),
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -54,8 +95,14 @@ class SlipSensorNode(Node):
         self._pub2 = self.create_publisher(PointStamped, contract.MOUSE2_POSITION.name,
                                            for_topic(contract.MOUSE2_POSITION))
         self.published = 0
+        replay = ReplayConfig(p["bag"], p["rate"], p["start_offset"], p["start_time"],
+                              p["loop"])
+        evdev = EvdevConfig(p["mouse1_device"], p["mouse2_device"], p["mouse1_axis"],
+                            p["mouse2_axis"], p["mouse1_sign"], p["mouse2_sign"], p["grab"],
+                            p["reconnect_s"])
         self.source = make_source(p["source"], self, mouse,
-                                  None if p["seed"] < 0 else p["seed"], self._on_sample)
+                                  None if p["seed"] < 0 else p["seed"], self._on_sample,
+                                  replay, (p["replay_topic1"], p["replay_topic2"]), evdev)
         self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
                              hardware_id=f"mice/{self.source.name}")
 
@@ -70,11 +117,15 @@ class SlipSensorNode(Node):
         self.published += 1
 
     def _report(self) -> tuple[int, str, dict]:
+        level, message = self.source.status()
         values = {"source": self.source.name, "samples": self.published,
                   **self.source.describe()}
-        if self.published == 0:
+        if self.published == 0 and level == 0:
             return 1, f"no samples from source '{self.source.name}' yet", values
-        return 0, "ok", values
+        return level, message, values
+
+    def close(self) -> None:
+        self.source.close()
 
 
 main = node_main(SlipSensorNode)
