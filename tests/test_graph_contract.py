@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -126,12 +127,24 @@ class _Drain:
         self.samples = {t.name: LatestSample(client.node, message_class(t.type), t.name,
                                              contract_qos(t)) for t in contract.TOPICS}
         self.messages: dict[str, list[Any]] = {t.name: [] for t in contract.TOPICS}
+        self.closed = False
+        self._node = client.node
         self.timer = client.node.create_timer(0.05, self.drain)
 
     def drain(self) -> None:
         with self.lock:
+            if self.closed:
+                return
             for name, sample in self.samples.items():
                 self.messages[name].extend(sample.drain())
+
+    def close(self) -> None:
+        """Drain once more, then stop (the timer may be running in the client's thread)."""
+        self.drain()
+        with self.lock:
+            self.closed = True
+            self._node.destroy_timer(self.timer)
+            LatestSample.close(self._node)
 
     def count(self, name: str) -> int:
         with self.lock:
@@ -192,10 +205,8 @@ def live(request: pytest.FixtureRequest) -> Live:
             states_before = [m.data for m in rx.messages[contract.GRASP_STATE.name]]
             release = client.call(Trigger, contract.GRASP_RELEASE, timeout=10.0)
             rx.wait(lambda: state() == "idle", 10.0)
-            rx.drain()
+            rx.close()
             after = [m.data for m in rx.messages[contract.GRASP_STATE.name]][len(states_before):]
-            client.node.destroy_timer(rx.timer)
-            LatestSample.close(client.node)
     finally:
         codes = graph.stop()
     return Live(messages=rx.messages, types=types, offered=offered, t_click=t_click,
@@ -308,17 +319,22 @@ RATED = [t for t in contract.TOPICS if t.rate_hz is not None and t is not contra
 def test_rate_over_a_2s_window(live: Live, topic) -> None:
     """Messages stamped in a 2 s window of the grasp, against the contract's nominal rate.
 
-    +-25 % for every stream (measured on this 2-core machine with the composed graph:
-    fsr/force 62.5 Hz, the 1 kHz streams 950-1000 Hz, the 100 Hz ones 95-100 Hz: the
-    executor's timers fall behind by a few percent under load, hence the margin).
+    +-25 % for every stream. Measured on a 2-core machine with the composed graph and
+    nothing else busy: fsr/force 62.5 Hz, the 1 kHz streams 960-1000 Hz, the 100 Hz ones
+    96-100 Hz (the executor's timers fall behind by a few percent, hence the margin). The
+    composed graph runs every 1 kHz node in one Python thread, so CPU-heavy work beside it
+    can starve it (down to ~300 Hz was seen); the contract is then not met and the test
+    says so, with the load average in the message.
     gripper/joint_states is checked against the table's bound, >= 100 Hz, not its 200 Hz
     default (measured 140-200 Hz: the driver's timer shares the process with the 1 kHz loop).
     """
     rate = len(live.window(topic.name)) / WINDOW_S
+    load = f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     if topic is contract.GRIPPER_JOINT_STATES:
-        assert JOINT_STATES_MIN_HZ <= rate <= topic.rate_hz * (1 + RATE_TOL), rate
+        assert JOINT_STATES_MIN_HZ <= rate <= topic.rate_hz * (1 + RATE_TOL), (rate, load)
     else:
-        assert abs(rate - topic.rate_hz) <= RATE_TOL * topic.rate_hz, (rate, topic.rate_hz)
+        assert abs(rate - topic.rate_hz) <= RATE_TOL * topic.rate_hz, (rate, topic.rate_hz,
+                                                                        load)
 
 
 def test_diagnostics_rate_per_node(live: Live) -> None:
@@ -334,12 +350,27 @@ def test_diagnostics_rate_per_node(live: Live) -> None:
 
 
 def test_command_carries_the_stamp_of_its_slip_sample(live: Live) -> None:
-    slip = {stamp_ns(m) for m in live.messages[contract.SLIP_VELOCITY.name]}
+    """Every command's stamp is a slip/velocity stamp.
+
+    The client's best-effort slip/velocity reader may itself miss a few samples (measured:
+    0-8 of ~1500 in the window, under load); a command whose sample the client missed must
+    then fall in a gap of the received slip stream (neighbours more than 1.5 periods apart),
+    and at least 99 % must match exactly. A command stamped with anything else fails.
+    """
+    import bisect
+
+    slip = sorted({stamp_ns(m) for m in live.messages[contract.SLIP_VELOCITY.name]})
+    present = set(slip)
     commands = [stamp_ns(m) for m in live.window(contract.GRIPPER_COMMAND.name)]
     assert commands
-    unmatched = [s for s in commands if s not in slip]
-    assert not unmatched, f"{len(unmatched)} of {len(commands)} commands have no slip sample"
     assert commands == sorted(commands)  # one command per sample, in order
+    period_ns = 1e9 / contract.SLIP_VELOCITY.rate_hz
+    unmatched = [s for s in commands if s not in present]
+    for s in unmatched:
+        i = bisect.bisect(slip, s)
+        assert 0 < i < len(slip) and slip[i] - slip[i - 1] > 1.5 * period_ns, (
+            f"command stamp {s} is not the stamp of any slip sample")
+    assert len(unmatched) <= 0.01 * len(commands), (len(unmatched), len(commands))
 
 
 # --------------------------------------------------------------------------- QoS, services
@@ -353,7 +384,7 @@ def test_late_transient_local_subscriber_gets_the_current_value(live: Live, name
 
 def test_services_start_busy_release(live: Live) -> None:
     assert live.start.success, live.start.message
-    assert not live.second_start.success
+    assert not live.second_start.success, (live.second_start.message, live.states)
     assert live.second_start.message.strip(), "a refusal must say why"
     assert live.states[-1] == "hold", live.states
     assert {"closing", "regrasp"} <= set(live.states), live.states
@@ -363,5 +394,5 @@ def test_services_start_busy_release(live: Live) -> None:
 
 
 def test_graph_stopped_cleanly(live: Live) -> None:
-    assert live.exit_codes == {"composed": 0}, (live.exit_codes, live.output[-20:])
+    assert live.exit_codes == {"composed": 0}, "\n".join(live.output[-40:])
 

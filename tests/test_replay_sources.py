@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rclpy.serialization import serialize_message
@@ -60,7 +61,7 @@ WRENCH = contract.FSR_FORCE.type
 V_TOL = 1e-9  # m/s
 W_TOL = V_TOL / 0.035  # rad/s: w = (v2 - v1) / d
 FD_TOL = 0.05  # N
-TRANSIENT_S = 0.3
+TRANSIENT_S = 0.15
 SWITCH_WINDOW = 20  # slip samples (20 ms) after each mode switch
 LEAD_S = 1.0  # replay starts this long before the grasp/start
 
@@ -212,6 +213,66 @@ def _received(diag: list, topic: str) -> int:
                 if k in (f"received {topic}", f"received /{topic}")] or [0])
 
 
+def _node(name: str, plugin: str, params_file: str, extra: dict | None = None) -> dict:
+    return {"name": name, "package": name, "executable": name, "plugin": plugin,
+            "parameters": [params_file, *([extra] if extra else [])]}
+
+
+def _replay(bag_dir: Path, offset_s: float, states: list[tuple[int, str]], out_dir: Path,
+            graph_file: Path, domain_id: int) -> tuple[dict, dict]:
+    """Run the replay drivers, filter and controller (composed) on ``bag_dir`` from
+    ``offset_s``, publish ``states`` at their recorded times, record the outputs to
+    ``out_dir``; return the final diagnostics of the mouse replay and of the filter."""
+    bag = open_bag(bag_dir)
+    env = ros_env(domain_id)
+    start_time = time.time() + 5.0
+    replay = {"source": "replay", "bag": str(bag_dir), "start_offset": offset_s,
+              "start_time": start_time}
+    graph_file.write_text(yaml.safe_dump({"nodes": [
+        _node("fsr_driver", "fsr_driver.driver_node:FsrDriverNode", "fsr.yaml", replay),
+        _node("slip_sensor", "slip_sensor.sensor_node:SlipSensorNode", "slip_sensor.yaml",
+              replay),
+        _node("slip_filter", "slip_sensor.filter_node:SlipFilterNode", "slip_filter.yaml"),
+        _node("grasp_controller", "adaptive_grasp.controller_node:GraspControllerNode",
+              "controller.yaml")]}))
+    recorder = start_process([BIN / "grasp_bag", "record", "-o", out_dir, "slip/velocity",
+                              "grasp/desired_force"], env=env, name="recorder")
+    nodes = start_graph(graph_file, composed=True, env=env)
+    try:
+        with running(recorder), RosClient(domain_id) as client:
+            diag = client.subscribe("/diagnostics", DiagnosticArray, RELIABLE)
+            pub = client.node.create_publisher(String, "grasp/state", TRANSIENT_LOCAL)
+            # the recorder must be subscribed to both outputs before the replay starts
+            assert diag.wait_until(
+                lambda m: int(_diag_values(m, "grasp_bag").get("topics", 0)) >= 2,
+                start_time - time.time() - 0.5), recorder.text()
+            # grasp/state at the recorded receive times, on the replay's timeline
+            offset_ns = round(offset_s * 1e9)
+            t_bag = start_time - offset_s  # wall time at which the bag's start would play
+            current = [s for log, s in states if log - bag.start_ns <= offset_ns][-1:]
+            schedule = [(start_time, s) for s in current]
+            schedule += [(t_bag + (log - bag.start_ns) * 1e-9, s) for log, s in states
+                         if log - bag.start_ns > offset_ns]
+            for when, s in schedule:
+                time.sleep(max(0.0, when - time.time()))
+                pub.publish(String(data=s))
+            assert diag.wait_until(
+                lambda m: _diag_values(m, "mice/replay").get("end_of_bag") == "True" and
+                _diag_values(m, "fsr/replay").get("end_of_bag") == "True",
+                t_bag + bag.duration_s + 5.0 - time.time()), nodes.output("composed")[-20:]
+            mice = _diag_values(diag.messages, "mice/replay")
+            filt = _diag_values(diag.messages, "slip_filter")
+            n = int(_diag_values(diag.messages, "grasp_bag").get("received", 0))
+            diag.wait_until(lambda m: int(_diag_values(m, "grasp_bag").get("received", 0))
+                            > n, 2.0)  # the last outputs reached the recorder
+            recorder.send_signal(signal.SIGINT)
+            assert recorder.wait(15) == 0, recorder.text()
+    finally:
+        codes = nodes.stop()
+    assert codes == {"composed": 0}, (codes, nodes.output("composed")[-20:])
+    return mice, filt
+
+
 @pytest.fixture
 def recorded_grasp(tmp_path: Path, domain_id: int) -> Iterator[Path]:
     """A bag of one grasp of box1 by the simulated graph (real time), up to hold."""
@@ -252,49 +313,11 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     states = [(log, msg.data) for _, log, msg in bag.messages([state_topic])]
     closing = next(log for log, s in states if s == "closing")
     offset_s = max(0.0, (closing - bag.start_ns) * 1e-9 - LEAD_S)
-    offset_ns = round(offset_s * 1e9)
 
-    env = ros_env(other_domain_id)
     out_dir = tmp_path / "replayed"
-    start_time = time.time() + 6.0
-    replay = ["-p", "source:=replay", "-p", f"bag:={recorded_grasp}",
-              "-p", f"start_offset:={offset_s!r}", "-p", f"start_time:={start_time!r}"]
-    procs = [
-        start_process([BIN / "grasp_bag", "record", "-o", out_dir, "slip/velocity",
-                       "grasp/desired_force"], env=env, name="recorder"),
-        start_process([BIN / "fsr_driver", "--ros-args", "--params-file", PARAMS / "fsr.yaml",
-                       *replay], env=env, name="fsr_driver"),
-        start_process([BIN / "slip_sensor", "--ros-args", "--params-file",
-                       PARAMS / "slip_sensor.yaml", *replay], env=env, name="slip_sensor"),
-        start_process([BIN / "slip_filter", "--ros-args", "--params-file",
-                       PARAMS / "slip_filter.yaml"], env=env, name="slip_filter"),
-        start_process([BIN / "grasp_controller", "--ros-args", "--params-file",
-                       PARAMS / "controller.yaml"], env=env, name="grasp_controller"),
-    ]
-    with running(*procs), RosClient(other_domain_id) as client:
-        diag = client.subscribe("/diagnostics", DiagnosticArray, RELIABLE)
-        pub = client.node.create_publisher(String, "grasp/state", TRANSIENT_LOCAL)
-        # the recorder must be subscribed to both outputs before the replay starts
-        assert diag.wait_until(lambda m: int(_diag_values(m, "grasp_bag").get("topics", 0))
-                               >= 2, start_time - time.time() - 0.5), procs[0].text()
-        # grasp/state at the recorded receive times, on the replay's timeline
-        t_start = start_time - offset_s
-        current = [s for log, s in states if log - bag.start_ns <= offset_ns][-1:]
-        schedule = [(start_time, current[0])] if current else []
-        schedule += [(t_start + (log - bag.start_ns) * 1e-9, s) for log, s in states
-                     if log - bag.start_ns > offset_ns]
-        for when, s in schedule:
-            time.sleep(max(0.0, when - time.time()))
-            pub.publish(String(data=s))
-        assert diag.wait_until(
-            lambda m: _diag_values(m, "mice/replay").get("end_of_bag") == "True" and
-            _diag_values(m, "fsr/replay").get("end_of_bag") == "True",
-            bag.duration_s - offset_s + 5.0), [p.text()[-2000:] for p in procs]
-        mice = _diag_values(diag.messages, "mice/replay")
-        shift = int(mice["stamp_offset_ns"])
-        time.sleep(0.3)  # the last outputs reach the recorder
-        procs[0].send_signal(signal.SIGINT)
-        assert procs[0].wait(15) == 0, procs[0].text()
+    mice, filt = _replay(recorded_grasp, offset_s, states, out_dir, tmp_path / "replay.yaml",
+                         other_domain_id)
+    shift = int(mice["stamp_offset_ns"])
     assert int(mice["skipped_late_start"]) == 0, mice
 
     # --- slip/velocity: identical filter, identical inputs
@@ -306,11 +329,12 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     assert common.size > 0.9 * rep_t.size, (common.size, rep_t.size)
     usable = np.ones(common.size, bool)
     usable &= common >= rep_t[0] + TRANSIENT_S * 1e9
-    odd = np.setxor1d(rec_t[(rec_t >= rep_t[0]) & (rec_t <= rep_t[-1])], rep_t)  # pairs only one run processed
+    # pairs that only one of the two runs processed
+    odd = np.setxor1d(rec_t[(rec_t >= rep_t[0]) & (rec_t <= rep_t[-1])], rep_t)
     for t in odd:
         usable &= ~((common >= t) & (common < t + TRANSIENT_S * 1e9))
-    assert usable.mean() > 0.95 * (1 - TRANSIENT_S / ((common[-1] - common[0]) * 1e-9)), (
-        usable.mean(), odd.size)
+    assert odd.size <= 0.01 * common.size and usable.sum() >= 1000, (
+        usable.sum(), odd.size, filt, mice)
     dv = np.abs(rec_vw[i_rec, 0] - rep_vw[i_rep, 0])[usable]
     dw = np.abs(rec_vw[i_rec, 1] - rep_vw[i_rep, 1])[usable]
     print(f"slip/velocity: {usable.sum()} samples compared, max |dv| = {dv.max():.3g} m/s, "

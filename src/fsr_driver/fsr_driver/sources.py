@@ -26,8 +26,8 @@ streams of one bag replayed by different nodes stay in step. :class:`ReplayTimel
 time: at ``rate`` 1 the replayed stamps are the recorded ones shifted by one constant, so
 the stamp differences that filters integrate over are reproduced exactly, and a stamp is
 the node-clock time of publication (as a live sensor's), so staleness checks downstream
-behave as live. A late timer tick publishes every sample that fell due, each with its own
-scheduled stamp.
+behave as live. A late timer tick publishes the samples that fell due (up to
+:data:`MAX_BURST` per tick), each with its own scheduled stamp.
 """
 
 from __future__ import annotations
@@ -52,6 +52,10 @@ from grasp_common.runtime import LatestSample
 SOURCES = ("sim", "replay", "serial", "phidget")
 REPLAY_PERIOD_S = 0.002
 """Poll period of the replay source (the FSR stream is 62.5 Hz: at most 2 ms late)."""
+MAX_BURST = 4
+"""Most samples a replay publishes per timer tick: after a stall the backlog goes out a few
+at a time (with the scheduled stamps), so subscribers with a shallow sensor-data history
+(depth 5) are not overrun."""
 HARDWARE_PERIOD_S = 0.004
 """Poll period of the hardware sources (readings keep their receive time as stamp)."""
 
@@ -290,6 +294,7 @@ class ReplayTimeline:
         self.passes = 0
         self.published = 0
         self.skipped = 0
+        self.lag_ns = 0
 
     def start(self, t0_ns: int, now_ns: int | None = None) -> None:
         """Play the start offset at node time ``t0_ns``; samples already due at ``now_ns``
@@ -313,19 +318,24 @@ class ReplayTimeline:
         """True once the last sample has played (never when looping)."""
         return self._due is not None and not self.loop and self._cursor >= self._due.size
 
-    def due(self, now_ns: int) -> tuple[np.ndarray, np.ndarray]:
+    def due(self, now_ns: int, limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Indices (into the replay's arrays) and node-clock stamps of the samples that
-        fall due up to ``now_ns``, oldest first, each returned once."""
+        fall due up to ``now_ns``, oldest first, each returned once; at most ``limit``
+        (the rest follow on the next calls, with their scheduled stamps)."""
         if self._due is None:
             raise RuntimeError("start() the timeline first")
         idx, stamps = [], []
-        while True:
+        room = np.iinfo(np.int64).max if limit is None else int(limit)
+        while room > 0:
             end = int(np.searchsorted(self._due, now_ns, side="right"))
+            end = min(end, self._cursor + room)
             if end > self._cursor:
+                room -= end - self._cursor
                 idx.append(np.arange(self._cursor, end) + self.first)
                 stamps.append(self._due[self._cursor:end])
                 self.published += end - self._cursor
                 self._cursor = end
+                self.lag_ns = max(0, now_ns - int(self._due[end - 1]))
             if not (self.loop and self._cursor >= self._due.size):
                 break
             self.t0_ns += self._pass_ns
@@ -384,6 +394,7 @@ def replay_describe(timeline: ReplayTimeline, replay: BagReplay) -> dict:
     out = {"bag": replay.path, "bag_topics": ",".join(replay.topics),
            "bag_samples": len(replay), "bag_duration_s": replay.duration_s,
            "replayed": timeline.published, "skipped_late_start": timeline.skipped,
+           "lag_ms": timeline.lag_ns * 1e-6,
            "unpaired_in_bag": replay.unpaired, "loops": timeline.passes,
            "end_of_bag": timeline.finished}
     if timeline.t0_ns is not None and timeline.rate == 1.0:
@@ -408,7 +419,7 @@ class ReplayForceSource(ForceSource):
 
     def poll(self, now_ns: int) -> list[Sample]:
         self._now = now_ns
-        idx, stamps = self.timeline.due(now_ns)
+        idx, stamps = self.timeline.due(now_ns, MAX_BURST)
         forces = self.replay.values[idx, 0]
         return [(int(s), float(f)) for s, f in zip(stamps, forces, strict=True)]
 

@@ -182,16 +182,23 @@ class LatestSample:
         self.received = 0
 
     def take(self):
-        """The newest message since the last call, or None when none arrived."""
+        """The newest message since the last call, or None when none arrived.
+
+        Older messages are taken as serialized bytes and dropped without being turned into
+        Python objects; only the newest one is deserialized.
+        """
+        from rclpy.serialization import deserialize_message
+
         newest = None
         handle = self._sub.handle
         with handle:
             while True:
-                got = handle.take_message(self._type, False)
+                got = handle.take_message(self._type, True)
                 if got is None:
-                    return newest
+                    break
                 newest = got[0]
                 self.received += 1
+        return None if newest is None else deserialize_message(newest, self._type)
 
     def drain(self) -> list:
         """Every message since the last call, oldest first (up to the reader's depth)."""

@@ -30,6 +30,7 @@ from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 
 from fsr_driver.sources import (
+    MAX_BURST,
     BagReplay,
     ReplayConfig,
     make_timeline,
@@ -122,7 +123,7 @@ class ReplayMouseSource(MouseSource):
 
     def _tick(self) -> None:
         self._now = self._clock.now().nanoseconds
-        idx, stamps = self.timeline.due(self._now)
+        idx, stamps = self.timeline.due(self._now, MAX_BURST)
         if idx.size == 0:
             if self.timeline.finished:
                 self._timer.cancel()
