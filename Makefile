@@ -11,7 +11,7 @@ setup:
 	@bash scripts/bootstrap.sh
 
 demo: setup
-	@$(VENV)/bin/grasp_demo --object $(OBJECT) --out $(DEMO_OUT)
+	@$(VENV)/bin/grasp_demo --object $(OBJECT) --out $(DEMO_OUT) --record $(DEMO_OUT)/bag --record-zstd
 
 test: setup
 	@bash scripts/run_tests.sh

@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from grasp_bringup.demo import LOCKSTEP_SETS
 from grasp_bringup.graph_runner import start_graph
 from grasp_common.qos import SENSOR_DATA
 from gripper_sim.objects import get_object
@@ -38,14 +39,10 @@ DRIVER_MAX_FORCE_N = 30.0  # gripper_driver's max_force default (ros2_ws/params/
 F_DEV_TOL = 0.10
 
 
-LOCKSTEP = [("*", "use_sim_time", "true"), ("gripper_sim", "use_sim_time", "false"),
-            ("gripper_sim", "publish_clock", "true"), ("gripper_sim", "lockstep", "true")]
-
-
 def grasp_overrides(name: str) -> dict:
     """The parameters the protocol sets per object: roll from the arm, initial grasp force."""
     obj = get_object(name)
-    return {"sets": [*LOCKSTEP, ("gripper_sim", "object", name),
+    return {"sets": [*LOCKSTEP_SETS, ("gripper_sim", "object", name),
                      ("grasp_controller", "roll", repr(float(obj.roll_rad))),
                      ("grasp_supervisor", "contact_force_n",
                       repr(float(max(1.5, obj.initial_force_n))))]}

@@ -353,10 +353,19 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     # samples from the regrasp on, except just after each switch (stamps ~ receive times)
     usable = common >= regrasp + SWITCH_WINDOW * 1_000_000
     usable &= ~((common >= hold) & (common < hold + SWITCH_WINDOW * 1_000_000))
-    diff = np.abs(rec_f[i_rec] - rep_f[i_rep])[usable]
-    print(f"grasp/desired_force: {usable.sum()} samples compared, max |dF_d| = "
-          f"{diff.max():.3g} N, median {np.median(diff):.3g} N; final recorded "
-          f"{rec_f[-1]:.4f} N, replayed {rep_f[-1]:.4f} N")
+    diff = np.abs(rec_f[i_rec] - rep_f[i_rep])
+    phases = {}
+    for name in ("closing", "lifting", "regrasp", "hold"):
+        starts = [log for log, s in states if s == name]
+        if starts:
+            later = [log for log, _ in states if log > starts[0]]
+            in_phase = (common >= starts[0]) & (common < min(later, default=2**63 - 1))
+            phases[name] = (int(in_phase.sum()), float(diff[in_phase].max(initial=0.0)),
+                            float(diff[in_phase & usable].max(initial=0.0)))
+    print(f"grasp/desired_force |dF_d| per phase (samples, max, max after the switch "
+          f"window) {phases}; final recorded {rec_f[i_rec][-1]:.4f} N, replayed "
+          f"{rep_f[i_rep][-1]:.4f} N")
+    diff = diff[usable]
     assert usable.sum() > 200
     assert diff.max() <= FD_TOL
     assert abs(rec_f[i_rec][-1] - rep_f[i_rep][-1]) <= FD_TOL

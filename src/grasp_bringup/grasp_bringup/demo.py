@@ -52,8 +52,15 @@ def is_chapter2(obj: GraspObject) -> bool:
     return obj.source.startswith("table 2.")
 
 
+# The simulator steps in lockstep with the graph (see gripper_sim.sim_node): the others
+# run on its /clock. The loop delay is then one step whatever the machine's load.
+LOCKSTEP_SETS = [("*", "use_sim_time", "true"), ("gripper_sim", "use_sim_time", "false"),
+                 ("gripper_sim", "publish_clock", "true"), ("gripper_sim", "lockstep", "true")]
+
+
 def experiment_overrides(obj: GraspObject, lift_mode: str = "arm", lift_speed: float = 0.005,
-                         law: str | None = None) -> tuple[list[tuple[str, str, str]], str]:
+                         law: str | None = None, lockstep: bool = True,
+                         ) -> tuple[list[tuple[str, str, str]], str]:
     """The ``--set`` overrides of one experiment and the control law they select.
 
     Parameters
@@ -65,6 +72,9 @@ def experiment_overrides(obj: GraspObject, lift_mode: str = "arm", lift_speed: f
     law
         The controller's law; None: the experiment's (nested (2.22) for the chapter-2
         bottles, switched (3.27) otherwise).
+    lockstep
+        Run the simulator in lockstep with the graph (:data:`LOCKSTEP_SETS`); False: in
+        real time.
 
     Returns
     -------
@@ -75,7 +85,8 @@ def experiment_overrides(obj: GraspObject, lift_mode: str = "arm", lift_speed: f
     ch2 = is_chapter2(obj)
     law = law or (CH2_LAW if ch2 else CH3_LAW)
     contact = CH2_CONTACT_FORCE_N if ch2 else max(CH3_MIN_CONTACT_FORCE_N, obj.initial_force_n)
-    sets = [("gripper_sim", "object", obj.name), ("gripper_sim", "lift_mode", lift_mode),
+    sets = [*(LOCKSTEP_SETS if lockstep else []),
+            ("gripper_sim", "object", obj.name), ("gripper_sim", "lift_mode", lift_mode),
             ("gripper_sim", "lift_speed", repr(float(lift_speed))),
             ("grasp_controller", "law", law),
             ("grasp_controller", "roll", repr(float(obj.roll_rad))),
@@ -120,17 +131,20 @@ def bag_summary(path: Path) -> str:
 class _Client:
     """A private rclpy node on its own Context, spun by a background thread."""
 
-    def __init__(self, domain_id: int | None) -> None:
+    def __init__(self, domain_id: int | None, sim_time: bool = False) -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
 
         self.context = Context()
         kwargs = {} if domain_id is None else {"domain_id": domain_id}
         rclpy.init(args=[], context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO, **kwargs)
-        self.node = rclpy.create_node("grasp_demo", context=self.context)
+        self.node = rclpy.create_node(
+            "grasp_demo", context=self.context,
+            parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._stop = threading.Event()
@@ -159,6 +173,16 @@ class _Client:
             return future.result()
         finally:
             self.node.destroy_client(client)
+
+    def now(self) -> float:
+        """The graph's time, s (simulated time in lockstep mode)."""
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def sleep(self, seconds: float) -> None:
+        """Wait ``seconds`` of graph time (at most 20x as long in wall time)."""
+        start, deadline = self.now(), time.monotonic() + 20.0 * seconds
+        while self.now() - start < seconds and time.monotonic() < deadline:
+            time.sleep(0.01)
 
     def close(self) -> None:
         self._stop.set()
@@ -238,7 +262,7 @@ class _Signals:
 
         def on_state(m) -> None:
             with self.lock:
-                self.states.append((time.time(), m.data))
+                self.states.append((client.now(), m.data))
                 self.lock.notify_all()
 
         def on_object(m) -> None:
@@ -246,12 +270,12 @@ class _Signals:
 
         node.create_subscription(String, contract.GRASP_STATE.name, on_state, latched)
         node.create_subscription(String, contract.GRASP_EVENT.name,
-                                 lambda m: self.events.append((time.time(), m.data)), latched)
+                                 lambda m: self.events.append((client.now(), m.data)), latched)
         node.create_subscription(String, contract.SIM_OBJECT.name, on_object,
                                  for_topic(contract.SIM_OBJECT))
 
     def wait_state(self, names: Sequence[str], timeout: float, after: float = 0.0) -> str | None:
-        """The first state in ``names`` entered after wall time ``after``, or None."""
+        """The first state in ``names`` entered after graph time ``after``, or None."""
         deadline = time.monotonic() + timeout
         with self.lock:
             while True:
@@ -372,6 +396,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="rclpy executor of the nodes (default events)")
     p.add_argument("--timeout", type=float, default=40.0,
                    help="seconds to wait for the grasp to finish (default 40)")
+    p.add_argument("--realtime", action="store_true",
+                   help="run the simulator in real time instead of in lockstep with the graph")
     p.add_argument("--lift-mode", choices=("arm", "remove_base"), default="arm")
     p.add_argument("--lift-speed", type=float, default=0.005, help="arm lift speed, m/s")
     p.add_argument("--law", default=None, choices=LAWS,
@@ -404,7 +430,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     obj = get_object(args.object)
     out_dir = Path(args.out)
-    sets, law = experiment_overrides(obj, args.lift_mode, args.lift_speed, args.law)
+    sets, law = experiment_overrides(obj, args.lift_mode, args.lift_speed, args.law,
+                                     lockstep=not args.realtime)
     env = dict(os.environ, GRASP_EXECUTOR=args.executor)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     domain = int(env["ROS_DOMAIN_ID"]) if env.get("ROS_DOMAIN_ID", "").isdigit() else None
@@ -415,7 +442,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if prepare_bag_dir(args.record):
                 print(f"{PROG}: replacing the previous bag in {args.record}")
             recorders = [recorder_process(args.record,
-                                          compression="zstd" if args.record_zstd else "none")]
+                                          compression="zstd" if args.record_zstd else "none",
+                                          use_sim_time=not args.realtime)]
     except (OSError, ValueError, GraphError) as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
@@ -431,14 +459,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     client = rec = None
     code = 0
-    t0 = t_end = time.time()
+    t0 = t_end = 0.0
     try:
-        client = _Client(domain)
+        client = _Client(domain, sim_time=not args.realtime)
         rec = _Signals(client)
         if rec.wait_state(("idle",), timeout=30.0) is None or not graph.alive():
             raise RuntimeError("the graph did not come up (no grasp/state 'idle' in 30 s)")
         time.sleep(PRE_CLICK_S)  # let the streams settle before the click
-        t0 = time.time()
+        t0 = t_end = client.now()
         resp = client.call(Trigger, "grasp/start", timeout=10.0)
         print(f"{PROG}: grasp/start -> {resp.message}")
         final = rec.wait_state(DONE_STATES, timeout=args.timeout, after=t0)
@@ -447,10 +475,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             code = 1
         elif final != "hold":
             code = 1
-        time.sleep(args.hold)  # the hold in the figure
-        t_end = time.time()
+        client.sleep(args.hold)  # the hold in the figure (graph time)
+        t_end = client.now()
         if args.release:
-            t_rel = time.time()
+            t_rel = client.now()
             print(f"{PROG}: grasp/release -> {client.call(Trigger, 'grasp/release').message}")
             if rec.wait_state(("idle",), timeout=10.0, after=t_rel) is None:
                 print(f"{PROG}: the supervisor did not return to idle", file=sys.stderr)

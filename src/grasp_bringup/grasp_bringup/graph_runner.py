@@ -116,13 +116,16 @@ class RecorderSpec(ProcessSpec):
 
 
 def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
-                     compression: str = "none", name: str = RECORDER) -> RecorderSpec:
+                     compression: str = "none", name: str = RECORDER,
+                     use_sim_time: bool = False) -> RecorderSpec:
     """The bag recorder of a graph: ``grasp_bag record -o DIR --all`` as a process spec.
 
     It records every contract topic and every other topic that appears (``--all``), in
     ``namespace`` (the graph's, so relative contract names resolve like the nodes'). Not
     required: a recorder that fails is reported and the graph keeps running. Pass it to
     :func:`start_graph` as one of its ``recorders``.
+
+    With ``use_sim_time`` the log times follow the graph's ``/clock``.
 
     Raises
     ------
@@ -141,9 +144,14 @@ def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
     cmd = [*exe, "record", "-o", str(out), "--all"]
     if compression != "none":
         cmd += ["--compression", compression]
+    ros_args = []
     ns = join_namespace(namespace, "")
     if ns != "/":
-        cmd += ["--ros-args", "-r", f"__ns:={ns}"]
+        ros_args += ["-r", f"__ns:={ns}"]
+    if use_sim_time:  # log times on the graph's /clock (a lockstep simulator's time)
+        ros_args += ["-p", "use_sim_time:=true"]
+    if ros_args:
+        cmd += ["--ros-args", *ros_args]
     return RecorderSpec(name, cmd, required=False, out_dir=str(out))
 
 
