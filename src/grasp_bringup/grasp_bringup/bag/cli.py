@@ -161,3 +161,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"grasp_bag {ns.command}: error: {exc}", file=sys.stderr)
         code = 2
     sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
