@@ -62,6 +62,10 @@ class GraspController:
         self.last = LawOutput(*(np.zeros(n) for _ in range(6)))
         self.adapted = np.zeros(n, bool)  # the law has run since the last fresh grasp
         self.theta = np.zeros(n)  # latest slip angle
+        c = self.config
+        speeds = {Mode.CLOSE: c.close_speed_m_s, Mode.CLOSE_SLOW: c.slow_close_speed_m_s,
+                  Mode.OPEN: -c.open_speed_m_s}
+        self._mode_speed = np.array([speeds.get(m, 0.0) for m in Mode])  # by mode code
 
     def set_mode(self, modes: np.ndarray, force: np.ndarray) -> None:
         """Apply new mode codes; entering a force-holding mode freezes the force to hold."""
@@ -86,23 +90,18 @@ class GraspController:
 
     def step(self, x: LawInput, dt: float) -> ControlOutput:
         """One control tick: the command for every object in its current mode."""
-        c, mode = self.config, self.mode
+        mode = self.mode
         adaptive = mode == _M[Mode.ADAPTIVE]
         self.theta = np.broadcast_to(np.asarray(x.theta, float), (self.n,))
         out = self.law.step(x, np.where(adaptive, dt, 0.0))
         force = np.broadcast_to(np.asarray(x.force, float), (self.n,))
-        inner = self.law.inner
-        hw = np.full(self.n, c.hardware_force_n)
-        held = inner(force, self.held_force)
-        v_g = np.select(
-            [adaptive, mode == _M[Mode.HOLD_FORCE], mode == _M[Mode.CLOSE],
-             mode == _M[Mode.CLOSE_SLOW], mode == _M[Mode.HARDWARE_LIMIT],
-             mode == _M[Mode.OPEN]],
-            [out.v_g, held, c.close_speed_m_s, c.slow_close_speed_m_s, inner(force, hw),
-             -c.open_speed_m_s],
-            default=0.0)
-        f_d = np.select([adaptive, mode == _M[Mode.HOLD_FORCE], mode == _M[Mode.HARDWARE_LIMIT]],
-                        [out.f_d, self.held_force, hw], default=force)
+        hold = mode == _M[Mode.HOLD_FORCE]
+        hw = mode == _M[Mode.HARDWARE_LIMIT]
+        # The force each mode asks for (the measured one where a mode sets a speed instead).
+        f_d = np.where(adaptive, out.f_d, np.where(
+            hold, self.held_force, np.where(hw, self.config.hardware_force_n, force)))
+        v_g = np.where(adaptive, out.v_g, np.where(
+            hold | hw, self.law.inner(force, f_d), self._mode_speed[mode]))
         # Outside ADAPTIVE the law's demands stay at their last values (shown frozen).
         f_dv = np.where(adaptive, out.f_dv, self.last.f_dv)
         f_dw = np.where(adaptive, out.f_dw, self.last.f_dw)
