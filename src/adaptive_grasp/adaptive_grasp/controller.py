@@ -16,6 +16,7 @@ import numpy as np
 
 from adaptive_grasp.laws import LawConfig, LawInput, LawOutput, make_law
 from adaptive_grasp.supervisor import Mode
+from grasp_common.arrays import as_vector
 
 _M = {m: i for i, m in enumerate(Mode)}
 
@@ -69,11 +70,13 @@ class GraspController:
 
     def set_mode(self, modes: np.ndarray, force: np.ndarray) -> None:
         """Apply new mode codes; entering a force-holding mode freezes the force to hold."""
-        modes = np.broadcast_to(np.asarray(modes, dtype=np.int8), (self.n,))
+        modes = np.asarray(modes, dtype=np.int8)
+        if modes.shape != (self.n,):
+            modes = np.full(self.n, modes, dtype=np.int8)
         changed = modes != self.mode
         if not changed.any():
             return
-        f = np.broadcast_to(np.asarray(force, float), (self.n,))
+        f = as_vector(force, self.n)
         hold = changed & (modes == _M[Mode.HOLD_FORCE])
         # Hold the measured force, which has just been seen to immobilise the object, and once
         # the law has run at least what it asks for at rest (its adapted estimate of the
@@ -92,9 +95,9 @@ class GraspController:
         """One control tick: the command for every object in its current mode."""
         mode = self.mode
         adaptive = mode == _M[Mode.ADAPTIVE]
-        self.theta = np.broadcast_to(np.asarray(x.theta, float), (self.n,))
+        self.theta = as_vector(x.theta, self.n)
         out = self.law.step(x, np.where(adaptive, dt, 0.0))
-        force = np.broadcast_to(np.asarray(x.force, float), (self.n,))
+        force = as_vector(x.force, self.n)
         hold = mode == _M[Mode.HOLD_FORCE]
         hw = mode == _M[Mode.HARDWARE_LIMIT]
         # The force each mode asks for (the measured one where a mode sets a speed instead).

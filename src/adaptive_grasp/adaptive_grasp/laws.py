@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grasp_common.arrays import as_vector, clamp
 from gripper_sim.objects import G
 
 CM = 0.01
@@ -73,11 +74,11 @@ class Limits:
 
 def _project(x: np.ndarray, dx: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """Projection of an adaptive update onto [lo, hi]: x + dx, held inside the bounds."""
-    return np.clip(x + dx, lo, hi)
+    return clamp(x + dx, lo, hi)
 
 
 def _as(n: int, value) -> np.ndarray:
-    return np.broadcast_to(np.asarray(value, dtype=float), (n,))
+    return as_vector(value, n)
 
 
 class ForceLaw:
@@ -122,10 +123,10 @@ class ForceLaw:
     def inner(self, force: np.ndarray, f_d: np.ndarray) -> np.ndarray:
         """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
         vmax = self.limits.max_speed_m_s
-        return np.clip(-self.k_inner * (force - f_d), -vmax, vmax)
+        return clamp(-self.k_inner * (force - f_d), -vmax, vmax)
 
     def cap(self, f: np.ndarray) -> np.ndarray:
-        return np.clip(f, 0.0, self.limits.max_force_n)
+        return clamp(f, 0.0, self.limits.max_force_n)
 
     def step(self, x: LawInput, dt: np.ndarray | float) -> LawOutput:  # pragma: no cover
         """One control tick. ``dt`` may be an array: 0 freezes an object's estimates."""
@@ -300,13 +301,13 @@ class BacksteppingLaw(ForceLaw):
         f_e = fa - f_d  # (2.7)
         y = np.stack([np.full(self.n, gn.k1), -gn.k1 * fa], axis=1)  # Y of (2.13)
         u = v - gn.k2 * f_e + b_dot + np.einsum("ij,ij->i", y, self.theta_hat)
-        v_g = np.clip(u / self.kappa_hat, -lim.max_speed_m_s, lim.max_speed_m_s)  # (2.14)
+        v_g = clamp(u / self.kappa_hat, -lim.max_speed_m_s, lim.max_speed_m_s)  # (2.14)
         k_dot = gn.gamma2 * u * f_e / self.kappa_hat  # (2.19)
         th_dot = -gn.gamma3 * y * f_e[:, None]  # (2.20)
         dt = _as(self.n, dt)
         self.b_hat = _project(self.b_hat, b_dot * dt, 0.0, lim.max_force_n)
         self.kappa_hat = _project(self.kappa_hat, k_dot * dt, gn.kappa_min, gn.kappa_max)
-        self.theta_hat = np.clip(self.theta_hat + th_dot * dt[:, None], -gn.theta_bound,
+        self.theta_hat = clamp(self.theta_hat + th_dot * dt[:, None], -gn.theta_bound,
                                  gn.theta_bound)
         zero = np.zeros(self.n)
         return LawOutput(v_g, f_d, f_d, zero, self.b_hat.copy(), zero)

@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grasp_common.arrays import as_vector
+
 
 class State(enum.StrEnum):
     IDLE = "idle"
@@ -111,13 +113,6 @@ _IDX = {s: i for i, s in enumerate(STATES)}
 _MODE_IDX = {m: i for i, m in enumerate(Mode)}
 MODE_CODES = np.array([_MODE_IDX[MODE_OF_STATE[s]] for s in STATES], dtype=np.int8)
 _ACTIVE = np.array([s in ACTIVE for s in STATES])
-
-
-def _arr(x, n: int) -> np.ndarray:
-    """``x`` as a float array of shape (n,) (no copy when it already is one)."""
-    if isinstance(x, np.ndarray) and x.shape == (n,) and x.dtype == float:
-        return x
-    return np.broadcast_to(np.asarray(x, float), (n,))
 
 
 def code(state: State) -> int:
@@ -229,12 +224,13 @@ class Supervisor:
     def update(self, t: float, x: Inputs) -> Output:
         """Advance every machine to time ``t`` with the latest inputs."""
         c, n = self.config, self.n
-        f, fd, v, w = _arr(x.force, n), _arr(x.f_d, n), _arr(x.v, n), _arr(x.w, n)
-        v1, v2 = _arr(x.v1, n), _arr(x.v2, n)
+        f, fd = as_vector(x.force, n), as_vector(x.f_d, n)
+        v, w = as_vector(x.v, n), as_vector(x.w, n)
+        v1, v2 = as_vector(x.v1, n), as_vector(x.v2, n)
         v1 = np.where(np.isnan(v1), v, v1)
         v2 = np.where(np.isnan(v2), v, v2)
-        dist, ang = _arr(x.slip_distance, n), _arr(x.slip_angle, n)
-        f_age, s_age = _arr(x.force_age, n), _arr(x.slip_age, n)
+        dist, ang = as_vector(x.slip_distance, n), as_vector(x.slip_angle, n)
+        f_age, s_age = as_vector(x.force_age, n), as_vector(x.slip_age, n)
         st = self.codes
         target = np.full(n, -1, dtype=np.int8)
         reason = np.zeros(n, dtype=np.int8)

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grasp_common.arrays import clamp
+
 
 @dataclass(frozen=True)
 class DriverLimits:
@@ -43,10 +45,10 @@ def limit_command(v_cmd, force_n, gap_m, limits: DriverLimits) -> np.ndarray:
     """
     v = np.asarray(v_cmd, dtype=float)
     v = np.where(np.isfinite(v), v, 0.0)
-    v = np.clip(v, -limits.max_speed_m_s, limits.max_speed_m_s)
+    v = clamp(v, -limits.max_speed_m_s, limits.max_speed_m_s)
     f = np.asarray(force_n, dtype=float)
     f = np.where(np.isfinite(f), f, limits.max_force_n)  # unknown force: no closing
-    headroom = np.clip((limits.max_force_n - f) / limits.force_margin_n, 0.0, 1.0)
+    headroom = clamp((limits.max_force_n - f) / limits.force_margin_n, 0.0, 1.0)
     gap = np.asarray(gap_m, dtype=float)
     closing = np.where(gap <= limits.min_gap_m, 0.0, np.maximum(v, 0.0) * headroom)
     opening = np.where(gap >= limits.max_gap_m, 0.0, np.minimum(v, 0.0))

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grasp_common.arrays import as_vector, clamp
 from gripper_sim.objects import G, GraspObject
 
 SENSOR_SEPARATION_M = 0.035
@@ -212,15 +213,14 @@ class GripperPlant:
     def step(self, v_cmd: np.ndarray | float) -> PlantOutput:
         """Advance by ``dt`` with closing-velocity commands ``v_cmd`` (m/s)."""
         s, gp, dt = self.state, self.gripper, self.dt
-        cmd = np.clip(np.broadcast_to(np.asarray(v_cmd, float), (self.n,)),
-                      -gp.max_speed_m_s, gp.max_speed_m_s)
+        cmd = clamp(as_vector(v_cmd, self.n), -gp.max_speed_m_s, gp.max_speed_m_s)
         cmd = np.where(np.isfinite(cmd), cmd, 0.0)
         # Gripper (3.7): first-order actuator, travel limits.
         a = dt / (gp.actuator_tau_s + dt)
         s.finger_velocity += a * (cmd - s.finger_velocity)
         gap = s.gap - s.finger_velocity * dt
         at_end = (gap <= 0.0) | (gap >= gp.travel_m)
-        s.gap = np.clip(gap, 0.0, gp.travel_m)
+        s.gap = clamp(gap, 0.0, gp.travel_m)
         s.finger_velocity[at_end] = 0.0
         f = self.force()
         in_contact = f > 0.0
