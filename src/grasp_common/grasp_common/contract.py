@@ -37,7 +37,7 @@ MOUSE2_POSITION = Topic("slip_sensor/sensor2/position", "geometry_msgs/msg/Point
 SLIP_VELOCITY = Topic("slip/velocity", "geometry_msgs/msg/TwistStamped", "sensor_data",
                       MOUSE_RATE_HZ, "twist.linear.y = v, m/s; twist.angular.z = w, rad/s")
 SLIP_DISTANCE = Topic("slip/distance", "geometry_msgs/msg/PointStamped", "sensor_data",
-                      MOUSE_RATE_HZ,
+                      MOUSE_RATE_HZ / 10,
                       "point.y = integrated translational slip, m; point.z = slip angle, rad")
 GRIPPER_COMMAND = Topic("gripper/command", "geometry_msgs/msg/TwistStamped", "reliable",
                         CONTROL_RATE_HZ,

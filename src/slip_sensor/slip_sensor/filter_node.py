@@ -38,6 +38,8 @@ _MAX_PENDING = 200
 def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
+DISTANCE_EVERY = 10  # slip/distance at a tenth of the slip rate
+
 
 class SlipFilterNode(Node):
     """Slip filter: smoothing, derivative, 45 Hz Butterworth, v = (v1+v2)/2, w = (v2-v1)/d."""
@@ -123,11 +125,12 @@ class SlipFilterNode(Node):
         vel.twist.linear.y = float(est.v)
         vel.twist.angular.z = float(est.w)
         self._pub_vel.publish(vel)
-        dist.header.stamp = vel.header.stamp
-        dist.point.y = float(est.distance)
-        dist.point.z = float(est.angle)
-        self._pub_dist.publish(dist)
         self.pairs += 1
+        if self.pairs % DISTANCE_EVERY == 0:  # an integral: 100 Hz loses nothing
+            dist.header.stamp = vel.header.stamp
+            dist.point.y = float(est.distance)
+            dist.point.z = float(est.angle)
+            self._pub_dist.publish(dist)
 
     def _prune(self) -> None:
         """Drop samples older than the newest pair (their partner is lost)."""
