@@ -4,27 +4,40 @@
   bags written by the test: pairing by stamp, exact stamp spacing, offset, rate, loop.
 * Bad input (missing bag, bag without the topic, truncated bag) stops either driver at
   start-up with exit code 2 and a message naming the parameter.
-* Regression: a grasp of the simulated graph (real time, box1) is recorded with
+* Regression: a grasp of the simulated graph (real time, box1, composed) is recorded with
   ``grasp_bag record --all``; then only the two replay drivers, ``slip_filter`` and
-  ``grasp_controller`` run on the bag (``grasp/state`` published by the test at the
-  recorded times) and their outputs are recorded again. Samples are matched by stamp (the
-  replayed stamps are the recorded ones plus the constant ``stamp_offset_ns`` the replay
-  reports), and
+  ``grasp_controller`` run on the bag from 1 s before the grasp, with ``grasp/state``
+  published by the test, and their outputs are recorded again. Samples are matched by
+  stamp: the replayed stamps are the recorded ones plus the constant ``stamp_offset_ns``
+  the replay reports on ``/diagnostics``.
 
   - ``slip/velocity`` equals the recorded one within ``V_TOL`` = 1e-9 m/s (and
-    ``W_TOL`` = 1e-7 rad/s, the same bound divided by d = 35 mm): the filter is
-    deterministic and gets the recorded positions with the recorded ``dt``. Excluded:
-    the first ``TRANSIENT_S`` of the replay (the replayed filter starts from a fresh state,
-    the live one had run before) and the ``TRANSIENT_S`` after any pair that one run
-    processed and the other did not (a sample lost by DDS); at most 5 % may be excluded.
-  - ``grasp/desired_force`` equals the recorded one within ``FD_TOL`` = 0.05 N over the
-    regrasp and hold, excluding ``SWITCH_WINDOW`` samples after each mode switch. The
-    controller is deterministic for identical inputs, but the mode switches arrive from a
-    different process (the test, at the recorded receive times) and may land a few slip
-    samples away from the live ones: in regrasp each sample of shift changes a_hat g by
-    gamma1 g v dt (35 * 9.81 * 0.005 * 1e-3 = 1.7 mN at 5 mm/s); the held force is frozen
-    from the latest fsr/force at the switch, whose 62.5 Hz samples may also fall a few ms
-    differently. The measured differences are printed.
+    ``W_TOL`` = V_TOL / 35 mm for w): the filter is deterministic and gets the recorded
+    positions with the recorded ``dt``. Excluded: the first ``TRANSIENT_S`` = 0.15 s of
+    the replay (the replayed filter starts from a fresh state; its slowest pole, of the
+    45 Hz Butterworth, decays as exp(-141 t), 7e-10 after 0.15 s) and the same time after
+    any pair only one run processed (a mouse message the recorder lost); at most 1 % of
+    the pairs may be such. Measured: 0 m/s difference (bit-identical).
+  - ``grasp/desired_force`` equals the recorded one within ``FD_TOL`` = 0.1 N over the
+    regrasp (adaptive law) and the hold. The controller is deterministic for identical
+    inputs and identical mode-switch samples, but the mode switches come from another
+    process: the test publishes each ``grasp/state`` 0.5 ms before the replayed slip
+    sample on which the recorded controller first acted in that mode (found from the
+    recorded outputs, :func:`switch_stamps`; the recorder's receive times of
+    ``grasp/state`` put the switches 30-60 ms off on a loaded machine), so they land
+    within a sample or two of the live ones (asserted: 3 samples). A one-sample shift
+    changes the adapted estimates (gamma1 g v dt = 35 * 9.81 * 0.02 * 1e-3 = 6.9 mN per
+    sample at 20 mm/s) and the held force is frozen from the latest 62.5 Hz ``fsr/force``
+    at the switch to hold. Measured over repeated runs: 0 N (bit-identical) when the
+    switches land on the same samples, otherwise up to 0.013 N in regrasp and 0.066 N in
+    hold. Before the regrasp F_d is the measured force itself (closing), which differs by
+    up to one FSR step where the force rises fast (FSR and mice reach the controller a
+    few ms apart in the two runs): not compared.
+
+The replay runs composed (one process, one executor), as the recorded graph did: as four
+processes on a loaded two-core machine the filter, descheduled for more than 5 ms, lost
+mouse samples from its depth-5 sensor-data reader (330 of 2400 in one run), so its inputs
+differed from the recorded ones.
 """
 
 from __future__ import annotations
@@ -60,10 +73,13 @@ WRENCH = contract.FSR_FORCE.type
 
 V_TOL = 1e-9  # m/s
 W_TOL = V_TOL / 0.035  # rad/s: w = (v2 - v1) / d
-FD_TOL = 0.05  # N
+FD_TOL = 0.1  # N (module docstring)
+MAX_SWITCH_SHIFT_NS = 3_000_000  # the replayed mode switches land within 3 slip samples
 TRANSIENT_S = 0.15
-SWITCH_WINDOW = 20  # slip samples (20 ms) after each mode switch
 LEAD_S = 1.0  # replay starts this long before the grasp/start
+STATE_LEAD_S = 0.0005  # a state is published this long before its slip sample replays
+OUTPUTS = ("slip/velocity", "grasp/desired_force", "grasp/desired_force_v", "gripper/command")
+FSR_WINDOW_NS = 50_000_000  # around the switches to hold: the fsr/force samples they freeze
 
 
 # --------------------------------------------------------------------------- bag helpers
@@ -110,7 +126,8 @@ def _series(bag_path: Path, topic: str, value) -> tuple[np.ndarray, np.ndarray]:
 def test_bag_replay_pairs_the_mouse_streams_by_stamp(tmp_path: Path) -> None:
     t0 = 1_700_000_000_000_000_000
     stamps = [t0 + k * 1_000_000 for k in range(6)]
-    m1 = [(s + 200_000, _point(s, 1e-3 * k)) for k, s in enumerate(stamps)]
+    m1 = [(s + 200_000 + 50_000 * (k == 0), _point(s, 1e-3 * k))  # the first one late
+          for k, s in enumerate(stamps)]
     m2 = [(s + 300_000, _point(s, -1e-3 * k)) for k, s in enumerate(stamps) if k != 3]
     bag = write_bag(tmp_path / "b", {
         "/other": (WRENCH, [(t0 - 50_000_000, _wrench(t0, 1.0))]),  # the bag starts here
@@ -124,7 +141,7 @@ def test_bag_replay_pairs_the_mouse_streams_by_stamp(tmp_path: Path) -> None:
     assert r.stamps_ns.tolist() == [stamps[k] for k in kept]
     np.testing.assert_array_equal(r.values[:, 0], [1e-3 * k for k in kept])
     np.testing.assert_array_equal(r.values[:, 1], [-1e-3 * k for k in kept])
-    # bag time: stamp spacing, anchored at the first sample's log time after the bag start
+    # bag time: stamps moved by the smallest receive delay (0.2 ms), from the bag start
     assert r.positions_ns.tolist() == [50_200_000 + s - stamps[0]
                                        for s in r.stamps_ns.tolist()]
 
@@ -218,11 +235,12 @@ def _node(name: str, plugin: str, params_file: str, extra: dict | None = None) -
             "parameters": [params_file, *([extra] if extra else [])]}
 
 
-def _replay(bag_dir: Path, offset_s: float, states: list[tuple[int, str]], out_dir: Path,
+def _replay(bag_dir: Path, offset_s: float, switches: list[tuple[int, str]], out_dir: Path,
             graph_file: Path, domain_id: int) -> tuple[dict, dict]:
     """Run the replay drivers, filter and controller (composed) on ``bag_dir`` from
-    ``offset_s``, publish ``states`` at their recorded times, record the outputs to
-    ``out_dir``; return the final diagnostics of the mouse replay and of the filter."""
+    ``offset_s``, publish each state of ``switches`` (recorded slip stamp, state) just
+    before that slip sample replays, record the outputs to ``out_dir``; return the final
+    diagnostics of the mouse replay and of the filter."""
     bag = open_bag(bag_dir)
     env = ros_env(domain_id)
     start_time = time.time() + 5.0
@@ -235,8 +253,8 @@ def _replay(bag_dir: Path, offset_s: float, states: list[tuple[int, str]], out_d
         _node("slip_filter", "slip_sensor.filter_node:SlipFilterNode", "slip_filter.yaml"),
         _node("grasp_controller", "adaptive_grasp.controller_node:GraspControllerNode",
               "controller.yaml")]}))
-    recorder = start_process([BIN / "grasp_bag", "record", "-o", out_dir, "slip/velocity",
-                              "grasp/desired_force"], env=env, name="recorder")
+    recorder = start_process([BIN / "grasp_bag", "record", "-o", out_dir, *OUTPUTS],
+                             env=env, name="recorder")
     nodes = start_graph(graph_file, composed=True, env=env)
     try:
         with running(recorder), RosClient(domain_id) as client:
@@ -244,15 +262,16 @@ def _replay(bag_dir: Path, offset_s: float, states: list[tuple[int, str]], out_d
             pub = client.node.create_publisher(String, "grasp/state", TRANSIENT_LOCAL)
             # the recorder must be subscribed to both outputs before the replay starts
             assert diag.wait_until(
-                lambda m: int(_diag_values(m, "grasp_bag").get("topics", 0)) >= 2,
+                lambda m: int(_diag_values(m, "grasp_bag").get("topics", 0)) >= len(OUTPUTS),
                 start_time - time.time() - 0.5), recorder.text()
-            # grasp/state at the recorded receive times, on the replay's timeline
-            offset_ns = round(offset_s * 1e9)
+            # grasp/state on the replay's timeline, just before the slip sample on which
+            # the recorded controller acted on it (see switch_stamps)
+            assert diag.wait_until(lambda m: "stamp_offset_ns" in _diag_values(
+                m, "mice/replay"), start_time - time.time()), nodes.output("composed")[-20:]
+            shift = int(_diag_values(diag.messages, "mice/replay")["stamp_offset_ns"])
             t_bag = start_time - offset_s  # wall time at which the bag's start would play
-            current = [s for log, s in states if log - bag.start_ns <= offset_ns][-1:]
-            schedule = [(start_time, s) for s in current]
-            schedule += [(t_bag + (log - bag.start_ns) * 1e-9, s) for log, s in states
-                         if log - bag.start_ns > offset_ns]
+            schedule = [(start_time - 0.5, "idle")]
+            schedule += [((stamp + shift) * 1e-9 - STATE_LEAD_S, s) for stamp, s in switches]
             for when, s in schedule:
                 time.sleep(max(0.0, when - time.time()))
                 pub.publish(String(data=s))
@@ -311,12 +330,14 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     bag = open_bag(recorded_grasp)
     state_topic = next(t for t in bag.topics() if t.lstrip("/") == "grasp/state")
     states = [(log, msg.data) for _, log, msg in bag.messages([state_topic])]
+    assert {"closing", "regrasp", "hold"} <= {s for _, s in states}, states
     closing = next(log for log, s in states if s == "closing")
     offset_s = max(0.0, (closing - bag.start_ns) * 1e-9 - LEAD_S)
 
     out_dir = tmp_path / "replayed"
-    mice, filt = _replay(recorded_grasp, offset_s, states, out_dir, tmp_path / "replay.yaml",
-                         other_domain_id)
+    switches = switch_stamps(recorded_grasp)
+    mice, filt = _replay(recorded_grasp, offset_s, switches, out_dir,
+                         tmp_path / "replay.yaml", other_domain_id)
     shift = int(mice["stamp_offset_ns"])
     assert int(mice["skipped_late_start"]) == 0, mice
 
@@ -348,24 +369,57 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     rep_ft, rep_f = _series(out_dir, "grasp/desired_force", fd)
     rep_ft = rep_ft - shift
     common, i_rec, i_rep = np.intersect1d(rec_ft, rep_ft, return_indices=True)
-    regrasp = next(log for log, s in states if s == "regrasp")
-    hold = [log for log, s in states if s == "hold"][-1]
-    # samples from the regrasp on, except just after each switch (stamps ~ receive times)
-    usable = common >= regrasp + SWITCH_WINDOW * 1_000_000
-    usable &= ~((common >= hold) & (common < hold + SWITCH_WINDOW * 1_000_000))
     diff = np.abs(rec_f[i_rec] - rep_f[i_rep])
-    phases = {}
-    for name in ("closing", "lifting", "regrasp", "hold"):
-        starts = [log for log, s in states if s == name]
-        if starts:
-            later = [log for log, _ in states if log > starts[0]]
-            in_phase = (common >= starts[0]) & (common < min(later, default=2**63 - 1))
-            phases[name] = (int(in_phase.sum()), float(diff[in_phase].max(initial=0.0)),
-                            float(diff[in_phase & usable].max(initial=0.0)))
-    print(f"grasp/desired_force |dF_d| per phase (samples, max, max after the switch "
-          f"window) {phases}; final recorded {rec_f[i_rec][-1]:.4f} N, replayed "
+    # where each run switched: the slip stamp of its first sample in the new mode
+    replayed_switches = dict((st, t - shift) for t, st in switch_stamps(out_dir))
+    recorded_switches = dict((st, t) for t, st in switches)
+    close = [recorded_switches["closing"], replayed_switches["closing"]]
+    adapt = [recorded_switches["regrasp"], replayed_switches["regrasp"]]
+    # HOLD freezes F_d to the end: each run's final constant stretch starts at its switch
+    # (or earlier, when F_d was already at rest and the switch did not change it)
+    final = [_final_constant_start(rec_ft, rec_f), _final_constant_start(rep_ft, rep_f)]
+    in_regrasp = (common >= max(adapt)) & (common < min(final))
+    in_hold = common >= max(final)
+    fsr_t, fsr_f = _series(recorded_grasp, "fsr/force", fd)
+    near = (fsr_t >= min(final) - FSR_WINDOW_NS) & (fsr_t <= max(final) + FSR_WINDOW_NS)
+    fsr_span = float(np.ptp(fsr_f[near])) if near.any() else 0.0
+    print(f"grasp/desired_force: switch shifts (replayed - recorded) CLOSE "
+          f"{(close[1] - close[0]) * 1e-6:+.0f} ms, ADAPTIVE {(adapt[1] - adapt[0]) * 1e-6:+.0f}"
+          f" ms; regrasp {int(in_regrasp.sum())} samples, max |dF_d| "
+          f"{diff[in_regrasp].max(initial=0):.3g} N; hold {int(in_hold.sum())} samples, "
+          f"max |dF_d| {diff[in_hold].max(initial=0):.3g} N (fsr/force span at the switch "
+          f"{fsr_span:.3g} N); final recorded {rec_f[i_rec][-1]:.4f} N, replayed "
           f"{rep_f[i_rep][-1]:.4f} N")
-    diff = diff[usable]
-    assert usable.sum() > 200
-    assert diff.max() <= FD_TOL
-    assert abs(rec_f[i_rec][-1] - rep_f[i_rep][-1]) <= FD_TOL
+    assert in_regrasp.sum() > 200 and in_hold.sum() > 100, (in_regrasp.sum(), in_hold.sum())
+    assert max(abs(close[1] - close[0]), abs(adapt[1] - adapt[0])) <= MAX_SWITCH_SHIFT_NS
+    assert diff[in_regrasp].max() <= FD_TOL
+    assert diff[in_hold].max() <= FD_TOL
+
+
+def switch_stamps(bag_dir: Path) -> list[tuple[int, str]]:
+    """Slip stamps of the first sample the recorded controller computed in each mode.
+
+    closing: first non-zero command (close speed); lifting: first command after it that
+    is not the close speed (the force hold takes over); regrasp: first F_d that leaves the
+    lifting plateau, found near the first non-zero F_d^v (published on every n-th sample
+    only); hold: start of the final constant F_d.
+    """
+    cmd_t, cmd = _series(bag_dir, "gripper/command", lambda m: m.twist.linear.x)
+    fd = lambda m: m.wrench.force.z  # noqa: E731
+    f_t, f = _series(bag_dir, "grasp/desired_force", fd)
+    fv_t, fv = _series(bag_dir, "grasp/desired_force_v", fd)
+    k_close = int(np.flatnonzero(cmd != 0.0)[0])
+    k_lift = k_close + int(np.flatnonzero(cmd[k_close:] != cmd[k_close])[0])
+    first_v = int(fv_t[np.flatnonzero(fv != 0.0)[0]])
+    period = int(np.median(np.diff(fv_t)))
+    near = np.flatnonzero((f_t > first_v - period) & (f_t <= first_v))
+    k_adapt = next((k for k in near if f[k] != f[k - 1]), near[-1])
+    return [(int(cmd_t[k_close]), "closing"), (int(cmd_t[k_lift]), "lifting"),
+            (int(f_t[k_adapt]), "regrasp"), (_final_constant_start(f_t, f), "hold")]
+
+
+def _final_constant_start(t: np.ndarray, x: np.ndarray) -> int:
+    """Stamp from which ``x`` keeps its last value exactly."""
+    changed = np.flatnonzero(x != x[-1])
+    return int(t[changed[-1] + 1]) if changed.size else int(t[0])
+

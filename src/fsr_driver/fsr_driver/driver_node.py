@@ -55,7 +55,7 @@ class FsrDriverNode(Node):
         ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
                   "message", 0.0, 1e6, unit="s", read_only=True),
         ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
-                  "(0: at start-up); nodes given the same value replay in step", 0.0, 1e10,
+                  "(0: at start-up)", 0.0, 1e10,
                   unit="s", read_only=True),
         ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
         # hardware

@@ -19,9 +19,10 @@ Replay timing
 :class:`BagReplay` preloads the samples of one or more topics (small bags: a minute of
 both mice is 120 000 messages, about 3 MB as arrays) and pairs topics by header stamp.
 The bag's own clock is kept: sample ``i`` sits at bag time
-``p_i = (stamp_i - stamp_0) + (log_0 - bag_start)``, i.e. header-stamp spacing, anchored
-at the log (receive) time of the first sample relative to the bag's first message, so
-streams of one bag replayed by different nodes stay in step. :class:`ReplayTimeline` plays
+``p_i = stamp_i + min_k(log_k - stamp_k) - bag_start``, i.e. header-stamp spacing, moved
+onto the recorder's log clock by the smallest receive delay of the stream, relative to the
+bag's first message; so streams of one bag replayed by different nodes, and topics
+replayed by log time (``grasp_bag play``), stay in step. :class:`ReplayTimeline` plays
 ``p_i`` at node time ``T0 + (p_i - start_offset) / rate`` and stamps the message with that
 time: at ``rate`` 1 the replayed stamps are the recorded ones shifted by one constant, so
 the stamp differences that filters integrate over are reproduced exactly, and a stamp is
@@ -231,12 +232,15 @@ class BagReplay:
                                  f"header stamp is shared by all of {', '.join(names)}")
         n = common.size
         values = np.empty((n, len(names)))
-        first_log = np.iinfo(np.int64).max
+        log = np.full(n, np.iinfo(np.int64).max)
         for j, (u, first) in enumerate(uniq):
             idx = first[np.searchsorted(u, common)]
             values[:, j] = np.asarray(vals[j])[idx]
-            first_log = min(first_log, int(np.asarray(logs[j], dtype=np.int64)[idx[0]]))
-        anchor = max(0, first_log - bag_start_ns)
+            log = np.minimum(log, np.asarray(logs[j], dtype=np.int64)[idx])
+        # stamp clock -> log clock: the smallest receive delay seen (the first messages of
+        # a recording often arrive late, in a burst)
+        to_log = int(np.min(log - common))
+        anchor = max(0, int(common[0]) + to_log - bag_start_ns)
         positions = (common - common[0]) + anchor
         unpaired = sum(len(s) for s in stamps) - n * len(names)
         return cls(path, names, positions, common, values, unpaired)

@@ -29,7 +29,7 @@ from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
 from grasp_common.runtime import Health, node_main
 from slip_sensor.mouse_model import DPI, MouseParams
-from slip_sensor.sources import SOURCES, EvdevConfig, make_source
+from slip_sensor.sources import AXES, SOURCES, EvdevConfig, make_source
 
 
 class SlipSensorNode(Node):
@@ -56,7 +56,7 @@ class SlipSensorNode(Node):
         ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
                   "message", 0.0, 1e6, unit="s", read_only=True),
         ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
-                  "(0: at start-up); nodes given the same value replay in step", 0.0, 1e10,
+                  "(0: at start-up)", 0.0, 1e10,
                   unit="s", read_only=True),
         ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
         # evdev
@@ -64,10 +64,10 @@ class SlipSensorNode(Node):
                   "a /dev/input path)", read_only=True),
         ParamSpec("mouse2_device", "", "evdev: selector of mouse 2, on the side of the "
                   "object's centre of mass", read_only=True),
-        ParamSpec("mouse1_axis", "y", "evdev: device axis of mouse 1 along the finger",
-                  choices=("x", "y"), read_only=True),
-        ParamSpec("mouse2_axis", "y", "evdev: device axis of mouse 2 along the finger",
-                  choices=("x", "y"), read_only=True),
+        ParamSpec("mouse1_axis", "rel_y", "evdev: device axis of mouse 1 along the finger",
+                  choices=AXES, read_only=True),
+        ParamSpec("mouse2_axis", "rel_y", "evdev: device axis of mouse 2 along the finger",
+                  choices=AXES, read_only=True),
         ParamSpec("mouse1_sign", 1, "evdev: +1 or -1 so that +y is along gravity (mouse 1)",
                   -1, 1, read_only=True),
         ParamSpec("mouse2_sign", 1, "evdev: +1 or -1 so that +y is along gravity (mouse 2)",

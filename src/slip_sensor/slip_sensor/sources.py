@@ -44,6 +44,8 @@ from slip_sensor.mouse_model import MOUSE_RATE_HZ, MousePair, MouseParams
 
 SOURCES = ("sim", "replay", "evdev")
 OnSample = Callable[[object, float, float], None]
+AXES = ("rel_x", "rel_y")
+"""Values of ``mouseN_axis``: the evdev axis names (a bare ``y`` would read as a YAML bool)."""
 REPLAY_PERIOD_S = 0.001
 """Timer period of the replay and evdev sources (the mice report at 1 kHz)."""
 
@@ -147,8 +149,8 @@ class EvdevConfig:
 
     mouse1_device: str = ""
     mouse2_device: str = ""
-    mouse1_axis: str = "y"
-    mouse2_axis: str = "y"
+    mouse1_axis: str = "rel_y"
+    mouse2_axis: str = "rel_y"
     mouse1_sign: int = 1
     mouse2_sign: int = 1
     grab: bool = True
@@ -180,7 +182,8 @@ class EvdevMouseSource(MouseSource):
         for i, (axis, sign) in enumerate(((cfg.mouse1_axis, cfg.mouse1_sign),
                                           (cfg.mouse2_axis, cfg.mouse2_sign)), start=1):
             try:
-                mappings.append(AxisMapping(axis=axis, sign=sign, dpi=dpi))
+                mappings.append(AxisMapping(axis=axis.removeprefix("rel_"), sign=sign,
+                                            dpi=dpi))
             except ValueError as exc:
                 raise ParameterError(f"parameters 'mouse{i}_axis', 'mouse{i}_sign': {exc}"
                                      ) from None
