@@ -20,7 +20,7 @@ BAD = [
     ("gripper_sim", "lift_speed", "5.0"),  # out of range
     ("gripper_driver", "max_force", "500.0"),
     ("gripper_driver", "watchdog_timeout", "fast"),  # wrong type
-    ("fsr_driver", "source", "replay"),  # not available yet
+    ("fsr_driver", "source", "replay"),  # replay without a bag
     ("fsr_driver", "adc_bits", "99"),
     ("slip_sensor", "dpi", "-1.0"),
     ("slip_filter", "cutoff_hz", "0.0"),

@@ -59,12 +59,12 @@ from rosgraph import RosClient, ros_env, running, start_process
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from fsr_driver.sources import BagReplay, ReplayTimeline
 from grasp_bringup.bag.writer import BagWriter
 from grasp_bringup.graph_runner import start_graph
 from grasp_common import contract
 from grasp_common.bag_reader import open_bag
 from grasp_common.qos import RELIABLE, TRANSIENT_LOCAL
+from grasp_common.replay import BagReplay, ReplayTimeline
 
 BIN = Path(sys.executable).parent
 PARAMS = Path(__file__).resolve().parents[1] / "ros2_ws" / "params"

@@ -23,10 +23,10 @@ from typing import ClassVar
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 
-from fsr_driver.sources import ReplayConfig
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
+from grasp_common.replay import ReplayConfig
 from grasp_common.runtime import Health, node_main
 from slip_sensor.mouse_model import DPI, MouseParams
 from slip_sensor.sources import AXES, SOURCES, EvdevConfig, make_source

@@ -29,7 +29,10 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 
-from fsr_driver.sources import (
+from grasp_common import contract
+from grasp_common.params import ParameterError
+from grasp_common.qos import for_topic
+from grasp_common.replay import (
     MAX_BURST,
     BagReplay,
     ReplayConfig,
@@ -37,9 +40,6 @@ from fsr_driver.sources import (
     replay_describe,
     replay_status,
 )
-from grasp_common import contract
-from grasp_common.params import ParameterError
-from grasp_common.qos import for_topic
 from slip_sensor.mouse_model import MOUSE_RATE_HZ, MousePair, MouseParams
 
 SOURCES = ("sim", "replay", "evdev")
