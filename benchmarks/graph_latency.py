@@ -95,7 +95,10 @@ def run(composed: bool, executor: str, duration: float, domain: int) -> dict:
     mice = delta("slip_sensor", "samples")
     pairs = delta("slip_filter", "pairs")
     cmds = delta("grasp_controller", "commands")
-    p99 = max(float(w["latency_p99_ms"]) for w in windows)
+    p99s = sorted(float(w["latency_p99_ms"]) for w in windows)
+    p99 = p99s[-1]
+    p99_median = p99s[len(p99s) // 2]
+    over = sum(x > 2.0 for x in p99s)
     worst = max(float(w["latency_max_ms"]) for w in windows)
     p50 = sorted(float(w["latency_p50_ms"]) for w in windows)[len(windows) // 2]
     cpu = {n: 100.0 * (c1[n] - c0[n]) / elapsed for n in c1}
@@ -103,7 +106,8 @@ def run(composed: bool, executor: str, duration: float, domain: int) -> dict:
             "sim_steps_expected": round(elapsed * 1000), "mouse_samples": mice,
             "slip_pairs": pairs, "commands": cmds,
             "lost_pct": 100.0 * max(0, mice - cmds) / max(mice, 1),
-            "latency_ms": (p50, p99, worst), "cpu_pct": cpu, "rss_mb": rss}
+            "latency_ms": (p50, p99, worst), "cpu_pct": cpu, "rss_mb": rss,
+            "p99_windows": (p99_median, over, len(p99s))}
 
 
 def main() -> int:
@@ -120,6 +124,8 @@ def main() -> int:
         print(f"== {r['mode']}, {r['executor']} executor, {args.duration:g} s")
         print(f"latency mouse stamp -> gripper/command: p50 {p50:.2f} ms, p99 {p99:.2f} ms "
               f"(worst 0.5 s window), max {worst:.2f} ms")
+        med, over, n = r["p99_windows"]
+        print(f"p99 per 0.5 s window: median {med:.2f} ms; {over} of {n} windows above 2 ms")
         print(f"samples: {r['sim_steps_expected']} sim steps due, {r['mouse_samples']} mouse, "
               f"{r['slip_pairs']} slip/velocity, {r['commands']} commands; lost "
               f"{r['lost_pct']:.3f} %")
