@@ -25,10 +25,11 @@ from rclpy.node import Node
 
 from fsr_driver.calibration import INPUT_KINDS
 from fsr_driver.fsr_model import FSR_RATE_HZ, FULL_SCALE_N, FsrParams
-from fsr_driver.sources import SOURCES, HardwareConfig, ReplayConfig, make_source
+from fsr_driver.sources import SOURCES, HardwareConfig, make_source
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
+from grasp_common.replay import REPLAY_PARAMS, replay_config
 from grasp_common.runtime import Health, LatestSample, node_main
 
 
@@ -48,16 +49,9 @@ class FsrDriverNode(Node):
         ParamSpec("seed", 2, "seed of the noise generator (-1: fresh entropy)", -1,
                   2**31 - 1, read_only=True),
         # replay
-        ParamSpec("bag", "", "replay: bag directory or .mcap file", read_only=True),
         ParamSpec("replay_topic", contract.FSR_FORCE.name, "replay: the bag's FSR topic",
                   read_only=True),
-        ParamSpec("rate", 1.0, "replay: playback speed factor", 0.01, 100.0, read_only=True),
-        ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
-                  "message", 0.0, 1e6, unit="s", read_only=True),
-        ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
-                  "(0: at start-up)", 0.0, 1e10,
-                  unit="s", read_only=True),
-        ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
+        *REPLAY_PARAMS,
         # hardware
         ParamSpec("calibration_file", "", "serial/phidget: calibration YAML (empty: the "
                   "nominal curve)", read_only=True),
@@ -87,8 +81,7 @@ class FsrDriverNode(Node):
                             noise_std_v=p["noise_std_v"])
         except ValueError as exc:
             raise ParameterError(f"fsr_driver parameters: {exc}") from None
-        replay = ReplayConfig(p["bag"], p["rate"], p["start_offset"], p["start_time"],
-                              p["loop"])
+        replay = replay_config(p)
         hardware = HardwareConfig(
             p["calibration_file"], p["phidget_channel"], p["phidget_serial"],
             p["phidget_hub_port"], p["data_interval_ms"], p["serial_port"],

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from grasp_common.bag_reader import BagError, open_bag
-from grasp_common.params import ParameterError
+from grasp_common.params import ParameterError, ParamSpec
 
 MAX_BURST = 4
 """Most samples a replay publishes per timer tick: after a stall the backlog goes out a few
@@ -264,6 +264,25 @@ class ReplayConfig:
     start_offset: float = 0.0
     start_time: float = 0.0
     loop: bool = False
+
+
+#: The replay parameters of both sensor drivers (each adds its own topic parameters).
+REPLAY_PARAMS = (
+    ParamSpec("bag", "", "replay: bag directory or .mcap file", read_only=True),
+    ParamSpec("rate", 1.0, "replay: playback speed factor", 0.01, 100.0, read_only=True),
+    ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
+              "message", 0.0, 1e6, unit="s", read_only=True),
+    ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
+              "(0: at start-up)", 0.0, 1e10,
+              unit="s", read_only=True),
+    ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
+)
+
+
+def replay_config(values: dict) -> ReplayConfig:
+    """The :class:`ReplayConfig` of a node's parameter snapshot."""
+    return ReplayConfig(values["bag"], values["rate"], values["start_offset"],
+                        values["start_time"], values["loop"])
 
 
 def make_timeline(replay: BagReplay, cfg: ReplayConfig, now_ns: int) -> ReplayTimeline:

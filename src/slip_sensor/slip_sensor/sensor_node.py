@@ -26,7 +26,7 @@ from rclpy.node import Node
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
-from grasp_common.replay import ReplayConfig
+from grasp_common.replay import REPLAY_PARAMS, replay_config
 from grasp_common.runtime import Health, node_main
 from slip_sensor.mouse_model import DPI, MouseParams
 from slip_sensor.sources import AXES, SOURCES, EvdevConfig, make_source
@@ -47,18 +47,11 @@ class SlipSensorNode(Node):
         ParamSpec("seed", 1, "seed of the glitch generator (-1: fresh entropy)", -1,
                   2**31 - 1, read_only=True),
         # replay
-        ParamSpec("bag", "", "replay: bag directory or .mcap file", read_only=True),
         ParamSpec("replay_topic1", contract.MOUSE1_POSITION.name, "replay: the bag's mouse-1 "
                   "topic", read_only=True),
         ParamSpec("replay_topic2", contract.MOUSE2_POSITION.name, "replay: the bag's mouse-2 "
                   "topic", read_only=True),
-        ParamSpec("rate", 1.0, "replay: playback speed factor", 0.01, 100.0, read_only=True),
-        ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
-                  "message", 0.0, 1e6, unit="s", read_only=True),
-        ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
-                  "(0: at start-up)", 0.0, 1e10,
-                  unit="s", read_only=True),
-        ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
+        *REPLAY_PARAMS,
         # evdev
         ParamSpec("mouse1_device", "", "evdev: selector of mouse 1 (uniq:, phys:, name: or "
                   "a /dev/input path)", read_only=True),
@@ -95,8 +88,7 @@ class SlipSensorNode(Node):
         self._pub2 = self.create_publisher(PointStamped, contract.MOUSE2_POSITION.name,
                                            for_topic(contract.MOUSE2_POSITION))
         self.published = 0
-        replay = ReplayConfig(p["bag"], p["rate"], p["start_offset"], p["start_time"],
-                              p["loop"])
+        replay = replay_config(p)
         evdev = EvdevConfig(p["mouse1_device"], p["mouse2_device"], p["mouse1_axis"],
                             p["mouse2_axis"], p["mouse1_sign"], p["mouse2_sign"], p["grab"],
                             p["reconnect_s"])
