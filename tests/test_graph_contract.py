@@ -166,7 +166,7 @@ class _Drain:
 @pytest.fixture(scope="module")
 def live(request: pytest.FixtureRequest) -> Live:
     domain = _domain_id(request)
-    sets, _ = experiment_overrides(get_object(OBJECT))
+    sets, _ = experiment_overrides(get_object(OBJECT), lockstep=False)  # real time, as deployed
     graph = start_graph("sim_grasp", composed=True,
                         env=ros_env(domain, {"GRASP_EXECUTOR": "events"}),
                         overrides={"sets": sets})

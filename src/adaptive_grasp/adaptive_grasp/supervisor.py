@@ -207,6 +207,8 @@ class Supervisor:
         """One click: start a grasp (only from IDLE)."""
         if self.codes[index] != _IDX[State.IDLE]:
             return False, f"cannot start a grasp in state '{STATES[int(self.codes[index])]}'"
+        if self._start[index]:
+            return False, "a grasp is already starting"
         self._start[index] = True
         return True, "grasp started"
 

@@ -96,6 +96,15 @@ def test_non_finite_measurement_faults():
     assert sup.state is State.FAULT
 
 
+def test_a_second_click_before_the_first_is_applied_is_refused():
+    sup = Supervisor()
+    assert sup.start()[0]
+    ok, msg = sup.start()
+    assert not ok and "already starting" in msg
+    sup.update(0.0, Inputs(force=0.0, f_d=0.0, v=0.0, w=0.0))
+    assert sup.state is State.CLOSING and len(sup.history) == 1
+
+
 def test_release_returns_to_idle_and_start_is_refused_when_busy():
     sup, t = to_regrasp()
     ok, msg = sup.start()
