@@ -30,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph import RosClient, ros_env, wait_for
 from std_srvs.srv import Trigger
 
+from grasp_bringup.demo import start_when_ready
 from grasp_bringup.graph_runner import start_graph
 from grasp_bringup.processes import process_group_members
 
@@ -72,7 +73,7 @@ def run(composed: bool, executor: str, duration: float, domain: int) -> dict:
             client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
             assert wait_for(lambda: "grasp_supervisor" in diag and "slip_filter" in diag, 60)
             time.sleep(1.0)
-            client.call(Trigger, "grasp/start", timeout=10)
+            start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
             with lock:
                 first = {k: dict(v[-1]) for k, v in diag.items()}
                 diag.clear()

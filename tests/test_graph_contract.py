@@ -32,7 +32,7 @@ from rosgraph import RosClient, ros_env
 from std_srvs.srv import Trigger
 
 from adaptive_grasp.supervisor import State
-from grasp_bringup.demo import experiment_overrides
+from grasp_bringup.demo import experiment_overrides, start_when_ready
 from grasp_bringup.graph_runner import start_graph
 from grasp_common import contract
 from grasp_common.qos import for_topic
@@ -183,7 +183,8 @@ def live(request: pytest.FixtureRequest) -> Live:
                          and rx.count(contract.FSR_FORCE.name) >= 10, 30.0)
             assert up, ("the graph did not come up", state(), graph.output("composed")[-20:])
             t_click = time.time()
-            start = client.call(Trigger, contract.GRASP_START, timeout=10.0)
+            start = start_when_ready(
+                lambda: client.call(Trigger, contract.GRASP_START, timeout=10.0))
             second = client.call(Trigger, contract.GRASP_START, timeout=10.0)
             t_window_end = t_click + WINDOW_START_S + WINDOW_S + 0.3
             done = rx.wait(lambda: state() in ("hold", "fault", "timeout")

@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from grasp_bringup.demo import start_when_ready
 from grasp_bringup.graph_runner import start_graph
 from grasp_common.qos import SENSOR_DATA
 
@@ -85,7 +86,8 @@ def _grasp_until(client: RosClient, states: Timed, names: tuple[str, ...]) -> No
     assert wait_for(lambda: client.publishers("slip/velocity") and
                     client.publishers("gripper/command"), 30)
     time.sleep(1.0)  # discovery between the two processes completes after the match
-    assert client.call(Trigger, "grasp/start", timeout=10).success
+    resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
+    assert resp.success, resp.message
     assert wait_for(lambda: states.snapshot()[-1][1].data in names, 30), [
         m.data for _, m in states.snapshot()]
 

@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from grasp_bringup.demo import LOCKSTEP_SETS
+from grasp_bringup.demo import LOCKSTEP_SETS, start_when_ready
 from grasp_bringup.graph_runner import start_graph
 from grasp_common.qos import SENSOR_DATA
 from gripper_sim.objects import get_object
@@ -66,7 +66,8 @@ def test_one_click_grasp_holds_with_near_minimal_force(name: str, domain_id: int
             assert state.wait_until(lambda m: m and m[-1].data == "idle", 30), graph.output(
                 "composed")[-20:]
             assert force.wait_for_count(200, 10), "no sim/contact_force"
-            assert client.call(Trigger, "grasp/start", timeout=10).success
+            resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
+            assert resp.success, resp.message
             done = state.wait_until(
                 lambda m: m[-1].data in ("hold", "fault", "timeout"), 30)
             assert done and states_of(state)[-1] == "hold", states_of(state)

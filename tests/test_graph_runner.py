@@ -326,10 +326,12 @@ def test_python_api_start_graph_output_and_stop(
 @pytest.mark.graph
 @pytest.mark.timeout(60)
 def test_duration_stops_the_graph_cleanly_with_exit_0(ros_env: dict[str, str]) -> None:
-    out = subprocess.run([*RUNNER, str(CHATTER), "--duration", "1.5"], env=ros_env,
+    # 3 s: both nodes have finished starting (importing rclpy can take over a second on a
+    # busy machine) when the stop comes, so each exits through its own SIGINT handling.
+    out = subprocess.run([*RUNNER, str(CHATTER), "--duration", "3"], env=ros_env,
                          capture_output=True, text=True, timeout=45, cwd=REPO)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "[grasp_graph] --duration 1.5 s elapsed; stopping" in out.stdout
+    assert "[grasp_graph] --duration 3 s elapsed; stopping" in out.stdout
     assert "[grasp_graph] stopped (talker code 0, listener code 0)" in out.stdout
     assert leftover_pids(list(pid_table(out.stdout).values())) == []
 

@@ -60,6 +60,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from grasp_bringup.bag.writer import BagWriter
+from grasp_bringup.demo import start_when_ready
 from grasp_bringup.graph_runner import start_graph
 from grasp_common import contract
 from grasp_common.bag_reader import open_bag
@@ -312,7 +313,9 @@ def recorded_grasp(tmp_path: Path, domain_id: int) -> Iterator[Path]:
                           "slip_sensor/sensor2/position")
                 assert diag.wait_until(lambda m: all(_received(m, t) > 0 for t in topics),
                                        20), recorder.text()
-                assert client.call(Trigger, "grasp/start", timeout=10).success
+                resp = start_when_ready(
+                    lambda: client.call(Trigger, "grasp/start", timeout=10))
+                assert resp.success, resp.message
                 assert state.wait_until(lambda m: m[-1].data in ("hold", "fault", "timeout"),
                                         30), [m.data for m in state.messages]
                 assert state.messages[-1].data == "hold", [m.data for m in state.messages]

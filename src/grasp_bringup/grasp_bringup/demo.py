@@ -52,6 +52,25 @@ def is_chapter2(obj: GraspObject) -> bool:
     return obj.source.startswith("table 2.")
 
 
+NOT_READY = "cannot start a grasp: no recent"  # the supervisor's refusal while streams start
+
+
+def start_when_ready(call, timeout: float = 15.0):
+    """Call ``grasp/start`` (``call()`` returns the Trigger response) until it is accepted.
+
+    Right after start-up the supervisor refuses the click until it has fresh fsr/force and
+    slip/velocity samples; any other answer (success or a refusal for another reason) is
+    returned at once. Returns the last response.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        resp = call()
+        if resp.success or not resp.message.startswith(NOT_READY) or \
+                time.monotonic() > deadline:
+            return resp
+        time.sleep(0.2)
+
+
 # The simulator steps in lockstep with the graph (see gripper_sim.sim_node): the others
 # run on its /clock. The loop delay is then one step whatever the machine's load.
 LOCKSTEP_SETS = [("*", "use_sim_time", "true"), ("gripper_sim", "use_sim_time", "false"),
@@ -467,7 +486,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise RuntimeError("the graph did not come up (no grasp/state 'idle' in 30 s)")
         time.sleep(PRE_CLICK_S)  # let the streams settle before the click
         t0 = t_end = client.now()
-        resp = client.call(Trigger, "grasp/start", timeout=10.0)
+        resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10.0))
         print(f"{PROG}: grasp/start -> {resp.message}")
         final = rec.wait_state(DONE_STATES, timeout=args.timeout, after=t0)
         if final is None:
