@@ -21,6 +21,7 @@ from typing import ClassVar
 
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -75,6 +76,8 @@ def config_from_params(p: dict) -> SupervisorConfig:
     except ValueError as exc:
         raise ParameterError(f"grasp_supervisor parameters: {exc}") from None
 
+EVENT_HISTORY = 10  # transitions kept for late joiners of grasp/event
+
 
 class GraspSupervisorNode(Node):
     """Figure 3.16: one-click grasp, fallbacks, timeout, fault and release."""
@@ -95,8 +98,11 @@ class GraspSupervisorNode(Node):
         self.sup = Supervisor(config_from_params(self.params), n=1)
         self._pub_state = self.create_publisher(String, contract.GRASP_STATE.name,
                                                 for_topic(contract.GRASP_STATE))
-        self._pub_event = self.create_publisher(String, contract.GRASP_EVENT.name,
-                                                for_topic(contract.GRASP_EVENT))
+        # Latched with a history: a late joiner asking for depth N gets the last N (<= 10).
+        self._pub_event = self.create_publisher(
+            String, contract.GRASP_EVENT.name, QoSProfile(
+                depth=EVENT_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._slip = LatestSample(self, TwistStamped, contract.SLIP_VELOCITY.name,
                                   for_topic(contract.SLIP_VELOCITY))
         self._dist = LatestSample(self, PointStamped, contract.SLIP_DISTANCE.name,

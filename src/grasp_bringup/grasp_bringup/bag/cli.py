@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -157,6 +158,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     except (BagError, BagWriteError) as exc:
         print(f"grasp_bag {ns.command}: error: {exc}", file=sys.stderr)
         code = 2
+    except BrokenPipeError:  # the reader of our output went away (grasp_bag info | head)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 0
     except OSError as exc:
         print(f"grasp_bag {ns.command}: error: {exc}", file=sys.stderr)
         code = 2
