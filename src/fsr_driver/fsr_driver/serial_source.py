@@ -36,7 +36,6 @@ import os
 import re
 import select
 import termios
-import threading
 import time
 import tty
 from collections.abc import Callable
@@ -49,6 +48,7 @@ from fsr_driver.calibration import (
     CalibrationError,
     ForceSample,
 )
+from grasp_common.threads import PollThread
 
 MAX_LINE_BYTES = 256
 SPAN_MARGIN = 0.05
@@ -284,8 +284,7 @@ class SerialForceSource:
         self.state = "searching"
         self.reason = "not opened yet"
         self.opens = 0
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._reader = PollThread(self.poll, "fsr_serial")
 
     # --- reading -----------------------------------------------------------------------------
     def poll(self, timeout_s: float = 0.1) -> list[ForceSample]:
@@ -293,7 +292,7 @@ class SerialForceSource:
         now = self._clock()
         if self._port is None:
             if now < self._next_try:
-                self._stop.wait(min(timeout_s, self._next_try - now))
+                self._reader.stopping.wait(min(timeout_s, self._next_try - now))
                 return []
             try:
                 self._port = open_port(self.port, self.baudrate)
@@ -330,21 +329,11 @@ class SerialForceSource:
 
     def start(self) -> None:
         """Read in a daemon thread until :meth:`close`."""
-        if self._thread is None:
-            self._stop.clear()
-            self._thread = threading.Thread(target=self._run, name="fsr_serial", daemon=True)
-            self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            self.poll(0.1)
+        self._reader.start()
 
     def close(self) -> None:
         """Stop the thread and close the port."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
+        self._reader.stop()
         if self._port is not None:
             self._port.close()
             self._port = None

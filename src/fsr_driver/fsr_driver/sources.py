@@ -54,6 +54,7 @@ from grasp_common.replay import (
     replay_status,
 )
 from grasp_common.runtime import LatestSample
+from grasp_common.source import SensorSource
 
 SOURCES = ("sim", "replay", "serial", "phidget")
 REPLAY_PERIOD_S = 0.002
@@ -65,26 +66,14 @@ Sample = tuple[int, float]
 """``(stamp_ns, force_n)`` on the node clock."""
 
 
-class ForceSource:
-    """Interface of a force source."""
+class ForceSource(SensorSource):
+    """Interface of a force source: ``poll`` plus the health of :class:`SensorSource`."""
 
-    name = "source"
     period_s = 0.016
 
     def poll(self, now_ns: int) -> list[Sample]:
         """The samples to publish now (empty when the source has nothing new)."""
         raise NotImplementedError
-
-    def status(self) -> tuple[int, str]:
-        """``(level, message)`` for ``/diagnostics``: 0 OK, 1 WARN, 2 ERROR."""
-        return 0, "ok"
-
-    def describe(self) -> dict:
-        """Key/values for ``/diagnostics``."""
-        return {}
-
-    def close(self) -> None:
-        """Release devices and threads."""
 
 
 class SimForceSource(ForceSource):

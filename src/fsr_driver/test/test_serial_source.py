@@ -149,7 +149,7 @@ def test_background_thread_and_missing_port(tmp_path):
         assert level == 2 and "cannot be opened" in message
     finally:
         src.close()
-    assert src._thread is None
+    assert not src._reader.alive
 
 
 def test_plain_termios_path_without_pyserial(monkeypatch):

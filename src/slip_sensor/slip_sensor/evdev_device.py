@@ -30,11 +30,11 @@ import glob
 import os
 import select
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from grasp_common.threads import PollThread
 from slip_sensor.evdev_decoder import (
     REL_X,
     REL_Y,
@@ -268,8 +268,7 @@ class EvdevMousePair:
                            for i, s in enumerate(self.selectors))
         self._devices: list[EvdevMouse | None] = [None, None]
         self._clock = clock
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._reader = PollThread(self.poll, "evdev_mice")
         self.samples = [0, 0]
 
     # --- running ---------------------------------------------------------------------------
@@ -284,7 +283,7 @@ class EvdevMousePair:
                 self._open(i, now)
         ready = [d for d in self._devices if d is not None]
         if not ready:
-            self._stop.wait(timeout_s)
+            self._reader.stopping.wait(timeout_s)
             return 0
         try:
             readable, _, _ = select.select(ready, [], [], timeout_s)
@@ -309,22 +308,11 @@ class EvdevMousePair:
 
     def start(self) -> None:
         """Read in a daemon thread until :meth:`close`."""
-        if self._thread is not None:
-            return
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="evdev_mice", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            self.poll(0.1)
+        self._reader.start()
 
     def close(self) -> None:
         """Stop the thread, release and close both devices."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
+        self._reader.stop()
         for i, dev in enumerate(self._devices):
             if dev is not None:
                 dev.close()

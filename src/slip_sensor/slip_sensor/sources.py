@@ -40,6 +40,7 @@ from grasp_common.replay import (
     replay_describe,
     replay_status,
 )
+from grasp_common.source import SensorSource
 from slip_sensor.mouse_model import MOUSE_RATE_HZ, MousePair, MouseParams
 
 SOURCES = ("sim", "replay", "evdev")
@@ -50,21 +51,9 @@ REPLAY_PERIOD_S = 0.001
 """Timer period of the replay and evdev sources (the mice report at 1 kHz)."""
 
 
-class MouseSource:
-    """Interface of a mouse-position source."""
-
-    name = "source"
-
-    def status(self) -> tuple[int, str]:
-        """``(level, message)`` for ``/diagnostics``: 0 OK, 1 WARN, 2 ERROR."""
-        return 0, "ok"
-
-    def describe(self) -> dict:
-        """Key/values for ``/diagnostics``."""
-        return {}
-
-    def close(self) -> None:
-        """Release devices."""
+class MouseSource(SensorSource):
+    """Interface of a mouse-position source: it calls ``on_sample`` itself (from a timer or
+    a subscription); health and clean-up as :class:`SensorSource`."""
 
 
 class SimMouseSource(MouseSource):
