@@ -163,13 +163,21 @@ class _Drain:
         return predicate()
 
 
+GROUPS = (("gripper_sim", "gripper_driver"),
+          ("fsr_driver", "slip_sensor", "slip_filter", "grasp_controller", "grasp_supervisor"))
+
+
 @pytest.fixture(scope="module")
 def live(request: pytest.FixtureRequest) -> Live:
     domain = _domain_id(request)
     sets, _ = experiment_overrides(get_object(OBJECT), lockstep=False)  # real time, as deployed
-    graph = start_graph("sim_grasp", composed=True,
-                        env=ros_env(domain, {"GRASP_EXECUTOR": "events"}),
-                        overrides={"sets": sets})
+    env = ros_env(domain, {"GRASP_EXECUTOR": "events"})
+    # Two composed processes, the plant side and the sensing/control side, one per core:
+    # one process for all seven is close to saturating a core at 1 kHz (README), and then
+    # best-effort streams lose samples; the contract is checked across a process boundary.
+    graphs = [start_graph("sim_grasp", composed=True, env=env,
+                          overrides={"sets": sets, "only": list(group)}) for group in GROUPS]
+    graph = graphs[1]
     try:
         with RosClient(domain, "contract_client") as client:
             rx = _Drain(client)
@@ -209,7 +217,7 @@ def live(request: pytest.FixtureRequest) -> Live:
             rx.close()
             after = [m.data for m in rx.messages[contract.GRASP_STATE.name]][len(states_before):]
     finally:
-        codes = graph.stop()
+        codes = {f"group{i}": g.stop()["composed"] for i, g in enumerate(graphs)}
     return Live(messages=rx.messages, types=types, offered=offered, t_click=t_click,
                 start=start, second_start=second, release=release, states=states_before,
                 states_after_release=after, late=late, exit_codes=codes,
@@ -320,12 +328,13 @@ RATED = [t for t in contract.TOPICS if t.rate_hz is not None and t is not contra
 def test_rate_over_a_2s_window(live: Live, topic) -> None:
     """Messages stamped in a 2 s window of the grasp, against the contract's nominal rate.
 
-    +-25 % for every stream. Measured on a 2-core machine with the composed graph and
-    nothing else busy: fsr/force 62.5 Hz, the 1 kHz streams 960-1000 Hz, the 100 Hz ones
-    96-100 Hz (the executor's timers fall behind by a few percent, hence the margin). The
-    composed graph runs every 1 kHz node in one Python thread, so CPU-heavy work beside it
-    can starve it (down to ~300 Hz was seen); the contract is then not met and the test
-    says so, with the load average in the message.
+    +-25 % for every stream. Measured on a 2-core machine with the graph in its two
+    processes and nothing else busy: fsr/force 62.5 Hz, the 1 kHz streams 960-1000 Hz, the
+    100 Hz ones 96-100 Hz (the executor's timers fall behind by a few percent, hence the
+    margin). With all seven nodes in one Python thread the 1 kHz chain was seen at 683 Hz
+    (best-effort samples lost behind a saturated core), and CPU-heavy work beside the graph
+    can starve it further; the contract is then not met and the test says so, with the
+    load average in the message.
     gripper/joint_states is checked against the table's bound, >= 100 Hz, not its 200 Hz
     default (measured 140-200 Hz: the driver's timer shares the process with the 1 kHz loop).
     """
@@ -395,5 +404,5 @@ def test_services_start_busy_release(live: Live) -> None:
 
 
 def test_graph_stopped_cleanly(live: Live) -> None:
-    assert live.exit_codes == {"composed": 0}, "\n".join(live.output[-40:])
+    assert live.exit_codes == {"group0": 0, "group1": 0}, "\n".join(live.output[-40:])
 
