@@ -45,10 +45,11 @@ def spin_nodes(nodes: Iterable[Node], timeout_sec: float = 0.1) -> None:
         while rclpy.ok():
             try:
                 executor.spin_once(timeout_sec=timeout_sec)
-            except RuntimeError:
-                # The EventsExecutor can raise from a callback caught mid-shutdown (after
-                # SIGINT/SIGTERM the context is already shut down): that is the end of
-                # spinning, not an error. While the context is alive, re-raise.
+            except Exception:
+                # A callback caught mid-shutdown (after SIGINT/SIGTERM the context is
+                # already shut down) can raise from a handle that is gone (RuntimeError of
+                # the EventsExecutor, rclpy's InvalidHandle): that is the end of spinning,
+                # not an error. While the context is alive, re-raise.
                 if rclpy.ok():
                     raise
                 return
