@@ -122,7 +122,7 @@ def test_dead_controller_trips_the_driver_watchdog(domain_id: int) -> None:
             joints = client.subscribe("gripper/joint_states", JointState, SENSOR_DATA)
             diags = client.subscribe("/diagnostics", DiagnosticArray)
             _grasp_until(client, states, ("regrasp",))
-            t_kill = time.monotonic()
+            t_kill = time.time()  # the graph runs in real time: stamps are system time
             graphs[1].processes[0].send_signal(signal.SIGKILL)
             n = len(joints)
 
@@ -131,7 +131,15 @@ def test_dead_controller_trips_the_driver_watchdog(domain_id: int) -> None:
                 return len(recent) > 5 and all(abs(m.velocity[0]) < 1e-6 for m in recent[-5:])
 
             assert wait_for(stopped, 3)
-            assert time.monotonic() - t_kill < 1.0
+            # When did the driver report the fingers at rest? The stamp of the first of the
+            # final run of zero-velocity states: the driver's reaction, not this client's
+            # delivery delay.
+            recent = joints.messages[n:]
+            k = len(recent)
+            while k > 0 and abs(recent[k - 1].velocity[0]) < 1e-6:
+                k -= 1
+            at_rest = recent[k].header.stamp.sec + recent[k].header.stamp.nanosec * 1e-9
+            assert at_rest - t_kill < 1.0, at_rest - t_kill
 
             def tripped() -> bool:
                 for arr in diags.messages:
