@@ -69,3 +69,44 @@ def test_the_profile_makes_a_participant_announce_itself_every_second(
     print(f"announcements/s: {with_profile:.2f} with the profile, {without:.2f} without")
     assert 0.8 <= with_profile <= 1.5, with_profile  # one per second
     assert 0.15 <= without <= 0.5, without  # one per 3 s
+
+
+TALKER = """
+import time, rclpy
+from std_msgs.msg import String
+from grasp_common.runtime import init_for_stop_request
+stop = init_for_stop_request()
+node = rclpy.create_node("profile_talker")
+pub = node.create_publisher(String, "profile_probe", 10)
+print("up", flush=True)
+for _ in range(300):
+    pub.publish(String(data="probe"))
+    time.sleep(0.05)
+node.destroy_node(); rclpy.shutdown(); stop.restore()
+"""
+
+
+def test_a_graph_process_uses_no_shared_memory_and_reaches_a_plain_localhost_peer(
+        ros_env: dict[str, str], domain_id: int) -> None:
+    """With LOCALHOST a graph process runs on the UDP-only localhost profile: it maps no
+    Fast DDS shared-memory file, and a participant with rmw_fastrtps' own LOCALHOST set-up
+    (this test's client: shared memory and UDP) still receives its messages."""
+    from rosgraph import RosClient, wait_for
+    from std_msgs.msg import String
+
+    env = {k: v for k, v in ros_env.items() if k != PROFILES_ENV}
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    proc = subprocess.Popen([sys.executable, "-c", TALKER], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        assert proc.stdout.readline().strip() == "up"
+        with open(f"/proc/{proc.pid}/maps") as f:
+            shm = sorted({line.split()[-1] for line in f if "/dev/shm/fastrtps" in line})
+        assert shm == [], shm
+        with RosClient(domain_id) as client:
+            got = client.subscribe("profile_probe", String, 10)
+            assert wait_for(lambda: len(got.messages) >= 3, 10), "no message arrived"
+    finally:
+        proc.terminate()
+        out, _ = proc.communicate(timeout=20)
+        assert "XMLPARSER" not in out, out
