@@ -9,10 +9,28 @@ has ceased, v, w -> 0, and |F_e| is small for ``settle_s``). Around it:
 * TIMEOUT: the grasp did not finish within ``timeout_s`` (10 s in the thesis) of the
   lift: the force is held and the user is asked to intervene.
 * Slip-limit fallbacks: if the object slips more than ``slip_limit_m`` (or turns more
-  than ``angle_limit_rad``) during the adaptive regrasp, OPEN_LOOP_REGRASP closes at a
-  constant speed until the force is flat (dF/dt below ``flat_rate_n_s``) or the slip
-  stops; if it still slips past the limit, HARDWARE_LIMIT_REGRASP squeezes to the
-  hardware-limited force.
+  than ``angle_limit_rad``) during the adaptive regrasp, the open-loop regrasp of the
+  thesis' reference [18] ("close till it detects force flatness") runs in steps:
+  OPEN_LOOP_REGRASP closes at a constant slow speed, for at least ``open_loop_step_s``
+  and until the slip has stopped (v, w below ``settle_slip_m_s``, ``settle_rad_s``);
+  OPEN_LOOP_CHECK then stops the fingers and watches: the slip stays stopped for
+  ``settle_s`` and the force is flat (the averaged force changes by less than
+  ``flat_rate_n_s`` over a window of ``flat_window_s``) -> HOLD; slip again, or no flat,
+  calm force within ``open_loop_check_s`` -> OPEN_LOOP_REGRASP closes another step.
+  Closing at a constant speed raises the force linearly (dF/dt = kappa v), so it is flat
+  only once the fingers stop: the steps make the flatness reachable on rigid and on
+  compliant objects. If the object slips past the limits again (counted from the start of
+  the open-loop regrasp) or the force reaches ``hardware_force_n``,
+  HARDWARE_LIMIT_REGRASP squeezes to the hardware-limited force.
+* NOT_LIFTED: the mice saw the surface move at the arm's lift speed (``lift_speed_m_s``,
+  within ``lift_match_frac`` of it) for ``not_lifted_frac`` of the lift
+  (``lift_duration_s``): the fingers slid along an object still standing on its base.
+* DROPPED: the object was lost after the lift: it slipped by as much as the fingers rose
+  after it had been carried above its base by twice ``drop_height_m`` (back on its base,
+  within ``drop_height_m``), or it slipped more than ``pad_length_m`` since the lift (out
+  of the pads). Both wait, like TIMEOUT and FAULT, for a release; the fingers stop.
+  ``lift_speed_m_s`` = 0 says the base is removed instead of a lift (no arm motion):
+  only the pad-length rule applies then.
 * FAULT: a stream went stale (no sample for ``stale_s``) while the fingers work, or the
   lift could not be started (:meth:`Supervisor.lift_failed`: the lift service refused or
   did not answer, so "lifted without slip" would be a false hold): the fingers stop where
@@ -65,9 +83,12 @@ class State(enum.StrEnum):
     LIFTING = "lifting"
     REGRASP = "regrasp"
     OPEN_LOOP_REGRASP = "open_loop_regrasp"
+    OPEN_LOOP_CHECK = "open_loop_check"
     HARDWARE_LIMIT_REGRASP = "hardware_limit_regrasp"
     HOLD = "hold"
     TIMEOUT = "timeout"
+    NOT_LIFTED = "not_lifted"
+    DROPPED = "dropped"
     FAULT = "fault"
     RELEASING = "releasing"
 
@@ -90,15 +111,19 @@ MODE_OF_STATE = {
     State.LIFTING: Mode.HOLD_FORCE,
     State.REGRASP: Mode.ADAPTIVE,
     State.OPEN_LOOP_REGRASP: Mode.CLOSE_SLOW,
+    State.OPEN_LOOP_CHECK: Mode.STOP,
     State.HARDWARE_LIMIT_REGRASP: Mode.HARDWARE_LIMIT,
     State.HOLD: Mode.HOLD_FORCE,
     State.TIMEOUT: Mode.HOLD_FORCE,
+    State.NOT_LIFTED: Mode.STOP,
+    State.DROPPED: Mode.STOP,
     State.FAULT: Mode.STOP,
     State.RELEASING: Mode.OPEN,
 }
 
 ACTIVE = frozenset({State.CLOSING, State.LIFTING, State.REGRASP, State.OPEN_LOOP_REGRASP,
-                    State.HARDWARE_LIMIT_REGRASP, State.HOLD, State.TIMEOUT})
+                    State.OPEN_LOOP_CHECK, State.HARDWARE_LIMIT_REGRASP, State.HOLD,
+                    State.TIMEOUT})
 
 
 @dataclass(frozen=True)
@@ -116,11 +141,18 @@ class SupervisorConfig:
     settle_tau_s: float = 0.1  # |v|, |w| and |F_e| are averaged over this for "settled"
     lift_settle_s: float = 1.0  # after the lift with no slip -> hold
     lift_duration_s: float = 4.0  # expected lift time (height / speed)
+    lift_speed_m_s: float = 0.005  # the arm's lift speed (0: the base is removed)
+    lift_match_frac: float = 0.3  # |v - lift speed| within this fraction: "at the lift speed"
+    not_lifted_frac: float = 0.9  # ... for this share of the lift -> not lifted
+    drop_height_m: float = 0.002  # carried 2x this high, then back within it -> dropped
+    pad_length_m: float = 0.04  # slip since the lift beyond this -> dropped (out of the pads)
     timeout_s: float = 10.0
     slip_limit_m: float = 0.02
     angle_limit_rad: float = 0.6
-    flat_rate_n_s: float = 0.2
+    flat_rate_n_s: float = 0.5  # a fifth of the slowest closing ramp (2 mm/s, 1.2 kN/m)
     flat_window_s: float = 0.3
+    open_loop_step_s: float = 0.1  # shortest closing step of the open-loop regrasp
+    open_loop_check_s: float = 1.5  # longest check with the fingers stopped
     stale_s: float = 0.1
     release_force_n: float = 0.2
     release_min_s: float = 0.5
@@ -129,8 +161,15 @@ class SupervisorConfig:
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if not (isinstance(value, float | int) and math.isfinite(value) and value > 0):
-                raise ValueError(f"SupervisorConfig.{name} must be > 0, got {value!r}")
+            low_ok = value >= 0 if name == "lift_speed_m_s" else value > 0
+            if not (isinstance(value, float | int) and math.isfinite(value) and low_ok):
+                raise ValueError(f"SupervisorConfig.{name} must be > 0"
+                                 f"{' or 0' if name == 'lift_speed_m_s' else ''}, "
+                                 f"got {value!r}")
+        for name in ("lift_match_frac", "not_lifted_frac"):
+            if getattr(self, name) > 1.0:
+                raise ValueError(f"SupervisorConfig.{name} must be <= 1, "
+                                 f"got {getattr(self, name)!r}")
         if self.release_min_s > self.release_max_s:
             raise ValueError(f"release_min_s ({self.release_min_s:g} s) must not exceed "
                              f"release_max_s ({self.release_max_s:g} s)")
@@ -156,15 +195,19 @@ _CLOSING = _IDX[State.CLOSING]
 _LIFTING = _IDX[State.LIFTING]
 _REGRASP = _IDX[State.REGRASP]
 _OPEN_LOOP = _IDX[State.OPEN_LOOP_REGRASP]
+_OL_CHECK = _IDX[State.OPEN_LOOP_CHECK]
 _HW_LIMIT = _IDX[State.HARDWARE_LIMIT_REGRASP]
 _HOLD = _IDX[State.HOLD]
 _TIMEOUT = _IDX[State.TIMEOUT]
+_NOT_LIFTED = _IDX[State.NOT_LIFTED]
+_DROPPED = _IDX[State.DROPPED]
 _FAULT = _IDX[State.FAULT]
 _RELEASING = _IDX[State.RELEASING]
 
 (R_RELEASE, R_START, R_FORCE_STALE, R_SLIP_STALE, R_NONFINITE, R_CONTACT, R_TIMEOUT, R_SLIP,
  R_LIFTED, R_LIMIT_ADAPTIVE, R_SETTLED, R_LIMIT_OPEN, R_FLAT, R_HW_SETTLED, R_SLIP_IN_HOLD,
- R_RELEASED, R_LIFT_FAILED, R_CONTROLLER_LOST) = range(18)
+ R_RELEASED, R_LIFT_FAILED, R_CONTROLLER_LOST, R_OL_STOPPED, R_OL_SLIP, R_OL_NOT_FLAT,
+ R_NOT_LIFTED, R_BACK_ON_BASE, R_OUT_OF_PADS) = range(24)
 
 _FLOAT_MAX = sys.float_info.max
 
@@ -277,6 +320,10 @@ class Supervisor:
         self.flat_ref_t = full(n, math.nan)
         self.flat_ref_f = full(n, 0.0)
         self.flat_rate = full(n, math.inf)
+        self.avg_f = full(n, 0.0)  # exponential average of F for the flatness test
+        self.lift_ref_distance = full(n, 0.0)  # slip distance when the lift started
+        self.lift_slide_s = full(n, 0.0)  # time of the lift with the surface at lift speed
+        self.max_height = full(n, 0.0)  # highest estimated object height since the lift
         self.slip_onset_t = full(n, math.nan)
         self.hold_t = full(n, math.nan)
         self.slip_seen = falses(n)  # the mouse finger has touched (latched)
@@ -337,7 +384,7 @@ class Supervisor:
         ignored) when no grasp past the initial grasp is under way.
         """
         state = int(_item(self.codes, index))
-        if state not in (_LIFTING, _REGRASP, _OPEN_LOOP, _HW_LIMIT, _HOLD):
+        if state not in (_LIFTING, _REGRASP, _OPEN_LOOP, _OL_CHECK, _HW_LIMIT, _HOLD):
             return False
         self._lift_failed = self._lift_failed | (self._index == index)
         self._lift_failure[int(index)] = reason
@@ -358,6 +405,7 @@ class Supervisor:
         st = self.codes
         idle, closing, lifting = st == _IDLE, st == _CLOSING, st == _LIFTING
         regrasp, open_loop, hw_regrasp = st == _REGRASP, st == _OPEN_LOOP, st == _HW_LIMIT
+        ol_check = st == _OL_CHECK
         hold, releasing = st == _HOLD, st == _RELEASING
         start, release, lift_failed = self._start, self._release, self._lift_failed
         self._start = falses(n)
@@ -375,7 +423,7 @@ class Supervisor:
             closing & (maximum(abs(v1), abs(v2)) >= c.contact_slip_m_s))
         # Timeout after the lift (before the lift lift_t is NaN and the test false).
         since_lift = t - self.lift_t
-        working = lifting | regrasp | open_loop | hw_regrasp
+        working = lifting | regrasp | open_loop | ol_check | hw_regrasp
         # Calm: averaged |v|, |w| ~ 0 (and |F_e| small where asked) held for settle_s. The
         # averages keep single-count glitches of the mice from resetting the timer.
         step = 0.0 if math.isnan(self._last_t) else max(t - self._last_t, 0.0)
@@ -384,6 +432,7 @@ class Supervisor:
         avg_v = self.avg_v = self.avg_v + k * (_nan_to_num(abs(v), 1.0) - self.avg_v)
         avg_w = self.avg_w = self.avg_w + k * (_nan_to_num(abs(w), 1.0) - self.avg_w)
         avg_fe = self.avg_fe = self.avg_fe + k * (_nan_to_num(abs(f - fd), 1e3) - self.avg_fe)
+        avg_f = self.avg_f = self.avg_f + k * (_nan_to_num(f, 0.0) - self.avg_f)
         still = (avg_v <= c.settle_slip_m_s) & (avg_w <= c.settle_rad_s)
         tracked = avg_fe <= c.settle_force_frac * maximum(fd, 1e-6)
         calm_now = where(regrasp, still & tracked, still)
@@ -393,16 +442,33 @@ class Supervisor:
         slipping = (v > c.slip_detect_m_s) | (w > c.slip_detect_rad_s)
         over = ((dist - self.ref_distance > c.slip_limit_m)
                 | (ang - self.ref_angle > c.angle_limit_rad))
-        # Force flatness: dF/dt over consecutive windows of flat_window_s.
+        # Force flatness: dF/dt of the averaged force over consecutive windows of
+        # flat_window_s (the windows restart at every transition).
         flat_ref_t = self.flat_ref_t
         due = not_(t - flat_ref_t < c.flat_window_s)
         ok = due & isfinite(flat_ref_t)
-        flat_rate = self.flat_rate = where(ok, (f - self.flat_ref_f) / maximum(
+        flat_rate = self.flat_rate = where(ok, (avg_f - self.flat_ref_f) / maximum(
             t - flat_ref_t, 1e-9), self.flat_rate)
         self.flat_ref_t = where(due, t, flat_ref_t)
-        self.flat_ref_f = where(due, f, self.flat_ref_f)
+        self.flat_ref_f = where(due, avg_f, self.flat_ref_f)
         flat = abs(flat_rate) <= c.flat_rate_n_s
+        stopped_now = (abs(v) <= c.settle_slip_m_s) & (abs(w) <= c.settle_rad_s)
         in_state = t - self.entered
+        # Not lifted / dropped (after the lift started; lift_t is NaN before).
+        after_lift = working | hold
+        lift_window = after_lift & (since_lift < c.lift_duration_s)
+        at_lift_speed = abs(v - c.lift_speed_m_s) <= c.lift_match_frac * c.lift_speed_m_s
+        self.lift_slide_s = self.lift_slide_s + where(lift_window & at_lift_speed, step, 0.0)
+        armed = c.lift_speed_m_s > 0.0
+        not_lifted = (armed & after_lift & not_(since_lift < c.lift_duration_s)
+                      & (self.lift_slide_s >= c.not_lifted_frac * c.lift_duration_s))
+        slip_since_lift = dist - self.lift_ref_distance
+        rise = c.lift_speed_m_s * _clip(since_lift, 0.0, c.lift_duration_s)
+        height = rise - slip_since_lift
+        self.max_height = where(after_lift, maximum(self.max_height, height), self.max_height)
+        back_on_base = (armed & after_lift & (self.max_height >= 2.0 * c.drop_height_m)
+                        & (height <= c.drop_height_m))
+        out_of_pads = after_lift & (slip_since_lift > c.pad_length_m)
         lift_over = in_state >= c.lift_duration_s + c.lift_settle_s
         released = ((in_state >= c.release_min_s) & (f <= c.release_force_n)) | (
             in_state >= c.release_max_s)
@@ -416,13 +482,21 @@ class Supervisor:
             (watched & not_(isfinite(f) & isfinite(v) & isfinite(w)), _FAULT, R_NONFINITE),
             (closing & (f > self.contact_force) & slip_seen, _LIFTING, R_CONTACT),
             ((working | hold) & lift_failed, _FAULT, R_LIFT_FAILED),
+            (out_of_pads, _DROPPED, R_OUT_OF_PADS),
+            (back_on_base, _DROPPED, R_BACK_ON_BASE),
+            (not_lifted, _NOT_LIFTED, R_NOT_LIFTED),
             (working & (since_lift > c.timeout_s), _TIMEOUT, R_TIMEOUT),
             (lifting & slipping, _REGRASP, R_SLIP),
             (lifting & lift_over & calm, _HOLD, R_LIFTED),
             (regrasp & over, _OPEN_LOOP, R_LIMIT_ADAPTIVE),
             (regrasp & calm, _HOLD, R_SETTLED),
-            (open_loop & (over | (f >= c.hardware_force_n)), _HW_LIMIT, R_LIMIT_OPEN),
-            (open_loop & flat & calm, _HOLD, R_FLAT),
+            ((open_loop | ol_check) & (over | (f >= c.hardware_force_n)), _HW_LIMIT,
+             R_LIMIT_OPEN),
+            (open_loop & (in_state >= c.open_loop_step_s) & stopped_now, _OL_CHECK,
+             R_OL_STOPPED),
+            (ol_check & slipping, _OPEN_LOOP, R_OL_SLIP),
+            (ol_check & flat & calm, _HOLD, R_FLAT),
+            (ol_check & (in_state >= c.open_loop_check_s), _OPEN_LOOP, R_OL_NOT_FLAT),
             (hw_regrasp & calm, _HOLD, R_HW_SETTLED),
             (hold & slipping, _REGRASP, R_SLIP_IN_HOLD),
             (releasing & released, _IDLE, R_RELEASED),
@@ -451,6 +525,7 @@ class Supervisor:
             else:
                 why = _reason(code_, c, _item(f, i), _item(v, i), _item(w, i),
                               _item(f_age, i), _item(s_age, i), _item(c_age, i))
+                why = self._detail(code_, why, i, t, _item(dist, i))
             out.append(Transition(t, i, STATES[int(_item(codes, i))],
                                   STATES[int(_item(target, i))], why))
         nan = math.nan
@@ -459,12 +534,19 @@ class Supervisor:
         self.calm_since = where(changed, nan, self.calm_since)
         self.flat_ref_t = where(changed, nan, self.flat_ref_t)
         self.flat_rate = where(changed, math.inf, self.flat_rate)
-        self.ref_distance = where(changed, dist, self.ref_distance)
-        self.ref_angle = where(changed, ang, self.ref_angle)
+        # The open-loop regrasp's slip limits count from its start, across its steps.
+        ol_step = changed & (((target == _OL_CHECK) & (codes == _OPEN_LOOP))
+                             | ((target == _OPEN_LOOP) & (codes == _OL_CHECK)))
+        new_ref = changed & not_(ol_step)
+        self.ref_distance = where(new_ref, dist, self.ref_distance)
+        self.ref_angle = where(new_ref, ang, self.ref_angle)
         # A fresh grasp (CLOSING) forgets the times of the previous one.
         restart = changed & (target == _CLOSING)
         to_lifting = changed & (target == _LIFTING)
         self.lift_t = where(to_lifting, t, where(restart, nan, self.lift_t))
+        self.lift_ref_distance = where(to_lifting, dist, self.lift_ref_distance)
+        self.lift_slide_s = where(to_lifting, 0.0, self.lift_slide_s)
+        self.max_height = where(to_lifting, 0.0, self.max_height)
         onset = changed & (target == _REGRASP) & isnan(self.slip_onset_t)
         self.slip_onset_t = where(onset, t, where(restart, nan, self.slip_onset_t))
         to_hold = changed & (target == _HOLD)
@@ -472,6 +554,34 @@ class Supervisor:
         self.slip_seen = self.slip_seen & not_(restart)
         self.history.extend(out)
         return out
+
+
+    def _detail(self, code_: int, why: str, i: int, t: float, dist: float) -> str:
+        """The reasons that need the machine's own records (lift, slide time)."""
+        c = self.config
+        slip = (dist - float(_item(self.lift_ref_distance, i))) * 1e3
+        if code_ == R_NOT_LIFTED:
+            return (f"not lifted: the surface moved at the lift speed "
+                    f"({c.lift_speed_m_s * 1e3:g} mm/s) for "
+                    f"{float(_item(self.lift_slide_s, i)):.2f} s of the "
+                    f"{c.lift_duration_s:g} s lift: the fingers slid along a standing object")
+        if code_ == R_BACK_ON_BASE:
+            rise = c.lift_speed_m_s * min(max(t - float(_item(self.lift_t, i)), 0.0),
+                                          c.lift_duration_s) * 1e3
+            return (f"dropped: slipped {slip:.1f} mm since the lift while the fingers rose "
+                    f"{rise:.1f} mm (carried up to "
+                    f"{float(_item(self.max_height, i)) * 1e3:.1f} mm): back on its base")
+        if code_ == R_OUT_OF_PADS:
+            return (f"dropped: slipped {slip:.1f} mm since the lift, beyond the "
+                    f"{c.pad_length_m * 1e3:g} mm pads")
+        return why
+
+
+def _clip(x: Value, lo: float, hi: float) -> Value:
+    """``x`` limited to [lo, hi]; NaN stays NaN."""
+    if isinstance(x, np.ndarray):
+        return np.clip(x, lo, hi)
+    return x if x != x else min(max(x, lo), hi)
 
 
 def _reason(code_: int, c: SupervisorConfig, f, v, w, f_age, s_age, c_age) -> str:
@@ -500,7 +610,13 @@ _FIXED_REASONS = {
     R_LIMIT_ADAPTIVE: "slip limit exceeded in the adaptive regrasp",
     R_SETTLED: "slip stopped and force error settled",
     R_LIMIT_OPEN: "slip limit exceeded in the open-loop regrasp",
-    R_FLAT: "force flat and slip stopped",
+    R_FLAT: "force flat and slip stopped with the fingers stopped",
+    R_OL_STOPPED: "slip stopped: fingers stopped to check the force",
+    R_OL_SLIP: "slip again: closing another step",
+    R_OL_NOT_FLAT: "force not flat or slip not stopped: closing another step",
+    R_NOT_LIFTED: "not lifted",
+    R_BACK_ON_BASE: "dropped: back on its base",
+    R_OUT_OF_PADS: "dropped: out of the pads",
     R_HW_SETTLED: "slip stopped at the hardware-limited force",
     R_SLIP_IN_HOLD: "slip in hold",
     R_RELEASED: "released",

@@ -67,11 +67,19 @@ _DESCRIPTIONS = {
     "settle_tau_s": ("averaging time of |v|, |w|, |F_e| for the settle test", "s"),
     "lift_settle_s": ("calm this long after the lift without slip -> hold", "s"),
     "lift_duration_s": ("expected lift time", "s"),
+    "lift_speed_m_s": ("the arm's lift speed (the simulator's lift_speed; 0: the base is "
+                       "removed, no not-lifted test)", "m/s"),
+    "lift_match_frac": ("|v - lift speed| within this fraction of it: at the lift speed", ""),
+    "not_lifted_frac": ("... for this share of the lift -> not lifted", ""),
+    "drop_height_m": ("carried twice this high, then back within it -> dropped", "m"),
+    "pad_length_m": ("slip since the lift beyond this -> dropped (out of the pads)", "m"),
     "timeout_s": ("grasp not settled this long after the lift -> timeout (10 s)", "s"),
     "slip_limit_m": ("slip beyond this -> the next fallback regrasp", "m"),
     "angle_limit_rad": ("rotation beyond this -> the next fallback regrasp", "rad"),
-    "flat_rate_n_s": ("|dF/dt| below this counts as force-flat", "N/s"),
+    "flat_rate_n_s": ("|dF/dt| of the averaged force below this counts as force-flat", "N/s"),
     "flat_window_s": ("window of the force-flatness test", "s"),
+    "open_loop_step_s": ("shortest closing step of the open-loop regrasp", "s"),
+    "open_loop_check_s": ("longest force-flatness check, fingers stopped", "s"),
     "stale_s": ("a stream without a sample this long -> fault", "s"),
     "release_force_n": ("release ends below this force", "N"),
     "release_min_s": ("shortest release", "s"),
@@ -87,7 +95,8 @@ def _config_specs() -> list[ParamSpec]:
     for f in dataclasses.fields(SupervisorConfig):
         text, unit = _DESCRIPTIONS[f.name]
         default = float(getattr(_DEFAULTS, f.name))
-        specs.append(ParamSpec(f.name, default, text, 1e-6, _MAX_BY_UNIT[unit], unit=unit))
+        low = 0.0 if f.name == "lift_speed_m_s" else 1e-6
+        specs.append(ParamSpec(f.name, default, text, low, _MAX_BY_UNIT[unit], unit=unit))
     return specs
 
 

@@ -64,19 +64,134 @@ def test_timeout_ten_seconds_after_the_lift():
 
 
 def test_slip_limit_falls_back_to_open_loop_then_hardware_limit():
+    """The angle limit, twice: the second time counted from the open loop's start."""
     sup, t = to_regrasp()
-    t, _ = run(sup, t, t + 0.5, force=3.0, f_d=4.0, v=2e-3, slip_distance=0.03)
+    t, _ = run(sup, t, t + 0.5, force=3.0, f_d=4.0, w=0.1, slip_angle=0.7)
     assert sup.state is State.OPEN_LOOP_REGRASP and sup.mode is Mode.CLOSE_SLOW
-    t, _ = run(sup, t, t + 0.5, force=5.0, f_d=5.0, v=2e-3, slip_distance=0.06)
+    t, _ = run(sup, t, t + 0.3, force=5.0, f_d=5.0, w=0.1, slip_angle=1.2)
+    assert sup.state is State.OPEN_LOOP_REGRASP  # 0.5 rad since the open loop began
+    t, _ = run(sup, t, t + 0.3, force=5.0, f_d=5.0, w=0.1, slip_angle=1.4)
     assert sup.state is State.HARDWARE_LIMIT_REGRASP and sup.mode is Mode.HARDWARE_LIMIT
+    assert sup.history[-1].reason == "slip limit exceeded in the open-loop regrasp"
 
 
 def test_open_loop_regrasp_ends_in_hold_when_the_force_is_flat():
     sup, t = to_regrasp()
-    t, _ = run(sup, t, t + 0.1, force=3.0, f_d=4.0, v=2e-3, slip_distance=0.03)
+    t, _ = run(sup, t, t + 0.1, force=3.0, f_d=4.0, v=2e-3, slip_distance=0.02 + 1e-3)
     assert sup.state is State.OPEN_LOOP_REGRASP
-    t, _ = run(sup, t, t + 1.5, force=6.0, f_d=6.0, v=0.0, slip_distance=0.03)
+    t, _ = run(sup, t, t + 1.5, force=6.0, f_d=6.0, v=0.0, slip_distance=0.021)
     assert sup.state is State.HOLD
+    assert [tr.target for tr in sup.history[-3:]] == [
+        State.OPEN_LOOP_REGRASP, State.OPEN_LOOP_CHECK, State.HOLD]
+    assert sup.history[-1].reason == "force flat and slip stopped with the fingers stopped"
+
+
+def test_open_loop_regrasp_closes_in_steps_until_slip_stops_and_the_force_is_flat():
+    """Close while it slips (CLOSE_SLOW), stop the fingers once the slip stops (STOP) and
+    check: slip again -> another step; a force still rising -> another step after
+    open_loop_check_s; slip stopped and the averaged force flat -> HOLD."""
+    c = SupervisorConfig()
+    sup, t = to_regrasp()
+    t, _ = run(sup, t, t + 0.1, force=3.0, f_d=4.0, v=2e-3, slip_distance=0.021)
+    assert sup.state is State.OPEN_LOOP_REGRASP
+    # still slipping: the fingers keep closing past the shortest step
+    t, _ = run(sup, t, t + 0.3, force=3.5, f_d=4.0, v=2e-3, slip_distance=0.022)
+    assert sup.state is State.OPEN_LOOP_REGRASP and sup.mode is Mode.CLOSE_SLOW
+    t, _ = run(sup, t, t + 0.05, force=4.0, f_d=4.0, v=0.0, slip_distance=0.022)
+    assert sup.state is State.OPEN_LOOP_CHECK and sup.mode is Mode.STOP
+    # slip again: another closing step
+    t, _ = run(sup, t, t + 0.05, force=4.0, f_d=4.0, v=2e-3, slip_distance=0.023)
+    assert sup.state is State.OPEN_LOOP_REGRASP
+    t, _ = run(sup, t, t + 0.2, force=4.5, f_d=4.5, v=0.0, slip_distance=0.023)
+    assert sup.state is State.OPEN_LOOP_CHECK
+    # a force that keeps rising (creep of a soft object) is not flat: no hold
+    t0 = t
+    while sup.state is State.OPEN_LOOP_CHECK and t < t0 + 3.0:
+        f = 4.5 + 2.0 * (t - t0)  # 2 N/s, four times flat_rate_n_s
+        sup.update(t, Inputs(force=f, f_d=f, v=0.0, w=0.0, slip_distance=0.023))
+        t += DT
+    assert sup.state is State.OPEN_LOOP_REGRASP
+    checked = sup.history[-1].t - sup.history[-2].t
+    assert checked == pytest.approx(c.open_loop_check_s, abs=2 * DT)
+    assert sup.history[-1].reason == (
+        "force not flat or slip not stopped: closing another step")
+    t, _ = run(sup, t, t + 0.15, force=8.0, f_d=8.0, v=0.0, slip_distance=0.023)
+    assert sup.state is State.OPEN_LOOP_CHECK
+    t, _ = run(sup, t, t + 1.5, force=8.0, f_d=8.0, v=0.0, slip_distance=0.023)
+    assert sup.state is State.HOLD and sup.mode is Mode.HOLD_FORCE
+    # the limits count from the open loop's start across its steps: 20 mm after 21 mm
+    sup2, t = to_regrasp()
+    t, _ = run(sup2, t, t + 0.1, force=3.0, f_d=4.0, v=2e-3, slip_distance=0.021)
+    for d in (0.03, 0.035):  # steps at 30 mm, and 35 mm: 14 mm since the open loop began
+        t, _ = run(sup2, t, t + 0.2, force=4.0, f_d=4.0, v=2e-3, slip_distance=d)
+        t, _ = run(sup2, t, t + 0.05, force=4.0, f_d=4.0, v=0.0, slip_distance=d)
+        assert sup2.state is State.OPEN_LOOP_CHECK
+
+
+def test_not_lifted_when_the_surface_moves_at_the_lift_speed_for_the_whole_lift():
+    c = SupervisorConfig()
+    sup, t = to_regrasp()  # slipping at 5 mm/s, the lift speed, since the lift began
+    lift_t = sup.lift_t[0]
+    while sup.state is State.REGRASP and t < lift_t + 6.0:
+        d = c.lift_speed_m_s * (t - lift_t)
+        sup.update(t, Inputs(force=2.0, f_d=3.0, v=5.2e-3, w=0.0, slip_distance=d))
+        t += DT
+    assert sup.state is State.NOT_LIFTED and sup.mode is Mode.STOP
+    assert t - lift_t == pytest.approx(c.lift_duration_s, abs=2 * DT)
+    reason = sup.history[-1].reason
+    assert reason.startswith("not lifted: the surface moved at the lift speed (5 mm/s)")
+    assert "slid along a standing object" in reason
+    t, _ = run(sup, t, t + 1.0, force=2.0, f_d=3.0, v=5e-3)
+    assert sup.state is State.NOT_LIFTED  # waits for the release
+    assert sup.release() == (True, "releasing")
+    t, _ = run(sup, t, t + 1.0)
+    assert sup.state is State.IDLE
+
+
+def test_a_slip_that_stops_during_the_lift_is_no_not_lifted():
+    """At the lift speed for 3 s of the 4 s lift, then carried: 75 % < not_lifted_frac."""
+    sup, t = to_regrasp()
+    lift_t = sup.lift_t[0]
+    while t < lift_t + 3.0:
+        sup.update(t, Inputs(force=2.0, f_d=3.0, v=5e-3, w=0.0,
+                             slip_distance=5e-3 * (t - lift_t)))
+        t += DT
+    t, _ = run(sup, t, t + 3.0, force=5.0, f_d=5.0, slip_distance=0.015)
+    assert sup.state is State.HOLD
+
+
+def test_dropped_when_the_object_slips_back_onto_its_base():
+    """Lifted without slip for 2 s (10 mm up), then it slips 9 mm: back within 2 mm of
+    where it stood."""
+    sup, t = to_regrasp()
+    lift_t = sup.lift_t[0]
+    t, _ = run(sup, t, lift_t + 2.0, force=4.0, f_d=5.0, v=0.0, slip_distance=0.0)
+    assert sup.state is State.REGRASP  # the force error keeps it from settling
+    t, _ = run(sup, t, t + 0.1, force=4.0, f_d=5.0, v=0.05, slip_distance=0.005)
+    assert sup.state is State.REGRASP  # 5.5 mm above the base
+    t, _ = run(sup, t, t + 0.1, force=4.0, f_d=5.0, v=0.05, slip_distance=0.009)
+    assert sup.state is State.DROPPED and sup.mode is Mode.STOP
+    assert sup.history[-1].reason.startswith("dropped: slipped 9.0 mm since the lift")
+    assert "back on its base" in sup.history[-1].reason
+
+
+def test_dropped_when_the_object_slips_out_of_the_pads():
+    """Base removed (lift_speed_m_s 0: no arm motion, no not-lifted or back-on-base
+    test): slip beyond the 40 mm pads since the lift is a drop."""
+    c = SupervisorConfig(lift_speed_m_s=0.0, slip_limit_m=0.05)
+    sup = Supervisor(c)
+    sup.start()
+    t, _ = run(sup, 0.0, 0.1, force=1.0, v=2e-4)
+    t, _ = run(sup, t, t + 0.1, force=1.7, f_d=1.7)
+    assert sup.state is State.LIFTING
+    t, _ = run(sup, t, t + 0.2, force=2.0, f_d=3.0, v=0.1, slip_distance=0.03)
+    assert sup.state is State.REGRASP
+    t, _ = run(sup, t, t + 6.0, force=2.0, f_d=3.0, v=5e-3, slip_distance=0.035)
+    assert sup.state is State.REGRASP  # no not-lifted test without an arm lift
+    t, _ = run(sup, t, t + 0.1, force=2.0, f_d=3.0, v=0.1, slip_distance=0.041)
+    assert sup.state is State.DROPPED
+    assert sup.history[-1].reason == (
+        "dropped: slipped 41.0 mm since the lift, beyond the 40 mm pads")
 
 
 def test_stale_slip_stream_faults_within_200_ms():

@@ -16,6 +16,18 @@ derived so that the object's true minimal force equals the published F_gt:
 
 The chapter-2 bottle masses are not published; with mu = 1.5 (table 2.1) the masses
 follow from F_gt: ``m = F_gt mu / g``.
+
+Static and kinetic friction. ``mu`` and ``beta_m`` are the kinetic coefficients: a slipping
+object is braked by ``mu F`` (3.4) and ``beta F`` (3.5). An object at rest between the
+pads stays stuck until its load exceeds the static friction ``static_ratio`` times that
+(``mu_s = static_ratio mu``, ``beta_s = static_ratio beta``). ``f_gt_n`` is the force that
+immobilises the object whatever it does, the kinetic one (``m g cos(phi) / mu``): it stops
+a slip and holds; below it and above ``f_static_n`` an object at rest stays held until
+something (a slip, a jerk of the arm) sets it sliding, and then it does not stop. Novel
+objects draw ``static_ratio`` uniformly in :data:`STATIC_RATIO_RANGE` from a stream of their
+own (seed and index), so the other draws are unchanged. The catalog objects take
+:data:`CATALOG_STATIC_RATIO`: the thesis publishes one F_gt per object and no static
+coefficient, so the catalog keeps it and the published F_gt as the kinetic minimum.
 """
 
 from __future__ import annotations
@@ -38,8 +50,9 @@ class GraspObject:
     Attributes
     ----------
     mass_kg : object mass m.
-    mu : linear friction coefficient of (3.4) (static = kinetic).
-    beta_m : rotational friction coefficient of (3.5): friction torque per newton, m.
+    mu : kinetic linear friction coefficient of (3.4).
+    beta_m : kinetic rotational friction coefficient of (3.5): friction torque per
+        newton, m.
     com_offset_m : r, distance of the COM from the rotation axis at the contact (3.3).
     inertia_kgm2 : I about the rotation axis through the contact (3.5).
     stiffness_n_per_m : object stiffness; deformation = F_a / stiffness.
@@ -51,6 +64,7 @@ class GraspObject:
         (3.28) of ``pivot_offset_m * w``.
     initial_force_n : initial grasp force of the experiment (figure captions), N.
     published_f_gt_n : F_gt published by the thesis, N (None for generated objects).
+    static_ratio : mu_s / mu (= beta_s / beta): static friction over kinetic, >= 1.
     """
 
     name: str
@@ -68,6 +82,7 @@ class GraspObject:
     published_f_gt_n: float | None = None
     motion: str = "translational"
     source: str = ""
+    static_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         for field in ("mass_kg", "mu", "beta_m", "inertia_kgm2", "stiffness_n_per_m",
@@ -79,6 +94,19 @@ class GraspObject:
             raise ValueError(f"object '{self.name}': com_offset_m must be in [0, 1) m")
         if not abs(self.roll_rad) < math.pi / 2:
             raise ValueError(f"object '{self.name}': |roll_rad| must be < pi/2")
+        if not (math.isfinite(self.static_ratio) and 1.0 <= self.static_ratio <= 3.0):
+            raise ValueError(f"object '{self.name}': static_ratio must be in [1, 3], "
+                             f"got {self.static_ratio!r}")
+
+    @property
+    def mu_s(self) -> float:
+        """Static linear friction coefficient, ``static_ratio * mu``."""
+        return self.static_ratio * self.mu
+
+    @property
+    def beta_s_m(self) -> float:
+        """Static rotational friction coefficient, ``static_ratio * beta_m``, m."""
+        return self.static_ratio * self.beta_m
 
     @property
     def f_translational_n(self) -> float:
@@ -95,10 +123,30 @@ class GraspObject:
         """True minimal grasp force: the larger of the two demands."""
         return max(self.f_translational_n, self.f_rotational_n)
 
+    @property
+    def f_static_n(self) -> float:
+        """Force below which the object at rest starts to slip: ``f_gt_n / static_ratio``
+        (both demands scale with the static ratio)."""
+        return self.f_gt_n / self.static_ratio
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["f_gt_n"] = self.f_gt_n
+        d["f_static_n"] = self.f_static_n
         return d
+
+
+CATALOG_STATIC_RATIO = 1.0
+"""mu_s / mu_k of the catalog objects (module docstring)."""
+STATIC_RATIO_RANGE = (1.0, 1.4)
+"""mu_s / mu_k of the novel objects: uniform in this range, per object."""
+_STATIC_STREAM = 0x5717C  # tags the per-object stream of the static ratio
+
+
+def static_ratio_of(seed: int | None, index: int) -> float:
+    """The static ratio of novel object ``index`` of seed ``seed``: its own stream."""
+    rng = np.random.default_rng(None if seed is None else [_STATIC_STREAM, seed, index])
+    return float(rng.uniform(*STATIC_RATIO_RANGE))
 
 
 def _box_inertia(mass: float, height: float, depth: float, r: float) -> float:
@@ -116,7 +164,7 @@ def translational(name: str, mass_kg: float, f_gt: float, initial: float, *,
                        inertia_kgm2=_box_inertia(mass_kg, *size, r), stiffness_n_per_m=stiffness,
                        crush_force_n=crush, width_m=size[1], roll_rad=roll,
                        initial_force_n=initial, published_f_gt_n=f_gt, motion="translational",
-                       source=source)
+                       source=source, static_ratio=CATALOG_STATIC_RATIO)
 
 
 def rotational(name: str, mass_kg: float, f_gt: float, initial: float, *,
@@ -128,7 +176,8 @@ def rotational(name: str, mass_kg: float, f_gt: float, initial: float, *,
                       inertia_kgm2=_box_inertia(mass_kg, *size, r), stiffness_n_per_m=stiffness,
                       crush_force_n=crush, width_m=size[1], roll_rad=roll,
                       pivot_offset_m=pivot_offset, initial_force_n=initial,
-                      published_f_gt_n=f_gt, motion="rotational", source=source)
+                      published_f_gt_n=f_gt, motion="rotational", source=source,
+                      static_ratio=CATALOG_STATIC_RATIO)
     if obj.f_translational_n >= f_gt:
         raise ValueError(f"object '{name}': translation would need more than F_gt")
     return obj
@@ -202,7 +251,8 @@ NOVEL_RANGES = {
 
 
 def random_objects(n: int, seed: int | None = None) -> list[GraspObject]:
-    """``n`` random novel objects drawn from :data:`NOVEL_RANGES` (reproducible by seed)."""
+    """``n`` random novel objects drawn from :data:`NOVEL_RANGES` (reproducible by seed),
+    each with a static ratio from :func:`static_ratio_of`."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < n:
@@ -221,5 +271,6 @@ def random_objects(n: int, seed: int | None = None) -> list[GraspObject]:
             continue
         crush = max(15.0, u["crush_margin"] * obj.f_gt_n)
         motion = "rotational" if obj.f_rotational_n > obj.f_translational_n else "translational"
-        out.append(replace(obj, crush_force_n=crush, motion=motion))
+        out.append(replace(obj, crush_force_n=crush, motion=motion,
+                           static_ratio=static_ratio_of(seed, len(out))))
     return out

@@ -8,18 +8,26 @@ State and equations (thesis chapter 3), per object, at a fixed step ``dt``:
   ``F_a = kappa * max(w_obj - gap, 0)`` so ``dF_a/dt = kappa v_g`` in contact. ``kappa``
   is the series stiffness of the pads and the object; the object's deformation is
   ``F_a / k_obj``.
-* Translational slip (3.4): ``m dv/dt = m g cos(phi) - mu F_a`` while slipping, with
-  Coulomb stick: a stuck object (v = 0) stays stuck while ``mu F_a >= m g cos(phi)``, and
+* Translational slip (3.4): ``m dv/dt = m g cos(phi) - mu F_a`` while slipping (``mu``
+  the kinetic coefficient), with Coulomb stick: a stuck object (v = 0) stays stuck while
+  ``mu_s F_a >= m g cos(phi)`` (``mu_s = static_ratio mu`` the static coefficient), and
   v never goes negative.
 * Rotational slip (3.5): ``I dw/dt = m g r cos(phi) cos(theta) - beta F_a`` with the same
-  stick rule, w >= 0, theta the slip angle.
+  stick rule (``beta_s = static_ratio beta``), w >= 0, theta the slip angle.
 * Lift: ``LiftMode.ARM`` raises the fingers at ``lift_speed`` by ``lift_height`` from
   where they are (so a second grasp after a release lifts again); while the
-  grip cannot carry the weight (``mu F_a < m g cos(phi)``) the object stays on its base and
-  the fingers slide along it at the lift speed; once friction carries it, it leaves the
-  base with the fingers and (3.4), (3.5) govern it; if it slips back down to the base it
-  rests there again. ``LiftMode.REMOVE_BASE`` takes the base away at once (the protocol
-  text of chapter 3). The base blocks rotation.
+  grip cannot carry the weight the object stays on its base and the fingers slide along it
+  at the lift speed (static friction, ``mu_s F_a``, decides whether the fingers start to
+  slide, kinetic friction, ``mu F_a``, whether sliding fingers take the object along);
+  once friction carries it, it leaves the base with the fingers and (3.4), (3.5) govern
+  it; if it slips back down to the base it rests there again. ``LiftMode.REMOVE_BASE``
+  takes the base away at once (the protocol text of chapter 3). The base blocks rotation.
+* Transport (:class:`TransportParams`, :meth:`GripperPlant.start_transport`): the arm
+  moves the fingers up by ``distance_m`` and back down, each leg a cycloidal move (sine
+  acceleration, peak ``peak_accel_m_s2``, at rest at both ends), with a pause between.
+  The arm's upward acceleration ``a`` adds to gravity in the fingers' frame: the load is
+  ``m (g + a) cos(phi)`` in (3.4) and (3.5). An object that slips more than the pad
+  length after the transport began has left the fingers (``lost``).
 * Sensors see: the surface displacement under the two mice,
   ``y_i = s + x_i theta + c`` with ``s`` the translational slip, ``x_i`` the mouse's
   offset from the rotation axis (mouse 2 on the COM side) and ``c`` the apparent motion a
@@ -52,9 +60,12 @@ from grasp_common.arrays import (
     falses,
     finite_or,
     full,
+    isfinite,
+    isnan,
     maximum,
     minimum,
     not_,
+    sin,
     values,
     where,
 )
@@ -90,6 +101,56 @@ class GripperParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"GripperParams.{name} must be > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class TransportParams:
+    """The transport move after the hold: up ``distance_m`` and back down.
+
+    Each leg is a cycloidal move of duration ``T = sqrt(2 pi distance / peak_accel)``:
+    ``a(tau) = +-peak_accel sin(2 pi tau / T)``, velocity ``peak_accel T / (2 pi)
+    (1 - cos(2 pi tau / T))``, at rest at both ends. Going up the arm first accelerates
+    upwards (the load rises to ``m (g + peak_accel)``) and then decelerates; going down it
+    first accelerates downwards and then decelerates (``m (g + peak_accel)`` again at the
+    end). The defaults: 0.1 m, peak 0.5 g, T = 0.36 s per leg, 0.2 s pause, 0.92 s in all.
+    """
+
+    peak_accel_m_s2: float = 0.5 * G
+    distance_m: float = 0.10
+    pause_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.peak_accel_m_s2 <= 2.0 * G):
+            raise ValueError(f"transport peak acceleration must be in (0, 2 g], got "
+                             f"{self.peak_accel_m_s2!r}")
+        if not (0.0 < self.distance_m <= 1.0):
+            raise ValueError(f"transport distance must be in (0, 1] m, got {self.distance_m!r}")
+        if not (0.0 <= self.pause_s <= 10.0):
+            raise ValueError(f"transport pause must be in [0, 10] s, got {self.pause_s!r}")
+
+    @property
+    def leg_s(self) -> float:
+        """Duration T of one leg, s."""
+        return math.sqrt(2.0 * math.pi * self.distance_m / self.peak_accel_m_s2)
+
+    @property
+    def total_s(self) -> float:
+        """Duration of the whole move, s."""
+        return 2.0 * self.leg_s + self.pause_s
+
+    def motion(self, tau: Value) -> tuple[Value, Value]:
+        """Arm acceleration (m/s^2, up positive) and velocity (m/s) at ``tau`` s after the
+        start (zero before, in the pause and after the end)."""
+        leg, a_max = self.leg_s, self.peak_accel_m_s2
+        down_start = leg + self.pause_s
+        up = (tau >= 0.0) & (tau < leg)
+        down = (tau >= down_start) & (tau < down_start + leg)
+        phase = 2.0 * math.pi / leg * where(down, tau - down_start, tau)
+        sign = where(down, -1.0, 1.0)
+        moving = up | down
+        acc = where(moving, sign * a_max * sin(phase), 0.0)
+        vel = where(moving, sign * a_max * leg / (2.0 * math.pi) * (1.0 - cos(phase)), 0.0)
+        return acc, vel
 
 
 @dataclass(frozen=True)
@@ -137,6 +198,9 @@ class PlantState:
     peak_force: Value
     crushed: Value  # bool, latched
     lost: Value  # bool: slipped out of the fingers
+    transport_t0: Value  # when the transport started, s (NaN: not started)
+    transport_slip0: Value  # translational slip at the transport's start, m
+    arm_accel: Value  # upward acceleration of the arm (transport), m/s^2
     t: float = 0.0
 
 
@@ -183,6 +247,7 @@ class GripperPlant:
     dt: float = 1e-3
     g: float = G
     scalar: bool = field(default=False, kw_only=True)
+    transport: TransportParams = field(default_factory=TransportParams, kw_only=True)
 
     def __post_init__(self) -> None:
         if not self.objects:
@@ -195,14 +260,17 @@ class GripperPlant:
         o = self.objects
         n = self.n = None if self.scalar else len(o)
         self.mass = _per_object(o, "mass_kg", n)
-        self.mu = _per_object(o, "mu", n)
+        self.mu = _per_object(o, "mu", n)  # kinetic
         self.beta = _per_object(o, "beta_m", n)
+        self.mu_s = _per_object(o, "mu_s", n)  # static
+        self.beta_s = _per_object(o, "beta_s_m", n)
         self.r = _per_object(o, "com_offset_m", n)
         self.inertia = _per_object(o, "inertia_kgm2", n)
         self.k_obj = _per_object(o, "stiffness_n_per_m", n)
         self.crush = _per_object(o, "crush_force_n", n)
         self.width = _per_object(o, "width_m", n)
-        self.g_eff = self.g * cos(_per_object(o, "roll_rad", n))
+        self.cos_phi = cos(_per_object(o, "roll_rad", n))
+        self.g_eff = self.g * self.cos_phi
         kp = self.gripper.pad_stiffness_n_per_m
         self.kappa = 1.0 / (1.0 / kp + 1.0 / self.k_obj)
         half = self.gripper.sensor_separation_m / 2.0
@@ -229,7 +297,9 @@ class GripperPlant:
             lift_height=full(n, 0.0), lift_target=full(n, 0.0), object_height=full(n, 0.0),
             on_base=not_(falses(n)),
             lifting=falses(n), lifted_off=falses(n), peak_force=full(n, 0.0),
-            crushed=falses(n), lost=falses(n))
+            crushed=falses(n), lost=falses(n), transport_t0=full(n, math.nan),
+            transport_slip0=full(n, 0.0), arm_accel=full(n, 0.0))
+        self._transporting = False  # any transport under way (skips the profile if not)
 
     def set_contact_force(self, force_n: Value) -> None:
         """Place the fingers so that they already squeeze with ``force_n`` (for tests)."""
@@ -249,6 +319,23 @@ class GripperPlant:
         else:
             s.on_base = s.on_base & not_(m)
             s.lifted_off = s.lifted_off | m
+
+    def start_transport(self, mask: Value = True) -> None:
+        """Start the transport move (:class:`TransportParams`) where ``mask``, once per
+        object: an object whose transport has started keeps its start time."""
+        m = _as_mask(mask, self.n)
+        s = self.state
+        new = m & isnan(s.transport_t0)
+        if not any_(new):
+            return
+        s.transport_t0 = where(new, s.t, s.transport_t0)
+        s.transport_slip0 = where(new, s.slip, s.transport_slip0)
+        self._transporting = True
+
+    def transport_done(self) -> Value:
+        """Per object: its transport started and ended."""
+        t0 = self.state.transport_t0
+        return isfinite(t0) & (self.state.t - finite_or(t0, 0.0) >= self.transport.total_s)
 
     # ------------------------------------------------------------------ outputs
     def force(self) -> Value:
@@ -321,26 +408,39 @@ class GripperPlant:
         done = lifting & (s.lift_height >= s.lift_target)
         s.lift_height = where(done, s.lift_target, s.lift_height)
         s.lifting = lifting & not_(done)
+        arm_v = lift_v
+        if self._transporting:  # the transport profile adds to the load and the height
+            acc_arm, vel_arm = self.transport.motion(s.t - finite_or(s.transport_t0, s.t + 1.0))
+            s.arm_accel = acc_arm
+            s.lift_height += vel_arm * dt
+            arm_v = lift_v + vel_arm
+            g_eff = (self.g + acc_arm) * self.cos_phi
+            if not any_(isfinite(s.transport_t0) & not_(self.transport_done())):
+                self._transporting = False
+                s.arm_accel = full(self.n, 0.0)
 
-        weight = mass * g_eff  # m g cos(phi)
-        friction = self.mu * f
-        # Objects on the base: the fingers slide along them until friction carries them.
-        carry = friction >= weight
+        weight = mass * g_eff  # m (g + a) cos(phi)
+        friction = self.mu * f  # kinetic
+        v = s.v
+        # Objects on the base: the fingers slide along them until friction carries them;
+        # resting fingers start to slide past static friction, sliding ones take the
+        # object along once kinetic friction carries it.
+        carry_s = self.mu_s * f >= weight
+        carry = where(v > 0.0, friction >= weight, carry_s)
         on_base = s.on_base
         leave = on_base & (lift_v > 0) & carry
         slide = on_base & not_(carry)
         on_base = on_base & not_(leave)
         s.lifted_off |= leave
         free = not_(on_base)
-        # Translational slip (3.4) with Coulomb stick, v >= 0.
-        v = s.v
-        stuck = (v <= 0.0) & carry
+        # Translational slip (3.4) with Coulomb stick (static), v >= 0.
+        stuck = (v <= 0.0) & carry_s
         acc = g_eff - friction / mass
         v_free = where(stuck, 0.0, maximum(v + acc * dt, 0.0))
         v = where(free, v_free, where(slide, lift_v, 0.0))
         s.slip += v * dt
         # Object height: rises with the fingers, falls by its slip; back on the base at 0.
-        object_height = where(free, s.object_height + (lift_v - v) * dt, 0.0)
+        object_height = where(free, s.object_height + (arm_v - v) * dt, 0.0)
         if lp.mode is LiftMode.ARM:
             land = free & (object_height <= 0.0) & s.lifted_off
             if any_(land):
@@ -349,8 +449,8 @@ class GripperPlant:
         # Rotational slip (3.5) with Coulomb stick, w >= 0; the base blocks rotation.
         theta = s.theta
         torque = weight * self.r * cos(theta)
-        rot_friction = self.beta * f
-        rstuck = (s.w <= 0.0) & (rot_friction >= torque)
+        rot_friction = self.beta * f  # kinetic
+        rstuck = (s.w <= 0.0) & (self.beta_s * f >= torque)
         alpha = (torque - rot_friction) / self.inertia
         w_free = where(rstuck, 0.0, maximum(s.w + alpha * dt, 0.0))
         w = where(on_base, 0.0, w_free)
@@ -363,5 +463,8 @@ class GripperPlant:
         s.crushed |= f > self.crush
         if lp.mode is LiftMode.REMOVE_BASE:
             s.lost |= (s.slip > gp.pad_length_m) & free
+        else:  # in transport the pads' length is what holds the object, not the base
+            s.lost |= isfinite(s.transport_t0) & free & (
+                s.slip - s.transport_slip0 > gp.pad_length_m)
         s.t += dt
         return self._outputs(f, self._reused)

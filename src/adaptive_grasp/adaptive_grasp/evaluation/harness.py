@@ -14,18 +14,30 @@ to the last true relative slip above :data:`.outcomes.MOTION_THRESHOLD_M_S` (or 
 rotational equivalent at the mice), as the thesis read it off the slip velocity of
 figures 3.6-3.15; ``settling_supervisor_s`` is the supervisor's own figure, from its
 detection of the slip (REGRASP) to its HOLD.
+
+Transport (``RunConfig.transport``): ``transport_delay_s`` after an object's first HOLD the
+arm moves it (:class:`gripper_sim.plant.TransportParams`: up and back down, peak 0.5 g by
+default) while the supervisor and the controller go on as before (slip in hold starts a
+regrasp); the run is longer by the delay, the move and 1 s. Each object then reports
+``transport_slip_mm`` (translational slip from the transport's start to the end of the
+run), ``transport_angle_rad`` and ``dropped_in_transport`` (dropped, and it was in the
+fingers when the transport began); a drop in transport is a drop in ``outcome``.
+
+The supervisor is told the plant's lift (:func:`supervisor_for_lift`): its
+``lift_speed_m_s`` (0 when the base is removed) and ``lift_duration_s`` (height / speed).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from adaptive_grasp.controller import ControllerConfig, GraspController
 from adaptive_grasp.evaluation.outcomes import (
+    DROPPED,
     MOTION_THRESHOLD_M_S,
     classify,
     fallback_of,
@@ -42,6 +54,7 @@ from grasp_common.arrays import (
     copy,
     full,
     is_array,
+    isfinite,
     isnan,
     maximum,
     values,
@@ -49,7 +62,7 @@ from grasp_common.arrays import (
 )
 from gripper_sim.driver_core import DriverLimits, limit_command
 from gripper_sim.objects import GraspObject
-from gripper_sim.plant import GripperParams, GripperPlant, LiftParams
+from gripper_sim.plant import GripperParams, GripperPlant, LiftMode, LiftParams, TransportParams
 from slip_sensor.mouse_model import MousePair, MouseParams
 from slip_sensor.slip_filter import SlipFilter, SlipFilterParams, slip_velocities
 
@@ -83,10 +96,14 @@ class RunConfig:
     g: float = 9.81
     use_initial_force: bool = True  # the initial grasp ends at the experiment's force
     stop_when_settled: bool = True  # end early once every object is settled
+    transport: TransportParams | None = None  # move the held objects (None: no transport)
+    transport_delay_s: float = 0.5  # after the first HOLD
 
     def __post_init__(self) -> None:
         if not (0 < self.duration_s <= 600):
             raise ValueError("duration_s must be in (0, 600] s")
+        if not (0 <= self.transport_delay_s <= 60):
+            raise ValueError("transport_delay_s must be in [0, 60] s")
         if abs(self.dt - 1e-3) > 1e-12:
             raise ValueError("the harness runs at the sensors' 1 kHz step (dt = 1e-3 s)")
 
@@ -120,6 +137,14 @@ class RunResult:
     steps: int
 
 
+def supervisor_for_lift(sup: SupervisorConfig, lift: LiftParams) -> SupervisorConfig:
+    """``sup`` told the plant's lift: its speed (0: the base is removed) and duration."""
+    if lift.mode is LiftMode.REMOVE_BASE:
+        return replace(sup, lift_speed_m_s=0.0)
+    return replace(sup, lift_speed_m_s=lift.speed_m_s,
+                   lift_duration_s=lift.height_m / lift.speed_m_s)
+
+
 def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
              record: Sequence[int] = (), progress=None) -> RunResult:
     """Run one-click grasps of ``objects`` in parallel; see the module docstring.
@@ -133,7 +158,9 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     objects = list(objects)
     scalar = len(objects) == 1
     n = None if scalar else len(objects)
-    plant = GripperPlant(objects, cfg.gripper, cfg.lift, cfg.dt, cfg.g, scalar=scalar)
+    transport = cfg.transport
+    plant = GripperPlant(objects, cfg.gripper, cfg.lift, cfg.dt, cfg.g, scalar=scalar,
+                         transport=transport or TransportParams())
     sc = cfg.sensors
     rng_seed = sc.seed
     mice = MousePair(sc.mouse, n=n, seed=None if rng_seed is None else rng_seed + 1)
@@ -142,10 +169,17 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     contact = values(n, [max(cfg.supervisor.contact_force_n, o.initial_force_n)
                          if cfg.use_initial_force else cfg.supervisor.contact_force_n
                          for o in objects])
-    sup = Supervisor(cfg.supervisor, n=n, contact_force=contact)
+    sup = Supervisor(supervisor_for_lift(cfg.supervisor, cfg.lift), n=n,
+                     contact_force=contact)
     ctrl = GraspController(cfg.controller, n=n)
     phi = values(n, [o.roll_rad for o in objects])
-    steps = round(cfg.duration_s / cfg.dt)
+    duration = cfg.duration_s
+    if transport is not None:
+        duration += cfg.transport_delay_s + transport.total_s + 1.0
+    steps = round(duration / cfg.dt)
+    hold_code = code(State.HOLD)
+    transport_theta0 = full(n, math.nan)
+    transport_on_base0 = full(n, 0.0)
     rec = list(record)
     buf = {k: np.zeros((steps, len(rec))) for k in (
         "force", "true_force", "f_d", "f_dv", "f_dw", "v", "w", "true_v", "true_w", "v_g",
@@ -157,7 +191,8 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     f_age = full(n, 0.0)
     slip_at_onset = full(n, math.nan)
     onset_code = code(State.REGRASP)
-    settled_codes = {code(s) for s in (State.HOLD, State.TIMEOUT, State.FAULT)}
+    settled_codes = {code(s) for s in (State.HOLD, State.TIMEOUT, State.FAULT,
+                                       State.NOT_LIFTED, State.DROPPED)}
     dt = cfg.dt
     separation = cfg.gripper.sensor_separation_m
     # True motion for settling: the start of the first step that ends with relative slip
@@ -190,6 +225,14 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
                                       force_age=f_age))
             if any_(so.request_lift):
                 plant.start_lift(so.request_lift)
+            if transport is not None:
+                due = ((so.state == hold_code) & (t - sup.hold_t >= cfg.transport_delay_s)
+                       & isnan(plant.state.transport_t0))
+                if any_(due):
+                    ps = plant.state
+                    transport_theta0 = where(due, ps.theta, transport_theta0)
+                    transport_on_base0 = where(due, 1.0 * ps.on_base, transport_on_base0)
+                    plant.start_transport(due)
             onset = (so.state == onset_code) & isnan(slip_at_onset)
             slip_at_onset = where(onset, plant.state.slip, slip_at_onset)
             ctrl.set_mode(so.mode, f_meas)
@@ -209,8 +252,9 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
             last_motion = where(moving, t + dt, last_motion)
         if progress is not None and k % 500 == 0:
             progress(k / steps)
-        if cfg.stop_when_settled and k % 100 == 0 and _settled(so.state, sup.hold_t, t,
-                                                                settled_codes):
+        if cfg.stop_when_settled and k % 100 == 0 and _settled(
+                so.state, sup.hold_t, t, settled_codes) and (
+                transport is None or _transported(so.state, plant, hold_code, t)):
             k_end = k + 1
             break
     if progress is not None:
@@ -226,6 +270,8 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
         visited[tr.index].add(tr.target)
     metrics = _metrics(objects, plant, sup, co.f_d, f_meas, slip_at_onset, cfg, visited,
                        first_motion, last_motion, k_end * dt)
+    if transport is not None:
+        _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
     return RunResult(objects, metrics, transitions, series, cfg, k_end)
 
 
@@ -235,6 +281,34 @@ def _settled(state, hold_t, t: float, settled_codes: set[int]) -> bool:
         return state in settled_codes and (math.isnan(hold_t) or t - hold_t >= 1.0)
     return bool(np.isin(state, list(settled_codes)).all()
                 and (t - np.nan_to_num(hold_t, nan=t)).min() >= 1.0)
+
+
+def _transported(state, plant: GripperPlant, hold_code: int, t: float) -> bool:
+    """No held object waits for its transport or is in it, or less than 1 s after it."""
+    t0 = plant.state.transport_t0
+    done = isfinite(t0) & (t - np.nan_to_num(t0, nan=t) >= plant.transport.total_s + 1.0)
+    return not any_((state == hold_code) & ~done) if is_array(state) else (
+        state != hold_code or bool(done))
+
+
+def _transport_metrics(rows: list[dict], plant: GripperPlant, theta0: Value,
+                       on_base0: Value) -> None:
+    """Add the transport's metrics to each object's row (see the module docstring)."""
+    s = plant.state
+    done = plant.transport_done()
+    for i, row in enumerate(rows):
+        started = math.isfinite(float(_at(s.transport_t0, i)))
+        slip = (float(_at(s.slip, i)) - float(_at(s.transport_slip0, i))) if started else math.nan
+        row.update({
+            "transport_started": started,
+            "transport_done": bool(_at(done, i)),
+            "transport_slip_mm": 1e3 * slip,
+            "transport_angle_rad": (float(_at(s.theta, i)) - float(_at(theta0, i))
+                                    if started else math.nan),
+            "dropped_in_transport": bool(started and row["outcome"] == DROPPED
+                                         and not _at(on_base0, i)),
+            "transport_peak_accel_m_s2": plant.transport.peak_accel_m_s2,
+        })
 
 
 def _at(x, i: int):

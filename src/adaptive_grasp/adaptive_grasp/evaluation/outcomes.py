@@ -3,7 +3,9 @@
 Two views of every grasp are kept apart:
 
 * what the **supervisor** concluded (figure 3.16): its final state and the fallback states
-  it passed through. It sees only the FSR and the mice.
+  it passed through. It sees only the FSR and the mice; from them it concludes "not
+  lifted" (the fingers slid along a standing object for the whole lift) and "dropped"
+  (the object slipped back down to its base, or out of the pads) too.
 * what the **ground truth** of the plant says: crushed (the force once exceeded the
   object's crush force), dropped (out of the fingers, or lifted off and back on its base),
   not lifted (the object never left its base), whatever the supervisor said.
@@ -66,6 +68,10 @@ def supervisor_outcome(final_state: State, visited: Iterable[State]) -> str:
                                                                    HELD_ADAPTIVELY)
     if final_state is State.TIMEOUT:
         return TIMEOUT
+    if final_state is State.NOT_LIFTED:
+        return NOT_LIFTED
+    if final_state is State.DROPPED:
+        return DROPPED
     if final_state is State.FAULT:
         return FAULT
     return UNFINISHED
