@@ -25,10 +25,12 @@ has ceased, v, w -> 0, and |F_e| is small for ``settle_s``). Around it:
 * NOT_LIFTED: the mice saw the surface move at the arm's lift speed (``lift_speed_m_s``,
   within ``lift_match_frac`` of it) for ``not_lifted_frac`` of the lift
   (``lift_duration_s``): the fingers slid along an object still standing on its base.
-* DROPPED: the object was lost after the lift: it slipped by as much as the fingers rose
-  after it had been carried above its base by twice ``drop_height_m`` (back on its base,
-  within ``drop_height_m``), or it slipped more than ``pad_length_m`` since the lift (out
-  of the pads). Both wait, like TIMEOUT and FAULT, for a release; the fingers stop.
+* DROPPED: the object was lost after the lift: before the first HOLD, it slipped by as
+  much as the fingers rose after it had been carried above its base by twice
+  ``drop_height_m`` (back on its base, within ``drop_height_m``; after a HOLD the arm may
+  carry the object anywhere, so this test stops), or, at any time after the lift, it
+  slipped more than ``pad_length_m`` since the lift (out of the pads). Both wait, like
+  TIMEOUT and FAULT, for a release; the fingers stop.
   ``lift_speed_m_s`` = 0 says the base is removed instead of a lift (no arm motion):
   only the pad-length rule applies then.
 * FAULT: a stream went stale (no sample for ``stale_s``) while the fingers work, or the
@@ -466,7 +468,10 @@ class Supervisor:
         rise = c.lift_speed_m_s * _clip(since_lift, 0.0, c.lift_duration_s)
         height = rise - slip_since_lift
         self.max_height = where(after_lift, maximum(self.max_height, height), self.max_height)
-        back_on_base = (armed & after_lift & (self.max_height >= 2.0 * c.drop_height_m)
+        # Back on the base: only before the first HOLD (after it the arm may carry the
+        # object anywhere, e.g. a transport the supervisor is not told of).
+        back_on_base = (armed & working & isnan(self.hold_t)
+                        & (self.max_height >= 2.0 * c.drop_height_m)
                         & (height <= c.drop_height_m))
         out_of_pads = after_lift & (slip_since_lift > c.pad_length_m)
         lift_over = in_state >= c.lift_duration_s + c.lift_settle_s

@@ -284,24 +284,50 @@ PLANS = {
         (0.1, dict(force=2.0), "release"),
         (3.5, dict(force=2.0), None),  # never below release_force: release_max_s
     ],
-    # Slip limit -> open-loop regrasp -> force flat and calm -> hold; a rotation limit.
+    # Slip limit -> open-loop regrasp -> slip stops -> check -> slip again -> another
+    # step -> check -> force flat and calm -> hold; a rotation limit.
     "open_loop": [
         *grasp_to_regrasp(),
         (0.2, dict(force=3.0, f_d=4.0, v=2e-3, slip_distance=0.03), None),
-        (1.5, dict(force=6.0, f_d=6.0, slip_distance=0.03), None),  # flat, calm -> HOLD
+        (0.2, dict(force=4.0, f_d=4.0, slip_distance=0.03), None),  # stopped -> check
+        (0.1, dict(force=4.0, f_d=4.0, v=2e-3, slip_distance=0.031), None),  # -> step
+        (1.5, dict(force=6.0, f_d=6.0, slip_distance=0.031), None),  # flat, calm -> HOLD
         (0.2, dict(force=6.0, f_d=6.0, w=0.1, slip_angle=0.1), None),  # rotation -> REGRASP
         (0.3, dict(force=6.0, f_d=7.0, w=0.1, slip_angle=0.9), None),  # angle limit
         (0.3, dict(force=26.0, f_d=26.0, w=0.1, slip_angle=0.9), None),  # F >= hardware
         (1.0, dict(force=25.0, f_d=25.0, slip_angle=0.9), None),  # calm -> HOLD
     ],
-    # Open loop -> slip past the limit again -> hardware limit -> hold.
+    # Open loop -> turns past the limit again -> hardware limit -> hold.
     "hardware": [
         *grasp_to_regrasp(),
-        (0.2, dict(force=3.0, f_d=4.0, v=2e-3, slip_distance=0.03), None),
-        (0.3, dict(force=5.0, f_d=5.0, v=2e-3, slip_distance=0.06), None),
-        (1.0, dict(force=25.0, f_d=25.0, slip_distance=0.06), None),
+        (0.2, dict(force=3.0, f_d=4.0, w=0.1, slip_angle=0.7), None),
+        (0.3, dict(force=5.0, f_d=5.0, w=0.1, slip_angle=1.4), None),
+        (1.0, dict(force=25.0, f_d=25.0, slip_angle=1.4), None),
         (0.1, dict(force=25.0), "release"),
         (0.6, dict(force=0.0), None),
+    ],
+    # The surface at the lift speed for the whole lift -> not lifted; release.
+    "not_lifted": [
+        *grasp_to_regrasp(),
+        (4.5, dict(force=2.0, f_d=3.0, v=5e-3, slip_distance=0.01), None),
+        (0.1, dict(force=2.0), "release"),
+        (0.7, {}, None),
+    ],
+    # Lifted 10 mm without slip, then it slips back onto its base -> dropped; release;
+    # again, slip beyond the pads after a hold -> dropped.
+    "dropped": [
+        (0.1, {}, "start"),
+        (0.2, dict(force=0.6, v1=2e-4, v2=0.0), None),
+        (0.1, dict(force=1.7, f_d=1.7), None),  # contact -> LIFTING
+        (2.0, dict(force=2.0, f_d=2.0), None),
+        (0.2, dict(force=2.0, f_d=3.0, v=0.05, slip_distance=0.009), None),
+        (0.1, dict(force=2.0), "release"),
+        (0.7, {}, None),
+        *grasp_to_regrasp(),
+        (1.0, dict(force=4.0, f_d=4.02, slip_distance=0.002), None),  # -> HOLD
+        (0.2, dict(force=4.0, f_d=4.0, v=0.05, slip_distance=0.045), None),
+        (0.1, dict(force=2.0), "release"),
+        (0.7, {}, None),
     ],
     # Slip that never stops -> timeout 10 s after the lift; a release from there.
     "timeout": [
@@ -338,7 +364,11 @@ REQUIRED = {
     (State.IDLE, State.CLOSING), (State.CLOSING, State.LIFTING),
     (State.LIFTING, State.REGRASP), (State.LIFTING, State.HOLD),
     (State.REGRASP, State.HOLD), (State.HOLD, State.REGRASP),
-    (State.REGRASP, State.OPEN_LOOP_REGRASP), (State.OPEN_LOOP_REGRASP, State.HOLD),
+    (State.REGRASP, State.OPEN_LOOP_REGRASP),
+    (State.OPEN_LOOP_REGRASP, State.OPEN_LOOP_CHECK), (State.OPEN_LOOP_CHECK, State.HOLD),
+    (State.OPEN_LOOP_CHECK, State.OPEN_LOOP_REGRASP), (State.REGRASP, State.NOT_LIFTED),
+    (State.LIFTING, State.DROPPED), (State.HOLD, State.DROPPED),
+    (State.NOT_LIFTED, State.RELEASING), (State.DROPPED, State.RELEASING),
     (State.OPEN_LOOP_REGRASP, State.HARDWARE_LIMIT_REGRASP),
     (State.HARDWARE_LIMIT_REGRASP, State.HOLD), (State.REGRASP, State.TIMEOUT),
     (State.REGRASP, State.FAULT), (State.HOLD, State.RELEASING),

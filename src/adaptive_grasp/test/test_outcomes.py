@@ -15,9 +15,8 @@ from adaptive_grasp.evaluation import outcomes, scenarios
 from adaptive_grasp.evaluation.harness import RunConfig, RunResult, simulate
 from adaptive_grasp.laws import LawConfig
 from adaptive_grasp.supervisor import Inputs, State, Supervisor, SupervisorConfig
-from gripper_sim.driver_core import DriverLimits
-from gripper_sim.objects import CATALOG
-from gripper_sim.plant import LiftMode, LiftParams
+from gripper_sim.objects import CATALOG, random_objects
+from gripper_sim.plant import LiftMode, LiftParams, TransportParams
 
 STEP = 1e-3 + 1e-9  # one 1 kHz step: the plant sums the lift height step by step
 BOX1 = CATALOG["box1"]  # translational, F_gt 5.1 N, initial grasp 1.7 N
@@ -95,42 +94,105 @@ def test_held_adaptively():
     assert "open_loop_regrasp" not in visited(res)
 
 
-def test_held_open_loop_when_the_force_goes_flat_below_the_hardware_force():
-    """A 0.5 mm slip limit sends the regrasp to the open-loop close; a driver limited to
-    12 N makes the force flat there, below the 25 N hardware force: the flatness hold.
-    (The driver's braking line slows closing on the approach to 11.5 N, max_force less
-    force_margin; with 8 N the object, which needs 5.1 N, slides past the slip limit
-    during that slow approach and the hardware-limit fallback follows.)"""
-    m, res = one(supervisor=SupervisorConfig(slip_limit_m=5e-4),
-                 driver=DriverLimits(max_force_n=12.0))
-    assert visited(res)[-2:] == ["open_loop_regrasp", "hold"]
+OPEN_LOOP_PATH = ["closing", "lifting", "regrasp", "open_loop_regrasp", "open_loop_check",
+                  "hold"]
+
+
+def test_held_open_loop_on_box1_past_a_small_slip_limit():
+    """A 0.5 mm slip limit sends the regrasp to the open-loop close: it closes until the
+    slip stops, stops the fingers, finds the force flat: the flatness hold, above the
+    minimal force and far below the 25 N hardware force."""
+    m, res = one(supervisor=SupervisorConfig(slip_limit_m=5e-4))
+    assert visited(res) == OPEN_LOOP_PATH
     assert m["outcome"] == m["supervisor_outcome"] == "held_open_loop"
     assert m["fallback"] == "open_loop_regrasp"
-    assert 10.0 < m["f_a"] <= 11.5
+    assert BOX1.f_gt_n < m["f_a"] < 8.0
 
 
-def test_held_hardware_limit_after_both_fallbacks():
-    m, res = one(supervisor=SupervisorConfig(slip_limit_m=5e-4))
+# Novel objects of seed 0 (indices 62, 85, 22 of random_objects(100, 0)) that the
+# switched law turns past the 0.6 rad angle limit with the default settings.
+NOVEL = random_objects(100, 0)
+
+
+@pytest.mark.parametrize("index,stiffness", [(62, 7837.0), (85, 1608.0)])
+def test_held_open_loop_with_the_default_settings_rigid_and_compliant(index, stiffness):
+    obj = NOVEL[index]
+    assert obj.stiffness_n_per_m == pytest.approx(stiffness, abs=1.0)
+    m, res = one(obj, duration_s=10.0)
+    assert visited(res) == OPEN_LOOP_PATH
+    assert m["outcome"] == m["supervisor_outcome"] == "held_open_loop"
+    # held (the ground truth agrees), at least the static minimum of its final pose and
+    # below the 25 N squeeze
+    assert m["f_gt_final"] / obj.static_ratio <= m["f_a"] < 24.0
+    assert not m["crushed"] and not m["supervisor_disagrees"]
+
+
+def test_held_hardware_limit_when_the_open_loop_regrasp_fails():
+    """An object needing 23 N: the open loop reaches the 25 N hardware force before the
+    slip stops, and the hardware-limited squeeze holds it."""
+    obj = NOVEL[22]
+    assert 22.0 < obj.f_gt_n < 25.0
+    m, res = one(obj, duration_s=10.0)
     assert visited(res)[-3:] == ["open_loop_regrasp", "hardware_limit_regrasp", "hold"]
     assert m["outcome"] == m["supervisor_outcome"] == "held_hardware_limit"
     assert m["fallback"] == "hardware_limit_regrasp"
-    assert m["pct_f_dev"] > 100.0  # the squeeze, not a minimal force
 
 
-def test_too_weak_a_fixed_force_never_lifts_the_object_though_the_supervisor_holds():
+def test_too_weak_a_fixed_force_never_lifts_the_object_and_the_supervisor_sees_it():
     """2 N cannot carry box1 (F_gt 5.1 N): the fingers slide along it for the whole lift,
-    then nothing moves and the supervisor settles into HOLD on a box still on the table."""
-    m, _ = one(controller=WEAK, duration_s=12.0)
-    assert m["final_state"] == "hold" and m["supervisor_outcome"] == "held_adaptively"
+    the mice see the lift speed all along, and the supervisor concludes not lifted."""
+    m, res = one(controller=WEAK, duration_s=12.0)
+    assert m["final_state"] == "not_lifted" and m["supervisor_outcome"] == "not_lifted"
     assert m["outcome"] == "not_lifted" and not m["lifted_off"]
-    assert m["supervisor_disagrees"]
+    assert not m["supervisor_disagrees"]
+    assert "slid along a standing object" in res.transitions[0][-1]
 
 
 def test_too_weak_a_fixed_force_drops_the_object_when_the_base_goes():
-    m, _ = one(controller=WEAK, lift=LiftParams(mode=LiftMode.REMOVE_BASE), duration_s=5.0)
+    m, res = one(controller=WEAK, lift=LiftParams(mode=LiftMode.REMOVE_BASE), duration_s=5.0)
     assert m["outcome"] == "dropped"
     assert m["slip_distance_m"] > 0.04  # out of the 40 mm pads
-    assert m["supervisor_outcome"] in outcomes.HELD and m["supervisor_disagrees"]
+    assert m["supervisor_outcome"] == "dropped" and not m["supervisor_disagrees"]
+    assert "beyond the 40 mm pads" in res.transitions[0][-1]
+
+
+def test_a_grip_too_weak_for_the_transport_drops_the_object_and_the_supervisor_sees_it():
+    """5.3 N holds box1 (5.1 N) at rest but not at 1.5 g: it slips out in the transport."""
+    weak = ControllerConfig(law=LawConfig(name="fixed", fixed_force_n=5.3))
+    m, _ = one(controller=weak, transport=TransportParams())
+    assert m["transport_started"] and m["dropped_in_transport"]
+    assert m["outcome"] == m["supervisor_outcome"] == "dropped"
+    assert m["transport_slip_mm"] > 40.0
+
+
+def test_a_firm_fixed_grip_keeps_the_object_in_the_transport():
+    """7 N (1.4 F_gt): it slips 9 mm at the transport's peaks and holds."""
+    firm = ControllerConfig(law=LawConfig(name="fixed", fixed_force_n=7.0))
+    m, _ = one(controller=firm, transport=TransportParams())
+    assert m["transport_done"] and not m["dropped_in_transport"]
+    assert m["outcome"] == "held_adaptively"
+    assert 1.0 < m["transport_slip_mm"] < 20.0
+
+
+def test_dropped_back_on_its_base_during_the_lift():
+    """The supervisor core: lifted 10 mm without slip, then the object slips back down."""
+    sup = Supervisor(n=None)
+    sup.start()
+    t = 0.0
+    while sup.state is State.CLOSING:
+        sup.update(t, Inputs(force=2.0, f_d=2.0, v=2e-4, w=0.0))
+        t += 0.01
+    lift_t = t
+    while t < lift_t + 2.0:
+        sup.update(t, Inputs(force=2.0, f_d=2.0, v=0.0, w=0.0))
+        t += 0.01
+    while sup.state is not State.DROPPED and t < lift_t + 3.0:
+        d = 0.05 * (t - lift_t - 2.0)
+        sup.update(t, Inputs(force=2.0, f_d=3.0, v=0.05, w=0.0, slip_distance=d))
+        t += 0.01
+    assert sup.state is State.DROPPED
+    concluded = outcomes.supervisor_outcome(sup.state, [tr.target for tr in sup.history])
+    assert concluded == "dropped"
 
 
 def test_the_hardware_limited_squeeze_crushes_a_fragile_object():
@@ -181,8 +243,9 @@ def test_settling_runs_over_a_known_motion():
     assert m["motion_start_s"] == pytest.approx(lift_t, abs=1e-9)
     assert m["motion_end_s"] == pytest.approx(lift_t + 4.0, abs=STEP)
     assert m["settling_s"] == pytest.approx(4.0, abs=STEP)
-    # the supervisor's own figure runs from its slip detection to its hold, later
-    assert m["settling_supervisor_s"] > m["settling_s"]
+    # the supervisor concludes "not lifted", never holds: no settling of its own
+    assert m["final_state"] == "not_lifted"
+    assert m["settling_supervisor_s"] != m["settling_supervisor_s"]
 
 
 @pytest.mark.parametrize("speed,moves", [(0.9e-3, False), (1.1e-3, True)])

@@ -411,8 +411,7 @@ class GripperPlant:
         arm_v = lift_v
         if self._transporting:  # the transport profile adds to the load and the height
             acc_arm, vel_arm = self.transport.motion(s.t - finite_or(s.transport_t0, s.t + 1.0))
-            s.arm_accel = acc_arm
-            s.lift_height += vel_arm * dt
+            s.arm_accel = acc_arm  # (the lift's own height is not changed by it)
             arm_v = lift_v + vel_arm
             g_eff = (self.g + acc_arm) * self.cos_phi
             if not any_(isfinite(s.transport_t0) & not_(self.transport_done())):

@@ -15,13 +15,14 @@ rotational equivalent at the mice), as the thesis read it off the slip velocity 
 figures 3.6-3.15; ``settling_supervisor_s`` is the supervisor's own figure, from its
 detection of the slip (REGRASP) to its HOLD.
 
-Transport (``RunConfig.transport``): ``transport_delay_s`` after an object's first HOLD the
-arm moves it (:class:`gripper_sim.plant.TransportParams`: up and back down, peak 0.5 g by
-default) while the supervisor and the controller go on as before (slip in hold starts a
-regrasp); the run is longer by the delay, the move and 1 s. Each object then reports
-``transport_slip_mm`` (translational slip from the transport's start to the end of the
-run), ``transport_angle_rad`` and ``dropped_in_transport`` (dropped, and it was in the
-fingers when the transport began); a drop in transport is a drop in ``outcome``.
+Transport (``RunConfig.transport``): ``transport_delay_s`` after an object's first HOLD,
+once the lift is over, the arm moves it (:class:`gripper_sim.plant.TransportParams`: up
+and back down, peak 0.5 g by default) while the supervisor and the controller go on as
+before (slip in hold starts a regrasp); the run is longer by the delay, the move and 1 s.
+Each object then reports ``transport_slip_mm`` (translational slip from the transport's
+start to the end of the run), ``transport_angle_rad`` and ``dropped_in_transport``
+(dropped, and it was in the fingers when the transport began); a drop in transport is a
+drop in ``outcome``.
 
 The supervisor is told the plant's lift (:func:`supervisor_for_lift`): its
 ``lift_speed_m_s`` (0 when the base is removed) and ``lift_duration_s`` (height / speed).
@@ -57,6 +58,7 @@ from grasp_common.arrays import (
     isfinite,
     isnan,
     maximum,
+    not_,
     values,
     where,
 )
@@ -227,7 +229,7 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
                 plant.start_lift(so.request_lift)
             if transport is not None:
                 due = ((so.state == hold_code) & (t - sup.hold_t >= cfg.transport_delay_s)
-                       & isnan(plant.state.transport_t0))
+                       & not_(plant.state.lifting) & isnan(plant.state.transport_t0))
                 if any_(due):
                     ps = plant.state
                     transport_theta0 = where(due, ps.theta, transport_theta0)
