@@ -57,7 +57,7 @@ from gripper_sim.objects import CATALOG, GraspObject, get_object
 from gripper_sim.plant import SENSOR_SEPARATION_M
 
 PROG = "grasp_demo"
-DONE_STATES = ("hold", "fault", "timeout")
+DONE_STATES = ("hold", "fault", "timeout", "not_lifted", "dropped")
 CH3_MIN_CONTACT_FORCE_N = 1.5  # figure 3.16: the initial grasp ends above 1.5 N
 CH2_CONTACT_FORCE_N = 0.5  # figure 2.4: ... and above 0.5 N in the chapter-2 experiments
 CH2_LAW = "nested"  # (2.22) with the gains of table 2.4
@@ -127,7 +127,10 @@ def experiment_overrides(obj: GraspObject, lift_mode: str = "arm", lift_speed: f
             ("gripper_sim", "lift_speed", repr(float(lift_speed))),
             ("grasp_controller", "law", law),
             ("grasp_controller", "roll", repr(float(obj.roll_rad))),
-            ("grasp_supervisor", "contact_force_n", repr(float(contact)))]
+            ("grasp_supervisor", "contact_force_n", repr(float(contact))),
+            # the supervisor's not-lifted and dropped tests need the arm's lift speed
+            ("grasp_supervisor", "lift_speed_m_s",
+             repr(float(lift_speed) if lift_mode == "arm" else 0.0))]
     return sets, law
 
 

@@ -92,8 +92,9 @@ ESTIMATES = Topic("grasp/estimates", "geometry_msgs/msg/Vector3Stamped", "sensor
                   "grasp_controller")
 GRASP_STATE = Topic("grasp/state", "std_msgs/msg/String", "transient_local", None,
                     "supervisor state name: idle, closing, lifting, regrasp, "
-                    "open_loop_regrasp, hardware_limit_regrasp, hold, timeout, fault, "
-                    "releasing; a depth-1 reader joining late gets the current state, and the "
+                    "open_loop_regrasp, open_loop_check, hardware_limit_regrasp, hold, "
+                    "timeout, not_lifted, dropped, fault, releasing; a depth-1 reader "
+                    "joining late gets the current state, and the "
                     "writer's history re-sends every transition to a reader that fell behind "
                     "(a recorder under load)", "grasp_supervisor")
 EVENT_HISTORY = 10

@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated seconds per object for --monte-carlo (default 10)")
     p.add_argument("--laws", default=",".join(scenarios.MC_LAWS),
                    help="controllers for --monte-carlo, comma separated")
+    p.add_argument("--transport", action="store_true",
+                   help="Monte Carlo: after the hold the arm moves each object up 0.1 m and "
+                        "back (peak 0.5 g); reports transport_slip_mm, dropped_in_transport")
     p.add_argument("--out", type=Path, default=Path("out/eval"), help="output directory")
     p.add_argument("--json", type=Path, default=None, help="JSON path (default OUT/results.json)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -112,12 +115,13 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         update, close = _progress(not args.quiet, "monte-carlo")
         res = scenarios.monte_carlo(args.monte_carlo, args.seed, laws, args.duration,
-                                    args.lift_speed * 1e-3, progress=update)
+                                    args.lift_speed * 1e-3, progress=update,
+                                    transport=args.transport)
         close()
         table = report.mc_markdown(res)
         rows = [dict(m, law=law) for law, run in res["runs"].items() for m in run.metrics]
         data = {k: res[k] for k in ("scenario", "n", "seed", "duration_s", "lift_speed_m_s",
-                                    "summaries")}
+                                    "transport", "summaries")}
     data["wall_time_s"] = time.perf_counter() - t0
     (out / "table.md").write_text(table)
     report.write_csv(out / "results.csv", rows)

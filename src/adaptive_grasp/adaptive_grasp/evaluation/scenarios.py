@@ -23,7 +23,7 @@ from adaptive_grasp.laws import (
     NestedGains,
 )
 from gripper_sim.objects import CATALOG, CH2_SIM, CHAPTER2, CHAPTER3, random_objects
-from gripper_sim.plant import GripperParams, LiftParams
+from gripper_sim.plant import GripperParams, LiftParams, TransportParams
 
 DEFAULT_LIFT_SPEED = 0.005
 LIFT_SWEEP = (0.002, 0.005, 0.01, 0.02)
@@ -51,11 +51,12 @@ def thesis_ch2() -> dict:
 
 
 def ch3_config(lift_speed: float = DEFAULT_LIFT_SPEED, law: str = "switched",
-               seed: int = 0, duration_s: float = 15.0) -> RunConfig:
+               seed: int = 0, duration_s: float = 15.0, transport: bool = False) -> RunConfig:
+    """The chapter-3 run; ``transport``: the default transport move after the hold."""
     base = RunConfig()
     sensors = replace(base.sensors, seed=seed)
     return replace(base, lift=LiftParams(speed_m_s=lift_speed), sensors=sensors,
-                   duration_s=duration_s,
+                   duration_s=duration_s, transport=TransportParams() if transport else None,
                    controller=ControllerConfig(law=LawConfig(name=law)))
 
 
@@ -100,12 +101,14 @@ MC_LAWS = ("switched", "switched_fn3", "nested", "backstepping", "slip_servo", "
 
 def monte_carlo(n: int, seed: int = 0, laws: Sequence[str] = MC_LAWS,
                 duration_s: float = 10.0, lift_speed: float = DEFAULT_LIFT_SPEED,
-                progress: Callable[[float], None] | None = None) -> dict:
+                progress: Callable[[float], None] | None = None,
+                transport: bool = False) -> dict:
     """``n`` random novel objects, every controller with one fixed set of gains."""
     objects = random_objects(n, seed)
     summaries, per_law = {}, {}
     for i, law in enumerate(laws):
-        cfg = ch3_config(lift_speed, law=law, seed=seed, duration_s=duration_s)
+        cfg = ch3_config(lift_speed, law=law, seed=seed, duration_s=duration_s,
+                         transport=transport)
 
         def part(f: float, i: int = i) -> None:
             if progress is not None:
@@ -115,7 +118,8 @@ def monte_carlo(n: int, seed: int = 0, laws: Sequence[str] = MC_LAWS,
         per_law[law] = res
         summaries[law] = summarise(res)
     return {"scenario": "monte-carlo", "n": n, "seed": seed, "duration_s": duration_s,
-            "lift_speed_m_s": lift_speed, "summaries": summaries, "runs": per_law}
+            "lift_speed_m_s": lift_speed, "transport": transport, "summaries": summaries,
+            "runs": per_law}
 
 
 def _stats(values: np.ndarray) -> dict:
@@ -180,4 +184,17 @@ def summarise(res: RunResult) -> dict:
         "settling_supervisor_s": _stats(column("settling_supervisor_s")),
         "slip_distance_m": _stats(column("slip_distance_m")),
         "peak_force_n": {"max": float(max(r["peak_force_n"] for r in m))},
+        **_transport_summary(m),
     }
+
+
+def _transport_summary(m: list[dict]) -> dict:
+    """``transport`` (runs with a transport only): objects transported, dropped in it,
+    and their slip in it (mm, over the objects transported and not dropped)."""
+    if not m or "transport_started" not in m[0]:
+        return {}
+    started = np.array([r["transport_started"] for r in m])
+    dropped = np.array([r["dropped_in_transport"] for r in m])
+    slip = np.array([r["transport_slip_mm"] for r in m], dtype=float)[started & ~dropped]
+    return {"transport": {"objects": int(started.sum()), "dropped": int(dropped.sum()),
+                          "dropped_pct": _pct(dropped), "slip_mm": _stats(slip)}}
