@@ -59,6 +59,10 @@ def ros_env(domain_id: int, extra: Mapping[str, str] | None = None) -> dict[str,
     })
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; would conflict with the range
     env.pop("ROS_STATIC_PEERS", None)
+    # the project's Fast DDS profile, if this process chose it, is the child's own choice
+    from grasp_common.dds_profile import LOCALHOST_PROFILE, PROFILE, PROFILES_ENV
+    if env.get(PROFILES_ENV) in (str(PROFILE), str(LOCALHOST_PROFILE)):
+        del env[PROFILES_ENV]
     env.update(extra or {})
     return env
 

@@ -83,8 +83,11 @@ def test_subscriber_on_another_domain_receives_nothing(
 
 
 def test_shm_files_of_a_sigkilled_node_are_cleaned_up(ros_env: dict[str, str]) -> None:
+    """With Fast DDS' own transports (the project's profiles use no shared memory; a user's
+    configuration may): a killed participant's files are left and the harness removes them."""
     before = shm_snapshot()
-    talker = start_process(talker_cmd(0), ros_env, name="talker")
+    talker = start_process(talker_cmd(0), {**ros_env, "GRASP_FASTDDS_PROFILE": "0"},
+                           name="talker")
     with running(talker):
         assert talker.wait_for_output("params:", timeout=30.0), talker.text()
         segment = re.compile(r"^fastrtps_[0-9a-z]{16}$")

@@ -79,7 +79,7 @@ def _assert_faulted_naming_the_controller(states: Timed, events: Timed, diags,
     return reaction_s
 
 
-def _to_regrasp(client: RosClient, states: Timed, events: Timed, attempts: int = 3) -> None:
+def _to_regrasp(client: RosClient, states: Timed, events: Timed, attempts: int = 5) -> None:
     """Click and wait for the regrasp. A grasp that ends otherwise before the fault is
     injected (a stream late on a loaded machine: FAULT; no slip: HOLD) is released and
     clicked again: the subject here is the reaction to the fault, not the grasp."""
@@ -122,11 +122,6 @@ def test_killed_controller_faults_the_regrasp_within_200_ms(domain_id: int) -> N
         _stop(graphs)
 
 
-@pytest.mark.xfail(strict=False, reason="known flaky (1 of 11 runs since its other causes "
-                   "were fixed): while the controller process is SIGSTOPped, the composed plant "
-                   "process sometimes blocks for about 1 s (Fast DDS' shared-memory port health "
-                   "check, 1 s by default, on the stopped reader's port), so the supervisor "
-                   "faults on the force stream instead; docs/known-limitations.md")
 def test_stopped_controller_faults_and_the_fingers_stay_stopped_after_sigcont(
         domain_id: int) -> None:
     graphs = _start(domain_id, victim="grasp_controller")
@@ -143,10 +138,9 @@ def test_stopped_controller_faults_and_the_fingers_stay_stopped_after_sigcont(
             victim.send_signal(signal.SIGSTOP)
             reaction_s = _assert_faulted_naming_the_controller(states, events, diags,
                                                                t_stop_ns, "SIGSTOP")
-            # Short: the controller's shared-memory port holds about 0.45 s of its input.
-            # Beyond that Fast DDS drops samples into it (the FAULT among them: the
-            # supervisor re-announces it when the controller answers again) and may block a
-            # publisher for its port health check (1 s), stalling the composed graph.
+            # Short: the controller's socket and reader history hold a fraction of a second
+            # of its input; beyond that samples into it are dropped (the FAULT among them:
+            # the supervisor re-announces it when the controller answers again).
             time.sleep(0.15)
             n_events = len(events.snapshot())
             t_cont_ns = time.time_ns()

@@ -257,8 +257,12 @@ def test_sigint_stops_the_graph_cleanly_every_time(domain_id: int) -> None:
             bad = [line for line in text.splitlines() if any(b in line for b in BAD_OUTPUT)]
             if code != 0 or bad or not stopped or "signal" in stopped[-1] or any(
                     f"code {c}" in stopped[-1] for c in range(1, 256)):
+                lines = text.splitlines()
+                first = next((n for n, line in enumerate(lines)
+                              if any(b in line for b in BAD_OUTPUT)), len(lines))
                 failures.append(f"run {i} ({mode}{', in a grasp' if grasp else ''}): exit "
-                                f"{code}; {stopped[-1:]}; {bad[:6]}")
+                                f"{code}; {stopped[-1:]}; {bad[:6]}\n"
+                                + "\n".join(lines[max(0, first - 3):first + 40]))
     elapsed = time.monotonic() - t0
     assert not failures, "\n".join(failures)
     print(f"{len(SIGINT_RUNS)} SIGINTs in {elapsed:.0f} s")
@@ -279,9 +283,13 @@ def _shm_mapped_by(pid: int) -> set[str]:
 
 
 def test_runner_removes_the_shared_memory_files_of_a_killed_node(domain_id: int) -> None:
+    """The project's profiles use no shared memory; with Fast DDS' own transports (a user's
+    configuration, here ``GRASP_FASTDDS_PROFILE=0``) a killed node leaves files in /dev/shm
+    and the runner removes them."""
     cmd = [GRAPH_CLI, "sim_grasp", "--only", "gripper_sim", "slip_sensor"]
     before = fastdds_files()  # a node may reuse stale port files older than the graph
-    proc = start_process(cmd, ros_env(domain_id, ENV), name="grasp_graph")
+    proc = start_process(cmd, ros_env(domain_id, {**ENV, "GRASP_FASTDDS_PROFILE": "0"}),
+                         name="grasp_graph")
     try:
         line = proc.wait_for_output(re.compile(r"^\s+slip_sensor\s+\d+\s"), 30)  # PID table
         assert line, proc.text()

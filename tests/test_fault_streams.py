@@ -468,9 +468,10 @@ def test_driver_executes_no_stale_future_or_invalid_command(domain_id: int) -> N
 
 def test_resumed_controller_sends_no_executed_stale_command(domain_id: int) -> None:
     with Run(domain_id, separate=("grasp_controller",)) as run:
-        executed = Timed()
+        executed, sent = Timed(), Timed()
         run.client.node.create_subscription(TwistStamped, SIM_VELOCITY_COMMAND, executed,
                                             _deep())
+        run.client.node.create_subscription(TwistStamped, "gripper/command", sent, _deep())
         run.hold()
         victim = run.graphs[1].processes[0]
         t_stop = time.time_ns()
@@ -493,5 +494,14 @@ def test_resumed_controller_sends_no_executed_stale_command(domain_id: int) -> N
               f"{(min(fresh) - t_cont) * 1e-6:.1f} ms after SIGCONT" if fresh else
               f"\nresumed controller: {len(stale)} stale commands executed")
         assert not stale, stale[:5]
-        assert wait_for(lambda: run.counter("gripper_driver", "command_stale_dropped") >= 1, 3)
+        # The commands the resumed controller computed from its backlog (stamped while it
+        # was stopped, older than the watchdog) reached the driver and were dropped there.
+        # How much backlog survives a 0.5 s stop depends on the transport's buffers; with
+        # none (this client saw no such command) there was nothing to drop.
+        backlog = [stamp_ns(m) for _, m in sent.snapshot()
+                   if t_stop + 5 * 10**6 < stamp_ns(m) < t_cont - 6 * 10**7]
+        print(f"backlog commands seen on gripper/command: {len(backlog)}")
+        if backlog:
+            assert wait_for(lambda: run.counter("gripper_driver", "command_stale_dropped")
+                            >= 1, 3), len(backlog)
         run.check_safe()
