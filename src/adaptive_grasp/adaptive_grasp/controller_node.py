@@ -56,8 +56,8 @@ from adaptive_grasp.laws import (
     make_law,
 )
 from adaptive_grasp.supervisor import MODE_OF_STATE, Mode, State
-from fsr_driver.fsr_model import FULL_SCALE_N
 from grasp_common import contract
+from grasp_common.constants import FSR_FULL_SCALE_N as FULL_SCALE_N
 from grasp_common.hops import StampedPublisher, stamped_subscription
 from grasp_common.params import ParameterError, ParamSpec, declare, rename_fields
 from grasp_common.qos import deep, for_topic
@@ -110,9 +110,9 @@ class GraspControllerNode(Node):
         ParamSpec("k3", _SW.k3, "inner-loop gain k3 of (3.27)", 1e-3, 100.0, unit="(cm/s)/N"),
         ParamSpec("gamma1", _SW.gamma1, "adaptation gain gamma1 of (3.27)", 1e-3, 1e5),
         ParamSpec("gamma2", _SW.gamma2, "adaptation gain gamma2 of (3.27)", 1e-3, 1e5),
-        ParamSpec("a_hat0_g", _SW.a_hat0_g, "initial estimate a_hat(0) g (3.30)", 0.0, 111.0,
+        ParamSpec("a_hat0_g", _SW.a_hat0_g, "initial estimate a_hat(0) g (3.30)", 0.0, FULL_SCALE_N,
                   unit="N"),
-        ParamSpec("b_hat0", _SW.b_hat0, "initial estimate b_hat(0) (3.30)", 0.0, 111.0,
+        ParamSpec("b_hat0", _SW.b_hat0, "initial estimate b_hat(0) (3.30)", 0.0, FULL_SCALE_N,
                   unit="N"),
         ParamSpec("slip_deadband", 0.0, "adaptation ignores |v| below this", 0.0, 0.1,
                   unit="m/s"),
@@ -124,9 +124,9 @@ class GraspControllerNode(Node):
         ParamSpec("nested_gamma1", _NE.gamma1, "nested law (2.22) adaptation gain", 1e-3,
                   1e6, unit="N/m"),
         ParamSpec("nested_b_hat0", _NE.b_hat0, "nested law (2.22) initial estimate", 0.0,
-                  111.0, unit="N"),
+                  FULL_SCALE_N, unit="N"),
         ParamSpec("fixed_force", 0.0, "force of the 'fixed' baseline (0: hardware_force)",
-                  0.0, 111.0, unit="N"),
+                  0.0, FULL_SCALE_N, unit="N"),
         ParamSpec("max_force", 25.0, "cap on every force demand", 0.1, FULL_SCALE_N, unit="N"),
         ParamSpec("max_speed", 0.05, "cap on the velocity command", 1e-4, 1.0, unit="m/s"),
         ParamSpec("close_speed", 0.004, "approach speed of the initial grasp", 1e-5, 1.0,

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grasp_common.arrays import Value, as_size, clamp, copy, cos, full, isnan, maximum, where
-from gripper_sim.objects import G
+from grasp_common.constants import FSR_FULL_SCALE_N, G
 
 CM = 0.01
 
@@ -75,7 +75,7 @@ class Limits:
     max_speed_m_s: float = 0.05
 
     def __post_init__(self) -> None:
-        if not (0 < self.max_force_n <= 111.0):
+        if not (0 < self.max_force_n <= FSR_FULL_SCALE_N):
             raise ValueError("max_force_n must be in (0, 111] N (the FSR range)")
         if not (0 < self.max_speed_m_s <= 1.0):
             raise ValueError("max_speed_m_s must be in (0, 1] m/s")

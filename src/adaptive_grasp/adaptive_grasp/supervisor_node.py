@@ -48,6 +48,7 @@ from std_srvs.srv import Trigger
 
 from adaptive_grasp.supervisor import Inputs, State, Supervisor, SupervisorConfig
 from grasp_common import contract
+from grasp_common.constants import FSR_FULL_SCALE_N
 from grasp_common.hops import StampedReader, stamped_subscription
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import SERVICE, STATE_PUBLISHER, for_topic
@@ -86,7 +87,7 @@ _DESCRIPTIONS = {
     "release_max_s": ("longest release", "s"),
     "hardware_force_n": ("force of the hardware-limited regrasp", "N"),
 }
-_MAX_BY_UNIT = {"N": 111.0, "m/s": 1.0, "rad/s": 100.0, "s": 600.0, "m": 1.0, "rad": 3.2,
+_MAX_BY_UNIT = {"N": FSR_FULL_SCALE_N, "m/s": 1.0, "rad/s": 100.0, "s": 600.0, "m": 1.0, "rad": 3.2,
                 "N/s": 1000.0, "": 1.0}
 
 

@@ -20,7 +20,8 @@ from adaptive_grasp.laws import (
     SwitchedGains,
     make_law,
 )
-from gripper_sim.objects import CH2_SIM, G
+from grasp_common.constants import G
+from gripper_sim.objects import CH2_SIM
 
 DT = 1e-3
 

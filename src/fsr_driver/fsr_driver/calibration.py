@@ -59,10 +59,9 @@ import yaml
 from numpy.typing import ArrayLike
 
 from fsr_driver.fsr_model import FULL_SCALE_N, FsrModel, FsrParams
+from grasp_common.constants import G
 
 FORMAT = "fsr_calibration/1"
-G = 9.80665
-"""Standard gravity, m/s^2, for masses in grams -> forces in N."""
 
 NOMINAL_PARAMS = FsrParams()
 """The FSR chain of :mod:`fsr_driver.fsr_model` with its defaults."""

@@ -29,9 +29,10 @@ from typing import ClassVar
 from rclpy.node import Node
 
 from fsr_driver.calibration import INPUT_KINDS
-from fsr_driver.fsr_model import FSR_RATE_HZ, FULL_SCALE_N, FsrParams
+from fsr_driver.fsr_model import FULL_SCALE_N, FsrParams
 from fsr_driver.sources import SOURCES, HardwareConfig, make_source
 from grasp_common import contract
+from grasp_common.constants import FSR_RATE_HZ
 from grasp_common.hops import StampedPublisher
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic

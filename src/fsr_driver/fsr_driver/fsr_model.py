@@ -38,11 +38,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp_common.arrays import Noise, Value, clamp, rint
+from grasp_common.constants import FSR_FULL_SCALE_N as FULL_SCALE_N
+from grasp_common.constants import FSR_RATE_HZ
 
-FULL_SCALE_N = 111.0
-"""FlexiForce A201 rated range, N (0-111 N version used in the thesis)."""
-
-FSR_RATE_HZ = 62.5
 """Sampling rate of the thesis' Phidget interface, Hz."""
 
 

@@ -52,9 +52,9 @@ from pathlib import Path
 from adaptive_grasp.evaluation import outcomes
 from adaptive_grasp.laws import LAWS
 from adaptive_grasp.supervisor import State
+from grasp_common.constants import SENSOR_SEPARATION_M
 from grasp_common.runtime import LatestSample
 from gripper_sim.objects import CATALOG, GraspObject, get_object
-from gripper_sim.plant import SENSOR_SEPARATION_M
 
 PROG = "grasp_demo"
 DONE_STATES = ("hold", "fault", "timeout", "not_lifted", "dropped")

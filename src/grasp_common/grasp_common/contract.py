@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-FSR_RATE_HZ = 62.5
-MOUSE_RATE_HZ = 1000.0
+from grasp_common.constants import FSR_RATE_HZ, MOUSE_RATE_HZ
+
+__all__ = ["FSR_RATE_HZ", "MOUSE_RATE_HZ"]  # re-exported: the contract's rates
 CONTROL_RATE_HZ = 1000.0
 DIAGNOSTICS_RATE_HZ = 2.0
 

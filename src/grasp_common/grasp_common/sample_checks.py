@@ -54,6 +54,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from grasp_common import contract
+from grasp_common.constants import FSR_FULL_SCALE_N
 
 NONFINITE = "nonfinite"
 OUT_OF_RANGE = "range"
@@ -70,8 +71,6 @@ MAX_AHEAD_S = 0.05
 (NTP keeps them within milliseconds) and, in lockstep, a consumer whose clock has not yet
 taken the newest ``/clock`` step. More is a wrong clock or a forged stamp."""
 
-FSR_FULL_SCALE_N = 111.0
-"""FlexiForce A201 range (thesis ch. 3): a reading outside [0, 111] N is no measurement."""
 
 SENSOR_MAX_AGE_S = 1.0
 """Oldest stamp of a sensor sample that can still be right: mouse samples are integrated

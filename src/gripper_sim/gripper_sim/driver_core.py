@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from grasp_common.arrays import Value, clamp, finite_or, maximum, minimum, where
+from grasp_common.constants import FSR_FULL_SCALE_N
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ class DriverLimits:
     def __post_init__(self) -> None:
         if not (0 < self.max_speed_m_s <= 1.0):
             raise ValueError(f"max_speed_m_s must be in (0, 1] m/s, got {self.max_speed_m_s:g}")
-        if not (0 < self.max_force_n <= 111.0):
+        if not (0 < self.max_force_n <= FSR_FULL_SCALE_N):
             raise ValueError(f"max_force_n must be in (0, 111] N, got {self.max_force_n:g}")
         if not (0 <= self.min_gap_m < self.max_gap_m):
             raise ValueError(f"travel limits need 0 <= min_gap_m < max_gap_m, got min_gap_m = "

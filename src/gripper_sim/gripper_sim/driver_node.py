@@ -39,6 +39,7 @@ from rclpy.node import Node
 
 from grasp_common import contract
 from grasp_common.cdr import CdrPublisher
+from grasp_common.constants import FSR_FULL_SCALE_N
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
 from grasp_common.params import ParameterError, ParamSpec, declare, rename_fields
 from grasp_common.qos import SENSOR_DATA, deep, for_topic
@@ -198,7 +199,7 @@ class GripperDriverNode(Node):
     PARAMS: ClassVar[list[ParamSpec]] = [
         ParamSpec("backend", "sim", "gripper backend", choices=BACKENDS, read_only=True),
         ParamSpec("max_speed", 0.05, "finger speed limit", 1e-4, 1.0, unit="m/s"),
-        ParamSpec("max_force", 30.0, "grip force limit, never exceeded", 0.5, 111.0,
+        ParamSpec("max_force", 30.0, "grip force limit, never exceeded", 0.5, FSR_FULL_SCALE_N,
                   unit="N"),
         ParamSpec("force_margin", 0.5, "closing stops this far below max_force: the "
                   "braking line ends here, a reserve for what it does not model",

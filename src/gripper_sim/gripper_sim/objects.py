@@ -37,7 +37,8 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-G = 9.81  # m/s^2
+from grasp_common.constants import G
+
 PAD_RADIUS_M = 0.010
 PAD_MU = 0.65
 PAD_BETA_M = 2.0 / 3.0 * PAD_MU * PAD_RADIUS_M  # rotational friction of a disc pad, m

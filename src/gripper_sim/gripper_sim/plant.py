@@ -69,9 +69,9 @@ from grasp_common.arrays import (
     values,
     where,
 )
-from gripper_sim.objects import G, GraspObject
+from grasp_common.constants import SENSOR_SEPARATION_M, G
+from gripper_sim.objects import GraspObject
 
-SENSOR_SEPARATION_M = 0.035
 _HALF_PI = math.pi / 2
 
 

@@ -31,6 +31,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from grasp_common import contract
+from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import deep, for_topic
@@ -43,7 +44,6 @@ from grasp_common.sample_checks import (
     StampOrder,
     merge_reports,
 )
-from slip_sensor.mouse_model import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 from slip_sensor.slip_filter import SlipFilter, SlipFilterParams
 
 # Mouse-1 samples wait in their reader until the next mouse-2 sample: keep plenty.

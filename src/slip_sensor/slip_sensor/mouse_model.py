@@ -37,18 +37,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp_common.arrays import Noise, Value, all_, any_, copy, full, rint, where
-
-SENSOR_SEPARATION_M = 0.035
-"""Distance d between the two sensors, m ((3.29))."""
+from grasp_common.constants import MOUSE_RATE_HZ
 
 DPI = 4000
 """Programmed sensor resolution, counts per inch."""
 
 METERS_PER_COUNT = 0.0254 / DPI
 """Surface motion per count, m (6.35e-6 m)."""
-
-MOUSE_RATE_HZ = 1000.0
-"""Polling rate, Hz."""
 
 
 @dataclass(frozen=True)

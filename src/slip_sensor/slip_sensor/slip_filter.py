@@ -46,8 +46,9 @@ from numpy.typing import ArrayLike
 from scipy import signal
 
 from grasp_common.arrays import Value, all_, copy, falses, full, not_, where
+from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 
-from .mouse_model import MOUSE_RATE_HZ, SENSOR_SEPARATION_M, _size
+from .mouse_model import _size
 
 
 @dataclass(frozen=True)

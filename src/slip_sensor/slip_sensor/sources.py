@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from rclpy.node import Node
 
 from grasp_common import contract
+from grasp_common.constants import MOUSE_RATE_HZ
 from grasp_common.hops import stamped_subscription
 from grasp_common.params import ParameterError
 from grasp_common.qos import deep, for_topic
@@ -40,7 +41,7 @@ from grasp_common.replay import (
 )
 from grasp_common.runtime import every
 from grasp_common.source import SensorSource
-from slip_sensor.mouse_model import MOUSE_RATE_HZ, MousePair, MouseParams
+from slip_sensor.mouse_model import MousePair, MouseParams
 
 SOURCES = ("sim", "replay", "evdev")
 OnSample = Callable[[int, float, float], None]

@@ -3,11 +3,10 @@
 import numpy as np
 import pytest
 
+from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 from slip_sensor.mouse_model import (
     DPI,
     METERS_PER_COUNT,
-    MOUSE_RATE_HZ,
-    SENSOR_SEPARATION_M,
     MousePair,
     MouseParams,
 )

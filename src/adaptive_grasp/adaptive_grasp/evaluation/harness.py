@@ -62,6 +62,7 @@ from grasp_common.arrays import (
     values,
     where,
 )
+from grasp_common.constants import G
 from gripper_sim.driver_core import DriverLimits, limit_command
 from gripper_sim.objects import GraspObject
 from gripper_sim.plant import GripperParams, GripperPlant, LiftMode, LiftParams, TransportParams
@@ -95,7 +96,7 @@ class RunConfig:
     sensors: SensorConfig = field(default_factory=SensorConfig)
     duration_s: float = 15.0
     dt: float = 1e-3
-    g: float = 9.81
+    g: float = G
     use_initial_force: bool = True  # the initial grasp ends at the experiment's force
     stop_when_settled: bool = True  # end early once every object is settled
     transport: TransportParams | None = None  # move the held objects (None: no transport)
@@ -387,7 +388,7 @@ class RegraspResult:
 
 
 def simulate_regrasp(objects: Sequence[GraspObject], law, gripper: GripperParams,
-                     duration_s: float = 3.0, dt: float = 1e-3, g: float = 9.81,
+                     duration_s: float = 3.0, dt: float = 1e-3, g: float = G,
                      initial_force: Sequence[float] | None = None) -> RegraspResult:
     """Chapter-2 simulation (figure 2.6): ideal sensors, the base gone at t = 0.
 
