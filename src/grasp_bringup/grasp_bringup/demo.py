@@ -411,7 +411,7 @@ def _settling(rec: Recording, t0: float, t_final: float) -> tuple[float, float, 
     if not moving:
         return math.nan, math.nan, math.nan
     still_moving = window[-1][1]
-    return moving[0], moving[-1], math.nan if still_moving else moving[-1] - moving[0]
+    return moving[0], moving[-1], outcomes.settling_time(moving[0], moving[-1], still_moving)
 
 
 def summarise(rec: Recording, obj: GraspObject, t0: float, t_end: float,
@@ -452,13 +452,13 @@ def summarise(rec: Recording, obj: GraspObject, t0: float, t_end: float,
     else:
         outcome = outcomes.classify(concluded, crushed=truth["crushed"], lost=truth["lost"],
                                     lifted_off=truth["lifted_off"], on_base=truth["on_base"])
-        f_gt_final = max(obj.f_translational_n,
-                         obj.f_rotational_n * math.cos(truth["slip_angle_rad"]))
+        f_gt_final = outcomes.minimal_force_final(obj.f_translational_n, obj.f_rotational_n,
+                                                  truth["slip_angle_rad"])
     disagrees = outcome is not None and outcomes.supervisor_disagrees(concluded, outcome)
     figures = {"object": obj.name, "f_gt_n": f_gt, "f_gt_final_n": f_gt_final,
                "final_force_n": f_true, "final_fsr_force_n": f_fsr, "final_f_d_n": f_d,
-               "pct_f_dev": 100.0 * (f_true - f_gt) / f_gt,
-               "pct_f_dev_final": 100.0 * (f_true - f_gt_final) / f_gt_final,
+               "pct_f_dev": outcomes.pct_f_dev(f_true, f_gt),
+               "pct_f_dev_final": outcomes.pct_f_dev(f_true, f_gt_final),
                "settling_s": settling, "settling_supervisor_s": settling_supervisor,
                "motion_start_s": start - t0, "motion_end_s": stop - t0,
                "slip_distance_m": slip, "peak_force_n": peak, "object_height_m": height,

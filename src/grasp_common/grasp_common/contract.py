@@ -118,7 +118,8 @@ SIM_SURFACE = Topic("sim/surface", "geometry_msgs/msg/PointStamped", "sensor_dat
                     "mouse 2 (m); point.z = 1 when the pads touch the object, else 0",
                     "gripper_sim")
 SIM_SLIP = Topic("sim/slip", "geometry_msgs/msg/TwistStamped", "sensor_data", 100.0,
-                 "true v (linear.y, m/s), w (angular.z, rad/s), object height above its base "
+                 "true v (linear.y, m/s), w (angular.z, rad/s), each the value of largest "
+                 "magnitude in the 10 steps the sample covers; object height above its base "
                  "(linear.z, m), deformation (linear.x, m)", "gripper_sim")
 SIM_OBJECT = Topic("sim/object", "std_msgs/msg/String", "transient_local", None,
                    "JSON: object parameters, f_gt_n, lift mode/speed/height, gripper limits; "

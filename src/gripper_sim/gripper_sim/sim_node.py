@@ -162,6 +162,7 @@ class GripperSimNode(Node):
         self._lag = (math.nan, math.nan, math.nan)
         self.lockstep_timeouts = 0
         self.steps = 0
+        self._peak_v = self._peak_w = 0.0  # sim/slip: the largest |v|, |w| since its last
         self._next_fsr_step = self.fsr_every  # the step of the FSR's next sample
         self._t0_ns = 0 if self.sim_time else self.get_clock().now().nanoseconds
         self._mono0 = time.monotonic_ns()
@@ -282,9 +283,16 @@ class GripperSimNode(Node):
         self._pub_surface.publish(ns, (out.surface1, out.surface2,
                                        1.0 if out.in_contact else 0.0))
         self._pub_force.publish(ns, (0.0, 0.0, force, 0.0, 0.0, 0.0))
+        # sim/slip carries the largest |v| and |w| of the steps since its last sample, so a
+        # motion shorter than its 10 ms period is not lost to a settling measurement
+        if abs(out.v) > abs(self._peak_v):
+            self._peak_v = out.v
+        if abs(out.w) > abs(self._peak_w):
+            self._peak_w = out.w
         if self.steps % TRUTH_EVERY == 0:
-            self._pub_slip.publish(ns, (out.deformation, out.v, out.object_height, 0.0, 0.0,
-                                        out.w))
+            self._pub_slip.publish(ns, (out.deformation, self._peak_v, out.object_height,
+                                        0.0, 0.0, self._peak_w))
+            self._peak_v = self._peak_w = 0.0
         if self.steps % self.state_every == 0:
             self._pub_state.publish(ns, (out.gap, -out.finger_velocity, force))
 

@@ -42,7 +42,10 @@ from adaptive_grasp.evaluation.outcomes import (
     MOTION_THRESHOLD_M_S,
     classify,
     fallback_of,
+    minimal_force_final,
     motion_threshold_rad_s,
+    pct_f_dev,
+    settling_time,
     supervisor_disagrees,
     supervisor_outcome,
 )
@@ -336,8 +339,8 @@ def _metrics(objects: list[GraspObject], plant: GripperPlant, sup: Supervisor, f
         onset, hold = _at(sup.slip_onset_t, i), _at(sup.hold_t, i)
         slip0 = _at(slip_at_onset, i)
         slip = _at(s.slip, i) - slip0 if math.isfinite(slip0) else 0.0
-        # Minimal force in the final pose: the gravity torque falls with cos(theta).
-        f_gt_final = max(obj.f_translational_n, obj.f_rotational_n * math.cos(_at(s.theta, i)))
+        f_gt_final = minimal_force_final(obj.f_translational_n, obj.f_rotational_n,
+                                         float(_at(s.theta, i)))
         start, stop = float(_at(first_motion, i)), float(_at(last_motion, i))
         still_moving = stop >= t_end - 0.5 * cfg.dt  # moving in the last step: not settled
         rows.append({
@@ -347,11 +350,11 @@ def _metrics(objects: list[GraspObject], plant: GripperPlant, sup: Supervisor, f
             "f_a_measured": float(_at(f_meas, i)),
             "f_gt": f_gt,
             "f_dev": float(_at(f_true, i) - f_gt),
-            "pct_f_dev": float(100.0 * (_at(f_true, i) - f_gt) / f_gt),
+            "pct_f_dev": pct_f_dev(float(_at(f_true, i)), f_gt),
             "f_gt_final": f_gt_final,
-            "pct_f_dev_final": float(100.0 * (_at(f_true, i) - f_gt_final) / f_gt_final),
+            "pct_f_dev_final": pct_f_dev(float(_at(f_true, i)), f_gt_final),
             "regrasped": bool(math.isfinite(onset)),
-            "settling_s": math.nan if still_moving else stop - start,
+            "settling_s": settling_time(start, stop, still_moving),
             "settling_supervisor_s": float(hold - onset) if math.isfinite(onset + hold)
             else math.nan,
             "motion_start_s": start,

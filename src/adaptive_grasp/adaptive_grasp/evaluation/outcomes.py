@@ -16,6 +16,7 @@ supervisor's conclusion. "Success" is :data:`SUCCESS` only: held without a fallb
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 from adaptive_grasp.supervisor import State
@@ -44,6 +45,24 @@ GROUND_TRUTH_FAILURES = (DROPPED, CRUSHED, NOT_LIFTED)
 # one mouse count (6.35 um) per 6 ms, and a visible step on the mm/s axes of the thesis'
 # figures 3.6-3.15, from which the thesis read "slip converged to zero within X s".
 MOTION_THRESHOLD_M_S = 1e-3
+
+
+def pct_f_dev(force_n: float, f_gt_n: float) -> float:
+    """%F_dev, signed: the grip force's deviation from the minimal force ``f_gt_n``, %."""
+    return 100.0 * (force_n - f_gt_n) / f_gt_n
+
+
+def minimal_force_final(f_translational_n: float, f_rotational_n: float,
+                        slip_angle_rad: float) -> float:
+    """F_gt of the final pose, N: the gravity torque falls with cos(theta), so an object
+    that turned by ``slip_angle_rad`` needs ``max(F_trans, F_rot cos(theta))``."""
+    return max(f_translational_n, f_rotational_n * math.cos(slip_angle_rad))
+
+
+def settling_time(first_motion_s: float, last_motion_s: float, still_moving: bool) -> float:
+    """From the first to the last instant of true slip above the motion threshold, s; nan
+    for a run that ends with the object still moving (or that never moved: nan bounds)."""
+    return math.nan if still_moving else last_motion_s - first_motion_s
 
 
 def motion_threshold_rad_s(sensor_separation_m: float) -> float:
