@@ -3,7 +3,7 @@
 Run: ``.venv/bin/python benchmarks/bag_throughput.py [--messages N] [--live-seconds S]``
 
 1. Offline write: N pre-serialised geometry_msgs/TwistStamped CDR blobs through
-   :class:`grasp_bringup.bag.writer.BagWriter` (no compression and zstd), msg/s.
+   :class:`grasp_bag.writer.BagWriter` (no compression and zstd), msg/s.
 2. Read back: raw iteration with the ``mcap`` reader (file order and log-time order),
    :meth:`BagReader.raw_messages`, and decoding with :meth:`BagReader.messages`, msg/s.
 3. Live: a publisher process at the graph's rates (mouse positions 2 x 1 kHz PointStamped,
@@ -52,10 +52,9 @@ def _twist_blobs(n: int) -> list[bytes]:
 
 
 def offline(n: int, workdir: Path) -> None:
+    from grasp_bag.reader import open_bag
+    from grasp_bag.writer import BagWriter
     from mcap.reader import make_reader
-
-    from grasp_bringup.bag.writer import BagWriter
-    from grasp_common.bag_reader import open_bag
 
     blobs = _twist_blobs(n)
     print(f"offline: {n} TwistStamped messages of {len(blobs[0])} B")
@@ -151,7 +150,7 @@ def _peak_rss_mb(pid: int) -> float:
 
 
 def live(seconds: float, workdir: Path, executor: str, compression: str) -> None:
-    from grasp_common.bag_reader import open_bag
+    from grasp_bag.reader import open_bag
 
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("BENCH_DOMAIN_ID", "59"),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",

@@ -13,12 +13,12 @@ import re
 from pathlib import Path
 
 import pytest
+from grasp_bag.reader import open_bag
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.base import Nodetype
 
 from grasp_bringup.foxglove_bridge import layout_path
 from grasp_common import contract
-from grasp_common.bag_reader import open_bag
 
 # grasp_bringup.foxglove_bridge imports rclpy (no node is made here).
 pytestmark = pytest.mark.ros

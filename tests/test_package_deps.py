@@ -86,6 +86,9 @@ EXTRA = {
 # Data files a package installs that name other packages it runs: package -> YAML graphs.
 GRAPH_DESCRIPTIONS = {"grasp_bringup": sorted((ROOT / "ros2_ws" / "graphs").glob("*.yaml"))}
 
+FICTITIOUS = frozenset({"my_msgs", "mystery_msgs", "nope_msgs"})
+"""Interface packages that exist only as test data (custom and unknown types in the bag
+tests), not as dependencies."""
 TYPE_NAME = re.compile(r"([a-z][a-z0-9_]*)/(?:msg|srv|action)/[A-Z][A-Za-z0-9]*")
 STDLIB = frozenset(sys.stdlib_module_names) | {"__future__"}
 
@@ -119,7 +122,7 @@ def used_names(path: Path) -> set[str]:
             names.add(str(node.args[0].value).split(".")[0])
         elif isinstance(node, ast.Constant) and isinstance(node.value, str):
             match = TYPE_NAME.fullmatch(node.value)
-            if match:
+            if match and match[1] not in FICTITIOUS:
                 names.add(match[1])
     return names
 

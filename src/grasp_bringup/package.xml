@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_common</exec_depend>
+  <exec_depend>grasp_bag</exec_depend>
   <exec_depend>gripper_sim</exec_depend>
   <exec_depend>fsr_driver</exec_depend>
   <exec_depend>slip_sensor</exec_depend>
@@ -21,8 +22,6 @@
   <!-- *-pip: no rosdep key in rosdistro; the PyPI project is named in
        tests/test_package_deps.py and pinned in requirements.txt. -->
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -23,12 +23,11 @@ setup(
     zip_safe=True,
     maintainer='Adaptive grasp maintainers',
     maintainer_email='maintainers@adaptive-grasp.dev',
-    description='Bring-up of the grasping graph: graph runner, MCAP bag tools (record, play, info, plot, recover), graph descriptions and parameter files, the one-click demo and the live Foxglove bridge.',
+    description='Bring-up of the grasping graph: graph runner, graph descriptions and parameter files, the one-click demo and the live Foxglove bridge.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'grasp_graph = grasp_bringup.graph_runner:main',
-            'grasp_bag = grasp_bringup.bag.cli:main',
             'grasp_demo = grasp_bringup.demo:main',
             'foxglove_bridge = grasp_bringup.foxglove_bridge:main',
         ],

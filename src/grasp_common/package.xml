@@ -18,7 +18,6 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- *-pip: no rosdep key in rosdistro; the PyPI project is named in
        tests/test_package_deps.py and pinned in requirements.txt. -->
-  <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_common</exec_depend>
+  <exec_depend>grasp_bag</exec_depend>
   <exec_depend>python3-evdev</exec_depend>  <!-- the evdev mouse source (imported when chosen) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

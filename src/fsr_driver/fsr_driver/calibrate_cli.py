@@ -97,7 +97,7 @@ def read_table(path: str, required: Sequence[str], any_of: Sequence[str] = ()
 def readings_from_bag(bag: str, topic: str, steps_csv: str, kind: str,
                       supply_v: float) -> tuple[np.ndarray, np.ndarray]:
     """``(masses_g, mean readings)`` of each mass step of ``steps_csv`` in a bag."""
-    from grasp_common.bag_reader import BagError, open_bag
+    from grasp_bag.reader import BagError, open_bag
 
     steps, _ = read_table(steps_csv, ("start_s", "end_s", "mass_g"))
     try:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+from grasp_bag.replay import REPLAY_PARAMS, replay_config
 from rclpy.node import Node
 
 from fsr_driver.calibration import INPUT_KINDS
@@ -36,7 +37,6 @@ from grasp_common.constants import FSR_RATE_HZ
 from grasp_common.hops import StampedPublisher
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
-from grasp_common.replay import REPLAY_PARAMS, replay_config
 from grasp_common.runtime import Health, LatestSample, every, node_main
 from grasp_common.sample_checks import FSR_FORCE, SampleGate, merge_reports
 

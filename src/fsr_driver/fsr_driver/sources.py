@@ -38,14 +38,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from rclpy.node import Node
-
-from fsr_driver.fsr_model import FsrModel, FsrParams
-from grasp_common import contract
-from grasp_common.hops import stamped_subscription
-from grasp_common.params import ParameterError
-from grasp_common.qos import for_topic
-from grasp_common.replay import (
+from grasp_bag.replay import (
     MAX_BURST,
     BagReplay,
     ReplayConfig,
@@ -53,6 +46,13 @@ from grasp_common.replay import (
     replay_describe,
     replay_status,
 )
+from rclpy.node import Node
+
+from fsr_driver.fsr_model import FsrModel, FsrParams
+from grasp_common import contract
+from grasp_common.hops import stamped_subscription
+from grasp_common.params import ParameterError
+from grasp_common.qos import for_topic
 from grasp_common.source import SensorSource
 
 SOURCES = ("sim", "replay", "serial", "phidget")

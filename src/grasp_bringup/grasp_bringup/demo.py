@@ -158,7 +158,7 @@ def prepare_bag_dir(path: Path) -> bool:
 
 def bag_summary(path: Path) -> str:
     """One line in the manner of ``grasp_bag info``: duration, messages, topics, size."""
-    from grasp_bringup.bag.info import bag_info
+    from grasp_bag.info import bag_info
 
     info = bag_info(path)
     size = info["size_bytes"]
@@ -507,8 +507,8 @@ def _plot(rec: _Signals, figures: dict, t0: float, t_end: float, out_png: Path,
     from grasp_common.plotting import SERIES, plot_grasp
 
     if bag is not None:
-        from grasp_bringup.bag.plot import series_from_bag
-        from grasp_common.bag_reader import open_bag
+        from grasp_bag.plot import series_from_bag
+        from grasp_bag.reader import open_bag
 
         reader = open_bag(bag)
         shift = reader.start_ns * 1e-9 - t0  # bag time -> time since the click
@@ -683,7 +683,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _report(args: argparse.Namespace, obj: GraspObject, rec: _Signals, graph, t0: float,
             t_end: float, lift: str, law: str, code: int) -> int:
     """Print the summary and the bag line, write the figure and the JSON; the exit code."""
-    from grasp_common.bag_reader import BagError
+    from grasp_bag.reader import BagError
 
     figures, lines = summarise(rec, obj, t0, t_end, args.hold)
     print("\n".join(lines))

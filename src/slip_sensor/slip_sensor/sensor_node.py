@@ -25,13 +25,13 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from grasp_bag.replay import REPLAY_PARAMS, replay_config
 from rclpy.node import Node
 
 from grasp_common import contract
 from grasp_common.hops import StampedPublisher
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import for_topic
-from grasp_common.replay import REPLAY_PARAMS, replay_config
 from grasp_common.runtime import FastClock, Health, node_main
 from grasp_common.sample_checks import MOUSE_POSITION, SampleGate, merge_reports
 from slip_sensor.mouse_model import DPI, MouseParams

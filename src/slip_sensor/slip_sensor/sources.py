@@ -24,14 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from rclpy.node import Node
-
-from grasp_common import contract
-from grasp_common.constants import MOUSE_RATE_HZ
-from grasp_common.hops import stamped_subscription
-from grasp_common.params import ParameterError
-from grasp_common.qos import deep, for_topic
-from grasp_common.replay import (
+from grasp_bag.replay import (
     MAX_BURST,
     BagReplay,
     ReplayConfig,
@@ -39,6 +32,13 @@ from grasp_common.replay import (
     replay_describe,
     replay_status,
 )
+from rclpy.node import Node
+
+from grasp_common import contract
+from grasp_common.constants import MOUSE_RATE_HZ
+from grasp_common.hops import stamped_subscription
+from grasp_common.params import ParameterError
+from grasp_common.qos import deep, for_topic
 from grasp_common.runtime import every
 from grasp_common.source import SensorSource
 from slip_sensor.mouse_model import MousePair, MouseParams

@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from grasp_common.bag_reader import BagError
+from grasp_bag.reader import BagError
 
 from .writer import COMPRESSIONS, BagWriteError
 

@@ -25,7 +25,7 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from grasp_common.bag_reader import MCAP_MAGIC, BagError
+from grasp_bag.reader import MCAP_MAGIC, BagError
 
 from .writer import BagWriter
 

@@ -19,8 +19,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from grasp_bag.reader import BagError, BagReader, TopicInfo, open_bag
 from grasp_common import contract
-from grasp_common.bag_reader import BagError, BagReader, TopicInfo, open_bag
 
 from .record import _message_class
 

@@ -2,7 +2,7 @@
 
 Each topic gets a raw subscription (the callback receives the CDR bytes, nothing is
 deserialised). The callback only appends ``(topic, receive time, bytes)`` to a bounded
-queue; a writer thread drains it into :class:`~grasp_bringup.bag.writer.BagWriter`.
+queue; a writer thread drains it into :class:`~grasp_bag.writer.BagWriter`.
 When the queue is full the message is dropped and counted: the counts are printed on exit
 and published in the recorder's ``/diagnostics`` status (level WARN once anything dropped).
 
@@ -185,7 +185,7 @@ class Recorder:
         Also record every other topic that is or becomes visible in the graph (except
         ``/rosout`` and ``/parameter_events``).
     compression, chunk_size, chunk_duration_s
-        MCAP chunking, see :class:`~grasp_bringup.bag.writer.BagWriter`.
+        MCAP chunking, see :class:`~grasp_bag.writer.BagWriter`.
     queue_size
         Messages the callbacks may queue ahead of the writer; beyond it they are dropped
         and counted. Bounds the recorder's memory.

@@ -1,7 +1,7 @@
 """Bag files without ROS: writer format, reader core, recovery of cut files, plotting.
 
-Bags are written with :class:`grasp_bringup.bag.writer.BagWriter` from messages serialised
-by rosbags, read back by :mod:`grasp_common.bag_reader` and by the independent
+Bags are written with :class:`grasp_bag.writer.BagWriter` from messages serialised
+by rosbags, read back by :mod:`grasp_bag.reader` and by the independent
 ``rosbags`` reader.
 """
 
@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from grasp_bag.reader import BagError, open_bag
+from grasp_bag.recover import recover
+from grasp_bag.writer import CONTRACT_QOS, BagWriteError, BagWriter
 from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_typestore
 
-from grasp_bringup.bag import plot as bag_plot
-from grasp_bringup.bag.recover import recover
-from grasp_bringup.bag.writer import CONTRACT_QOS, BagWriteError, BagWriter
-from grasp_common.bag_reader import BagError, open_bag
+from grasp_bag import plot as bag_plot
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types

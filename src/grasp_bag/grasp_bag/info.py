@@ -6,7 +6,7 @@ import datetime as dt
 import os
 from typing import Any
 
-from grasp_common.bag_reader import open_bag
+from grasp_bag.reader import open_bag
 
 
 def bag_info(path: str | os.PathLike[str]) -> dict[str, Any]:

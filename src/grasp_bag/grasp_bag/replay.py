@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp_common.bag_reader import BagError, open_bag
+from grasp_bag.reader import BagError, open_bag
 from grasp_common.params import ParameterError, ParamSpec
 
 MAX_BURST = 4

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp_common.bag_reader import BagReader, open_bag
+from grasp_bag.reader import BagReader, open_bag
 from grasp_common.plotting import SERIES, STATE_TOPIC, Series, plot_grasp
 
 __all__ = ["SERIES", "STATE_TOPIC", "Series", "plot_bag", "plot_grasp", "series_from_bag"]
