@@ -52,9 +52,10 @@ def _twist_blobs(n: int) -> list[bytes]:
 
 
 def offline(n: int, workdir: Path) -> None:
+    from mcap.reader import make_reader
+
     from grasp_bag.reader import open_bag
     from grasp_bag.writer import BagWriter
-    from mcap.reader import make_reader
 
     blobs = _twist_blobs(n)
     print(f"offline: {n} TwistStamped messages of {len(blobs[0])} B")

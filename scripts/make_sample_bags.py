@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 from grasp_bag.reader import BagError, open_bag
-
 from gripper_sim.objects import CATALOG, get_object
 
 REPO = Path(__file__).resolve().parents[1]

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pytest
 import rosgraph
-from grasp_bag.writer import CONTRACT_QOS, BagWriter
 from rosbags.typesys import Stores, get_typestore
+
+from grasp_bag.writer import CONTRACT_QOS, BagWriter
 
 GRASP_BAG = str(Path(sys.executable).parent / "grasp_bag")
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -136,10 +137,11 @@ def test_play_rejects_unknown_topic_and_bad_remap(tmp_path: Path) -> None:
 @pytest.mark.ros
 def test_player_start_offset_skips_the_beginning(tmp_path: Path, domain_id: int) -> None:
     import rclpy
-    from grasp_bag.play import Player
-    from grasp_bag.reader import open_bag
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
+
+    from grasp_bag.play import Player
+    from grasp_bag.reader import open_bag
 
     bag = tmp_path / "offset"
     log_times = make_bag(bag)

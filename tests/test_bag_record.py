@@ -189,11 +189,12 @@ def test_queue_overflow_is_counted_and_reported(tmp_path: Path, domain_id: int) 
     import threading
 
     import rclpy
-    from grasp_bag.record import Recorder
     from rclpy.context import Context
     from rclpy.serialization import serialize_message
     from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
+
+    from grasp_bag.record import Recorder
 
     context = Context()
     rclpy.init(args=[], context=context, domain_id=domain_id,

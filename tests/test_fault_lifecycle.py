@@ -327,9 +327,8 @@ def test_recorder_under_load_keeps_every_state_transition(domain_id: int, tmp_pa
     """grasp/state flipped at 1 kHz by the supervisor node's own publisher while the
     recorder is stalled (SIGSTOP, as a recorder starved of CPU) and a 2 kHz stream fills its
     queue: the bag holds every state, in order."""
-    from grasp_bag.reader import open_bag
-
     from adaptive_grasp.supervisor import State
+    from grasp_bag.reader import open_bag
 
     env = ros_env(domain_id)
     bag = tmp_path / "states"

@@ -13,10 +13,10 @@ import re
 from pathlib import Path
 
 import pytest
-from grasp_bag.reader import open_bag
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.base import Nodetype
 
+from grasp_bag.reader import open_bag
 from grasp_bringup.foxglove_bridge import layout_path
 from grasp_common import contract
 

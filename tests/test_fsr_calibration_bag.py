@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from grasp_bag.writer import BagWriter
 
 from fsr_driver import calibrate_cli
 from fsr_driver.calibration import Calibration, simulate_readings
 from fsr_driver.fsr_model import force_resolution, voltage_to_force
+from grasp_bag.writer import BagWriter
 
 
 def run_cli(capsys, *argv):

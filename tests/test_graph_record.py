@@ -14,9 +14,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from grasp_bag.reader import open_bag
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+
+from grasp_bag.reader import open_bag
 
 pytestmark = [pytest.mark.graph]
 

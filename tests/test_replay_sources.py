@@ -54,14 +54,14 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
-from grasp_bag.reader import open_bag
-from grasp_bag.replay import BagReplay, ReplayTimeline
-from grasp_bag.writer import BagWriter
 from rclpy.serialization import serialize_message
 from rosgraph import RosClient, ros_env, running, start_process
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from grasp_bag.reader import open_bag
+from grasp_bag.replay import BagReplay, ReplayTimeline
+from grasp_bag.writer import BagWriter
 from grasp_bringup.demo import start_when_ready
 from grasp_bringup.graph_runner import start_graph
 from grasp_common import contract

@@ -26,12 +26,12 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-from grasp_bag.replay import REPLAY_PARAMS, replay_config
 from rclpy.node import Node
 
 from fsr_driver.calibration import INPUT_KINDS
 from fsr_driver.fsr_model import FULL_SCALE_N, FsrParams
 from fsr_driver.sources import SOURCES, HardwareConfig, make_source
+from grasp_bag.replay import REPLAY_PARAMS, replay_config
 from grasp_common import contract
 from grasp_common.constants import FSR_RATE_HZ
 from grasp_common.hops import StampedPublisher

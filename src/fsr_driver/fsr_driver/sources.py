@@ -38,6 +38,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from rclpy.node import Node
+
+from fsr_driver.fsr_model import FsrModel, FsrParams
 from grasp_bag.replay import (
     MAX_BURST,
     BagReplay,
@@ -46,9 +49,6 @@ from grasp_bag.replay import (
     replay_describe,
     replay_status,
 )
-from rclpy.node import Node
-
-from fsr_driver.fsr_model import FsrModel, FsrParams
 from grasp_common import contract
 from grasp_common.hops import stamped_subscription
 from grasp_common.params import ParameterError

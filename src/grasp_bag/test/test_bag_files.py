@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from grasp_bag.reader import BagError, open_bag
-from grasp_bag.recover import recover
-from grasp_bag.writer import CONTRACT_QOS, BagWriteError, BagWriter
 from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_typestore
 
 from grasp_bag import plot as bag_plot
+from grasp_bag.reader import BagError, open_bag
+from grasp_bag.recover import recover
+from grasp_bag.writer import CONTRACT_QOS, BagWriteError, BagWriter
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types

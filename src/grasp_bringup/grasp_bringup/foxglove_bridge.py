@@ -47,7 +47,6 @@ from typing import Any, ClassVar
 import foxglove
 from foxglove import Channel, Context, MessageSchema, Schema, Service, ServiceSchema
 from foxglove.websocket import Capability
-from grasp_bag.record import _find_msgdef, _message_class
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
@@ -57,6 +56,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from grasp_bag.record import _find_msgdef, _message_class
 from grasp_common import contract
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.runtime import Health, node_main

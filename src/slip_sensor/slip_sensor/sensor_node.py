@@ -25,9 +25,9 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from grasp_bag.replay import REPLAY_PARAMS, replay_config
 from rclpy.node import Node
 
+from grasp_bag.replay import REPLAY_PARAMS, replay_config
 from grasp_common import contract
 from grasp_common.hops import StampedPublisher
 from grasp_common.params import ParameterError, ParamSpec, declare

@@ -24,6 +24,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from rclpy.node import Node
+
 from grasp_bag.replay import (
     MAX_BURST,
     BagReplay,
@@ -32,8 +34,6 @@ from grasp_bag.replay import (
     replay_describe,
     replay_status,
 )
-from rclpy.node import Node
-
 from grasp_common import contract
 from grasp_common.constants import MOUSE_RATE_HZ
 from grasp_common.hops import stamped_subscription
