@@ -22,7 +22,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from grasp_bringup.bag import plot as bag_plot
 from grasp_bringup.bag.recover import recover
-from grasp_bringup.bag.writer import CONTRACT_QOS, BagWriteError, BagWriter
+from grasp_bringup.bag.writer import CONTRACT_QOS, BagWriteError, BagWriter, qos_profile
 from grasp_common.bag_reader import BagError, open_bag
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -55,7 +55,7 @@ def write_bag(path: Path, compression: str = "none", chunk_size: int = 4096) -> 
     """/slip/velocity and /grasp/state, N messages each 1 ms apart; chunks of 4 KiB."""
     w = BagWriter(path, compression=compression, chunk_size=chunk_size)
     vel = w.add_topic("/slip/velocity", "geometry_msgs/msg/TwistStamped",
-                      [CONTRACT_QOS["sensor_data"]])
+                      [qos_profile("best_effort", "volatile", 5)])
     state = w.add_topic("/grasp/state", "std_msgs/msg/String", [CONTRACT_QOS["transient_local"]])
     for i in range(N):
         w.write(vel, T0 + i * 1_000_000, twist(i))

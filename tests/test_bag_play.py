@@ -18,7 +18,7 @@ import pytest
 import rosgraph
 from rosbags.typesys import Stores, get_typestore
 
-from grasp_bringup.bag.writer import CONTRACT_QOS, BagWriter
+from grasp_bringup.bag.writer import CONTRACT_QOS, BagWriter, qos_profile
 
 GRASP_BAG = str(Path(sys.executable).parent / "grasp_bag")
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -53,7 +53,7 @@ def make_bag(path: Path) -> list[int]:
     """A bag with /fsr/force at irregular log times and latched /grasp/state; the times."""
     writer = BagWriter(path)
     force = writer.add_topic("/fsr/force", "geometry_msgs/msg/WrenchStamped",
-                             [CONTRACT_QOS["sensor_data"]])
+                             [qos_profile("best_effort", "volatile", 5)])
     state = writer.add_topic("/grasp/state", "std_msgs/msg/String",
                              [CONTRACT_QOS["transient_local"]])
     times, t = [], T0_NS

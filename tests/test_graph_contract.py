@@ -35,7 +35,7 @@ from adaptive_grasp.supervisor import State
 from grasp_bringup.demo import experiment_overrides, start_when_ready
 from grasp_bringup.graph_runner import start_graph
 from grasp_common import contract
-from grasp_common.qos import for_topic
+from grasp_common.qos import for_topic, reader_for
 from grasp_common.runtime import LatestSample
 from gripper_sim.objects import get_object
 
@@ -75,8 +75,9 @@ def message_class(type_name: str) -> type:
 
 
 def contract_qos(topic: contract.Topic, depth: int = DEPTH) -> QoSProfile:
-    """The contract's QoS for ``topic`` with a deeper history."""
-    base = for_topic(topic)
+    """The QoS the graph's own readers use for ``topic`` (best effort for the streams), with
+    a deeper history."""
+    base = reader_for(topic)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=base.reliability, durability=base.durability)
 
@@ -232,7 +233,7 @@ def test_topic_type_and_offered_qos_match_the_contract(live: Live, topic) -> Non
     offered = live.offered[topic.name]
     assert offered, f"no publisher of {topic.name}"
     want = for_topic(topic)
-    for info in offered:  # a subscriber with the contract's QoS matches every publisher
+    for info in offered:  # what the contract says the publisher offers: reliable, always
         assert info.qos_profile.reliability == want.reliability, (info.node_name, topic.name)
         assert info.qos_profile.durability == want.durability, (info.node_name, topic.name)
     msgs = live.messages[topic.name]

@@ -59,8 +59,16 @@ from adaptive_grasp.supervisor import MODE_OF_STATE, Mode, State
 from fsr_driver.fsr_model import FULL_SCALE_N
 from grasp_common import contract
 from grasp_common.hops import StampedPublisher, stamped_subscription
-from grasp_common.params import ParameterError, ParamSpec, declare, rename_fields
-from grasp_common.qos import deep, for_topic
+from grasp_common.params import (
+    FRAME_PREFIX,
+    ParameterError,
+    ParamSpec,
+    declare,
+    frame_id,
+    frame_id_spec,
+    rename_fields,
+)
+from grasp_common.qos import create_subscription, deep, for_topic, reader_for
 from grasp_common.runtime import FastClock, Health, node_main
 from grasp_common.sample_checks import FSR_FORCE, SLIP_V, SLIP_W, SampleGate, merge_reports
 
@@ -145,6 +153,8 @@ class GraspControllerNode(Node):
         ParamSpec("stall_timeout", 0.1, "a slip sample this long after the previous one: "
                   "the controller was not running; command 0 until grasp/state comes again",
                   0.005, 10.0, unit="s"),
+        frame_id_spec(contract.GRIPPER_FRAME, what="gripper/command and the grasp/* streams"),
+        FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -175,7 +185,7 @@ class GraspControllerNode(Node):
         self._out = None
         self.malformed = 0
         self.clock = FastClock(self)
-        frame = contract.GRIPPER_FRAME
+        frame = frame_id(self.params)
         (self._pub_cmd, self._pub_fd, self._pub_fd_slow, self._pub_fdv, self._pub_fdw,
          self._pub_est) = (
             StampedPublisher(self, t.type, t.name, for_topic(t), frame)
@@ -183,14 +193,14 @@ class GraspControllerNode(Node):
                       contract.DESIRED_FORCE_SLOW, contract.DESIRED_FORCE_V,
                       contract.DESIRED_FORCE_W, contract.ESTIMATES))
         stamped_subscription(self, contract.FSR_FORCE.type, contract.FSR_FORCE.name,
-                             for_topic(contract.FSR_FORCE), self._on_fsr, self._on_malformed)
-        self.create_subscription(String, contract.GRASP_STATE.name, self._on_state,
-                                 for_topic(contract.GRASP_STATE))
+                             reader_for(contract.FSR_FORCE), self._on_fsr, self._on_malformed)
+        create_subscription(self, String, contract.GRASP_STATE.name, self._on_state,
+                            reader_for(contract.GRASP_STATE))
         if self.params["roll_from_topic"]:
-            self.create_subscription(Float64, contract.ROLL.name, self._on_roll,
-                                     for_topic(contract.ROLL))
+            create_subscription(self, Float64, contract.ROLL.name, self._on_roll,
+                                reader_for(contract.ROLL))
         stamped_subscription(self, contract.SLIP_VELOCITY.type, contract.SLIP_VELOCITY.name,
-                             deep(for_topic(contract.SLIP_VELOCITY)), self._on_slip,
+                             deep(reader_for(contract.SLIP_VELOCITY)), self._on_slip,
                              self._on_malformed)
         self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
                              hardware_id="grasp_controller")

@@ -50,7 +50,7 @@ from adaptive_grasp.supervisor import Inputs, State, Supervisor, SupervisorConfi
 from grasp_common import contract
 from grasp_common.hops import StampedReader, stamped_subscription
 from grasp_common.params import ParameterError, ParamSpec, declare
-from grasp_common.qos import SERVICE, STATE_PUBLISHER, for_topic
+from grasp_common.qos import SERVICE, STATE_PUBLISHER, create_publisher, for_topic, reader_for
 from grasp_common.runtime import Health, LatestSample, every, node_main
 from grasp_common.sample_checks import FSR_FORCE, SLIP_V, SLIP_W, SampleGate, merge_reports
 
@@ -146,25 +146,25 @@ class GraspSupervisorNode(Node):
                               on_change=self._on_params)
         self.sup = Supervisor(config_from_params(self.params), n=None)
         # Every transition reaches a reader that falls behind (a recorder under load).
-        self._pub_state = self.create_publisher(String, contract.GRASP_STATE.name,
-                                                STATE_PUBLISHER)
+        self._pub_state = create_publisher(self, String, contract.GRASP_STATE.name,
+                                           STATE_PUBLISHER)
         # The contract's latched history: a late joiner asking for depth N gets the last N
         # transitions (N <= contract.EVENT_HISTORY).
-        self._pub_event = self.create_publisher(String, contract.GRASP_EVENT.name,
-                                                EVENT_PUBLISHER)
+        self._pub_event = create_publisher(self, String, contract.GRASP_EVENT.name,
+                                           EVENT_PUBLISHER)
         # The flowchart steps on each slip/velocity_slow sample (every 10th slip sample, so
         # at fixed samples of the loop, in real time as in lockstep, as in the evaluation
         # harness); the rate_hz timer steps it when that stream is late (a stale stream
         # must still reach FAULT).
         stamped_subscription(self, contract.SLIP_VELOCITY_SLOW.type,
                              contract.SLIP_VELOCITY_SLOW.name,
-                             for_topic(contract.SLIP_VELOCITY_SLOW), self._on_slip)
+                             reader_for(contract.SLIP_VELOCITY_SLOW), self._on_slip)
         self._dist, self._fd = (
-            StampedReader(self, t.type, t.name, for_topic(t))
+            StampedReader(self, t.type, t.name, reader_for(t))
             for t in (contract.SLIP_DISTANCE, contract.DESIRED_FORCE_SLOW))
         self._stepped_ns: int | None = None
         stamped_subscription(self, contract.FSR_FORCE.type, contract.FSR_FORCE.name,
-                             for_topic(contract.FSR_FORCE), self._on_fsr)
+                             reader_for(contract.FSR_FORCE), self._on_fsr)
         self._lift = self.create_client(Trigger, self.params["lift_service"])
         self.create_service(Trigger, contract.GRASP_START, self._on_start,
                             qos_profile=SERVICE)

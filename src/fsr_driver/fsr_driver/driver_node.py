@@ -33,7 +33,14 @@ from fsr_driver.fsr_model import FSR_RATE_HZ, FULL_SCALE_N, FsrParams
 from fsr_driver.sources import SOURCES, HardwareConfig, make_source
 from grasp_common import contract
 from grasp_common.hops import StampedPublisher
-from grasp_common.params import ParameterError, ParamSpec, declare
+from grasp_common.params import (
+    FRAME_PREFIX,
+    ParameterError,
+    ParamSpec,
+    declare,
+    frame_id,
+    frame_id_spec,
+)
 from grasp_common.qos import for_topic
 from grasp_common.replay import REPLAY_PARAMS, replay_config
 from grasp_common.runtime import Health, LatestSample, every, node_main
@@ -77,6 +84,8 @@ class FsrDriverNode(Node):
                   choices=INPUT_KINDS, read_only=True),
         ParamSpec("reconnect_s", 1.0, "serial: seconds between attempts to reopen the port",
                   0.05, 60.0, unit="s", read_only=True),
+        frame_id_spec(contract.FSR_FRAME, what="fsr/force"),
+        FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -96,7 +105,7 @@ class FsrDriverNode(Node):
         self.source = make_source(p["source"], self, fsr, None if p["seed"] < 0 else p["seed"],
                                   replay, p["replay_topic"], hardware)
         self._pub = StampedPublisher(self, contract.FSR_FORCE.type, contract.FSR_FORCE.name,
-                                     for_topic(contract.FSR_FORCE), contract.FSR_FRAME)
+                                     for_topic(contract.FSR_FORCE), frame_id(p))
         self.force = math.nan
         self.published = 0
         self._gate = SampleGate(FSR_FORCE)

@@ -44,7 +44,7 @@ from fsr_driver.fsr_model import FsrModel, FsrParams
 from grasp_common import contract
 from grasp_common.hops import stamped_subscription
 from grasp_common.params import ParameterError
-from grasp_common.qos import for_topic
+from grasp_common.qos import reader_for
 from grasp_common.replay import (
     MAX_BURST,
     BagReplay,
@@ -95,7 +95,7 @@ class SimForceSource(ForceSource):
         self.on_samples: Callable[[list[Sample]], None] | None = None
         self._sub = stamped_subscription(node, contract.SIM_FSR_FORCE.type,
                                          contract.SIM_FSR_FORCE.name,
-                                         for_topic(contract.SIM_FSR_FORCE), self._on_truth)
+                                         reader_for(contract.SIM_FSR_FORCE), self._on_truth)
         self.samples = 0
         self.nonfinite = 0
         self.saturated = 0

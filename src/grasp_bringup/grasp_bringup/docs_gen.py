@@ -115,6 +115,9 @@ def qos_rows() -> list[tuple[str, str, object, list[str]]]:
         what = (f"{len(names)} topics: the streams" if len(names) > 6
                 else ", ".join(f"`{n}`" for n in names))
         rows.append((f"`{key}`", f"`grasp_common.qos.{_const(qos, profile)}`", profile, what))
+    rows.append(("reader of the streams", "`grasp_common.qos.SENSOR_DATA`", qos.SENSOR_DATA,
+                 "the graph's own readers of the `stream` topics (`grasp_common.qos.reader_for`)"
+                 " and the recorder: no acknowledgements at 1 kHz, no late repairs"))
     rows.append(("writer of `grasp/state`", "`grasp_common.qos.STATE_PUBLISHER`",
                  qos.STATE_PUBLISHER, "the supervisor's state publisher: every transition "
                  "reaches a reader that fell behind"))

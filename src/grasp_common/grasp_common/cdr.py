@@ -141,9 +141,12 @@ class CdrPublisher:
     :data:`MATCH_CHECK_S`).
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any) -> None:
+    def __init__(self, node: Node, typename: str, topic: str, qos: Any,
+                 overrides: bool = True) -> None:
+        from grasp_common.qos import create_publisher
+
         self.typename = typename
-        self.publisher = node.create_publisher(ros_type(typename), topic, qos)
+        self.publisher = create_publisher(node, ros_type(typename), topic, qos, overrides)
         self._serialize = TYPESTORE.serialize_cdr
         self._publish = raw_publish(self.publisher)
         self._next_check_ns = 0
@@ -167,8 +170,12 @@ class CdrPublisher:
 
 def cdr_subscription(node: Node, typename: str, topic: str, qos: Any,
                      callback: Callable[[Any], None],
-                     on_error: Callable[[Exception], None] | None = None):
-    """Subscribe with rosbags' decoder: ``callback(msg)`` gets a rosbags message object."""
+                     on_error: Callable[[Exception], None] | None = None,
+                     overrides: bool = True):
+    """Subscribe with rosbags' decoder: ``callback(msg)`` gets a rosbags message object
+    (``overrides``: the QoS override parameters of :func:`grasp_common.qos.overriding`)."""
+    from grasp_common.qos import create_subscription
+
     deserialize = TYPESTORE.deserialize_cdr
 
     def on_bytes(data: bytes) -> None:
@@ -180,7 +187,8 @@ def cdr_subscription(node: Node, typename: str, topic: str, qos: Any,
             return
         callback(msg)
 
-    return node.create_subscription(ros_type(typename), topic, on_bytes, qos, raw=True)
+    return create_subscription(node, ros_type(typename), topic, on_bytes, qos, overrides,
+                               raw=True)
 
 
 def message(typename: str, **fields: Any) -> Any:

@@ -21,7 +21,10 @@ class Topic:
 
     name: str
     type: str  # ROS 2 type name, e.g. "geometry_msgs/msg/WrenchStamped"
-    qos: str  # "sensor_data", "reliable" or "transient_local"
+    # The profile the publisher offers (grasp_common.qos.BY_NAME): "stream" (reliable,
+    # volatile, keep last 5; the graph's own readers take it best effort), "reliable" or
+    # "transient_local". Every publisher is reliable: a default (reliable) reader gets all.
+    qos: str
     rate_hz: float | None  # nominal rate, None when published on change
     meaning: str  # fields and units, as docs/interface.md shows them
     publisher: str = ""  # the node (or other party) that publishes it
@@ -40,26 +43,29 @@ class Service:
     server: str  # the node that serves it
 
 
-FSR_FORCE = Topic("fsr/force", "geometry_msgs/msg/WrenchStamped", "sensor_data", FSR_RATE_HZ,
-                  "wrench.force.z = measured normal grip force F_a, N; frame fsr_finger; "
-                  "stamp = node clock at sampling", "fsr_driver")
+FSR_FORCE = Topic("fsr/force", "geometry_msgs/msg/WrenchStamped", "stream", FSR_RATE_HZ,
+                  "wrench.force.z = measured normal grip force F_a, N; frame fsr_finger "
+                  "(fsr_driver's frame_prefix + frame_id); stamp = node clock at sampling",
+                  "fsr_driver")
 MOUSE1_POSITION = Topic("slip_sensor/sensor1/position", "geometry_msgs/msg/PointStamped",
-                        "sensor_data", MOUSE_RATE_HZ,
+                        "stream", MOUSE_RATE_HZ,
                         "point.y = cumulative surface displacement under mouse 1, m (+y along "
-                        "gravity); frame slip_finger; stamp = sample time", "slip_sensor")
+                        "gravity); frame slip_finger (slip_sensor's frame_prefix + "
+                        "frame_id); stamp = sample time", "slip_sensor")
 MOUSE2_POSITION = Topic("slip_sensor/sensor2/position", "geometry_msgs/msg/PointStamped",
-                        "sensor_data", MOUSE_RATE_HZ,
+                        "stream", MOUSE_RATE_HZ,
                         "point.y = cumulative surface displacement under mouse 2, m (+y along "
-                        "gravity); frame slip_finger; stamp = sample time", "slip_sensor")
-SLIP_VELOCITY = Topic("slip/velocity", "geometry_msgs/msg/TwistStamped", "sensor_data",
+                        "gravity); frame slip_finger (slip_sensor's frame_prefix + "
+                        "frame_id); stamp = sample time", "slip_sensor")
+SLIP_VELOCITY = Topic("slip/velocity", "geometry_msgs/msg/TwistStamped", "stream",
                       MOUSE_RATE_HZ, "twist.linear.y = v (3.28), m/s; twist.angular.z = w (3.29), "
                       "rad/s; stamp = the mouse sample's", "slip_filter")
 SLIP_VELOCITY_SLOW = Topic("slip/velocity_slow", "geometry_msgs/msg/TwistStamped",
-                           "sensor_data", MOUSE_RATE_HZ / 10,
+                           "stream", MOUSE_RATE_HZ / 10,
                            "every 10th slip/velocity sample, same fields: for 100 Hz readers "
                            "(the supervisor, plots), which then take no 1 kHz stream",
                            "slip_filter")
-SLIP_DISTANCE = Topic("slip/distance", "geometry_msgs/msg/PointStamped", "sensor_data",
+SLIP_DISTANCE = Topic("slip/distance", "geometry_msgs/msg/PointStamped", "stream",
                       MOUSE_RATE_HZ / 10,
                       "point.y = integrated translational slip, m; point.z = slip angle, rad",
                       "slip_filter")
@@ -67,27 +73,27 @@ GRIPPER_COMMAND = Topic("gripper/command", "geometry_msgs/msg/TwistStamped", "re
                         CONTROL_RATE_HZ,
                         "twist.linear.x = finger closing velocity v_g, m/s; header.stamp = "
                         "stamp of the slip sample it was computed from", "grasp_controller")
-GRIPPER_JOINT_STATES = Topic("gripper/joint_states", "sensor_msgs/msg/JointState", "sensor_data",
+GRIPPER_JOINT_STATES = Topic("gripper/joint_states", "sensor_msgs/msg/JointState", "stream",
                              200.0, "name finger_gap: position = opening m, velocity = "
                              "d(opening)/dt m/s (negative while closing), effort = applied "
                              "force N", "gripper_driver")
-DESIRED_FORCE = Topic("grasp/desired_force", "geometry_msgs/msg/WrenchStamped", "sensor_data",
+DESIRED_FORCE = Topic("grasp/desired_force", "geometry_msgs/msg/WrenchStamped", "stream",
                       CONTROL_RATE_HZ, "wrench.force.z = F_d of (3.27), N; stamp = the slip "
                       "sample's", "grasp_controller")
 DESIRED_FORCE_SLOW = Topic("grasp/desired_force_slow", "geometry_msgs/msg/WrenchStamped",
-                           "sensor_data", CONTROL_RATE_HZ / 10,
+                           "stream", CONTROL_RATE_HZ / 10,
                            "every 10th grasp/desired_force sample: for 100 Hz readers (the "
                            "supervisor, which also watches the controller by it; plots)",
                            "grasp_controller")
 DESIRED_FORCE_V = Topic("grasp/desired_force_v", "geometry_msgs/msg/WrenchStamped",
-                        "sensor_data", CONTROL_RATE_HZ / 10,
+                        "stream", CONTROL_RATE_HZ / 10,
                         "wrench.force.z = F_d^v, translational demand (3.27), N",
                         "grasp_controller")
 DESIRED_FORCE_W = Topic("grasp/desired_force_w", "geometry_msgs/msg/WrenchStamped",
-                        "sensor_data", CONTROL_RATE_HZ / 10,
+                        "stream", CONTROL_RATE_HZ / 10,
                         "wrench.force.z = F_d^w, rotational demand (3.27), N",
                         "grasp_controller")
-ESTIMATES = Topic("grasp/estimates", "geometry_msgs/msg/Vector3Stamped", "sensor_data",
+ESTIMATES = Topic("grasp/estimates", "geometry_msgs/msg/Vector3Stamped", "stream",
                   100.0, "vector.x = a_hat*g (N), vector.y = b_hat (N), vector.z = phi (rad)",
                   "grasp_controller")
 GRASP_STATE = Topic("grasp/state", "std_msgs/msg/String", "transient_local", None,
@@ -106,28 +112,28 @@ ROLL = Topic("gripper/roll", "std_msgs/msg/Float64", "reliable", None,
              "gripper roll angle phi, rad (optional input of the controller, used with "
              "roll_from_topic: true)", "the arm or the user")
 SIM_CONTACT_FORCE = Topic("sim/contact_force", "geometry_msgs/msg/WrenchStamped",
-                          "sensor_data", MOUSE_RATE_HZ, "true F_a of the plant, N (force.z)",
+                          "stream", MOUSE_RATE_HZ, "true F_a of the plant, N (force.z)",
                           "gripper_sim")
-SIM_FSR_FORCE = Topic("sim/fsr_force", "geometry_msgs/msg/WrenchStamped", "sensor_data",
+SIM_FSR_FORCE = Topic("sim/fsr_force", "geometry_msgs/msg/WrenchStamped", "stream",
                       FSR_RATE_HZ, "true F_a at the FSR's sampling steps (every 16th step): "
                       "what the simulated FSR measures, N (force.z)", "gripper_sim")
-SIM_SURFACE = Topic("sim/surface", "geometry_msgs/msg/PointStamped", "sensor_data",
+SIM_SURFACE = Topic("sim/surface", "geometry_msgs/msg/PointStamped", "stream",
                     MOUSE_RATE_HZ,
                     "true surface displacement under the mice: point.x = mouse 1, point.y = "
                     "mouse 2 (m); point.z = 1 when the pads touch the object, else 0",
                     "gripper_sim")
-SIM_SLIP = Topic("sim/slip", "geometry_msgs/msg/TwistStamped", "sensor_data", 100.0,
+SIM_SLIP = Topic("sim/slip", "geometry_msgs/msg/TwistStamped", "stream", 100.0,
                  "true v (linear.y, m/s), w (angular.z, rad/s), object height above its base "
                  "(linear.z, m), deformation (linear.x, m)", "gripper_sim")
 SIM_OBJECT = Topic("sim/object", "std_msgs/msg/String", "transient_local", None,
                    "JSON: object parameters, f_gt_n, lift mode/speed/height, gripper limits; "
                    "published at start-up and on sim/reset", "gripper_sim")
 SIM_GRIPPER_STATE = Topic("sim/gripper/state", "geometry_msgs/msg/Vector3Stamped",
-                          "sensor_data", 500.0,
+                          "stream", 500.0,
                           "internal: vector.x = gap m, vector.y = d(gap)/dt m/s, vector.z = "
                           "true force N (rate: gripper_sim's state_rate_hz)", "gripper_sim")
 SIM_VELOCITY_COMMAND = Topic("sim/gripper/velocity_command", "geometry_msgs/msg/TwistStamped",
-                             "sensor_data", CONTROL_RATE_HZ,
+                             "stream", CONTROL_RATE_HZ,
                              "internal: twist.linear.x = limited closing velocity, m/s; stamp "
                              "= the slip sample's", "gripper_driver")
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable",
@@ -169,10 +175,11 @@ SERVICES: tuple[Service, ...] = (
     Service(SIM_RESET, "std_srvs/srv/Trigger", "object back on its base", "gripper_sim"),
 )
 
-# Frames
+# Frames: the default frame ids. Each node stamps frame_prefix + frame_id (its parameters;
+# gripper_sim has one per frame), so namespaced grippers stamp frames of their own.
 FINGER_FRAME = "slip_finger"  # frame of the finger carrying the mice (y along gravity)
-FSR_FRAME = "fsr_finger"
-GRIPPER_FRAME = "gripper"
+FSR_FRAME = "fsr_finger"  # frame of the finger carrying the FSR
+GRIPPER_FRAME = "gripper"  # frame of the gripper: commands, joint states, demands
 
 
 def topic(name: str) -> Topic:

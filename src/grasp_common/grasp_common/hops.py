@@ -22,7 +22,10 @@ manager does for composed C++ nodes:
 Measured on the 2-core machine this targets: a DDS hop inside one process costs the
 publishing thread tens of microseconds of Fast DDS work at 1 kHz (cache-cold after each
 sleep), an in-process hop a Python call. QoS is not negotiated in-process: the hop topics
-are best effort or reliable with volatile durability, which a direct call satisfies.
+are best effort or reliable with volatile durability, which a direct call satisfies. The
+DDS ends declare rclpy's QoS override parameters (:func:`grasp_common.qos.overriding`), and
+a publisher counts only the in-process subscribers whose DDS readers its (overridden) QoS
+matches when it asks whether a reader outside them is there.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from typing import Any
 from rclpy.node import Node
 
 from grasp_common.cdr import MATCH_CHECK_S, StampedCodec, raw_publish, ros_type
+from grasp_common.qos import compatible, create_publisher, create_subscription
 
 RECENT = 256
 """In-process stamps a subscriber remembers to drop the same sample arriving over DDS."""
@@ -45,11 +49,15 @@ Callback = Callable[[int, tuple[float, ...]], None]
 class _Topic:
     """The in-process ends of one topic in one rclpy context."""
 
-    __slots__ = ("dds_readers", "receivers")
+    __slots__ = ("receivers",)
 
     def __init__(self) -> None:
         self.receivers: list[_Receiver] = []  # in-process subscribers, called in order
-        self.dds_readers = 0  # DDS readers those subscribers hold (matched locally)
+
+    def dds_readers(self, offered: Any) -> int:
+        """The DDS readers of the in-process subscribers that a writer offering ``offered``
+        matches (each holds one)."""
+        return sum(1 for r in self.receivers if compatible(offered, r.qos))
 
 
 _TOPICS: dict[tuple[int, str], _Topic] = {}
@@ -72,9 +80,9 @@ class StampedPublisher:
     """
 
     def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 frame_id: str = "") -> None:
+                 frame_id: str = "", overrides: bool = True) -> None:
         self.codec = StampedCodec(typename, frame_id)
-        self.publisher = node.create_publisher(ros_type(typename), topic, qos)
+        self.publisher = create_publisher(node, ros_type(typename), topic, qos, overrides)
         self._topic = _topic(node, self.publisher.topic_name)
         self._receivers = self._topic.receivers  # the live list
         self._encode = self.codec.encode
@@ -95,7 +103,8 @@ class StampedPublisher:
         now = time.monotonic_ns()
         if now >= self._next_check_ns:
             self._next_check_ns = now + int(MATCH_CHECK_S * 1e9)
-            self._remote = self.publisher.get_subscription_count() > self._topic.dds_readers
+            local = self._topic.dds_readers(self.publisher.qos_profile)
+            self._remote = self.publisher.get_subscription_count() > local
         return self._remote
 
     @property
@@ -110,8 +119,9 @@ class _Receiver:
     on DDS for it, and its callback runs from the executor, not inside their publish).
     """
 
-    def __init__(self, node: Node, typename: str, resolved_name: str,
+    def __init__(self, node: Node, typename: str, resolved_name: str, qos: Any,
                  in_process: bool = True) -> None:
+        self.qos = qos  # of its DDS reader
         self._decode = StampedCodec(typename).decode
         self._recent: deque[int] = deque(maxlen=RECENT)
         self._recent_set: set[int] = set()
@@ -121,7 +131,6 @@ class _Receiver:
         self.in_process = in_process
         if in_process:
             self._topic.receivers.append(self)
-            self._topic.dds_readers += 1
 
     def _remember(self, stamp_ns: int) -> None:
         recent = self._recent
@@ -149,7 +158,6 @@ class _Receiver:
         """Stop receiving in-process samples (the node is going away)."""
         if self.in_process and self in self._topic.receivers:
             self._topic.receivers.remove(self)
-            self._topic.dds_readers -= 1
 
 
 class StampedSubscription(_Receiver):
@@ -163,10 +171,11 @@ class StampedSubscription(_Receiver):
 
     def __init__(self, node: Node, typename: str, topic: str, qos: Any, callback: Callback,
                  on_error: Callable[[ValueError], None] | None = None,
-                 in_process: bool = True) -> None:
-        self.subscription = node.create_subscription(ros_type(typename), topic,
-                                                     self._on_bytes, qos, raw=True)
-        super().__init__(node, typename, self.subscription.topic_name, in_process)
+                 in_process: bool = True, overrides: bool = True) -> None:
+        self.subscription = create_subscription(node, ros_type(typename), topic,
+                                                self._on_bytes, qos, overrides, raw=True)
+        super().__init__(node, typename, self.subscription.topic_name,
+                         self.subscription.qos_profile, in_process)
         self._callback = callback
         self._on_error = on_error
         self._running = False
@@ -196,11 +205,14 @@ class StampedSubscription(_Receiver):
 def stamped_subscription(node: Node, typename: str, topic: str, qos: Any,
                          callback: Callback,
                          on_error: Callable[[ValueError], None] | None = None,
-                         in_process: bool = True) -> StampedSubscription:
+                         in_process: bool = True, overrides: bool = True
+                         ) -> StampedSubscription:
     """Subscribe to a header-plus-floats topic; ``callback(stamp_ns, floats)`` per sample
     (in-process samples directly, others over DDS; a malformed one goes to ``on_error``).
-    See :class:`StampedSubscription` for ``in_process``."""
-    return StampedSubscription(node, typename, topic, qos, callback, on_error, in_process)
+    See :class:`StampedSubscription` for ``in_process``; ``overrides`` declares the QoS
+    override parameters (:func:`grasp_common.qos.overriding`)."""
+    return StampedSubscription(node, typename, topic, qos, callback, on_error, in_process,
+                               overrides)
 
 
 class StampedReader(_Receiver):
@@ -214,11 +226,11 @@ class StampedReader(_Receiver):
     """
 
     def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 depth: int = 100) -> None:
+                 depth: int = 100, overrides: bool = True) -> None:
         from grasp_common.runtime import LatestSample
 
-        self.sample = LatestSample(node, ros_type(typename), topic, qos)
-        super().__init__(node, typename, self.sample.topic)
+        self.sample = LatestSample(node, ros_type(typename), topic, qos, overrides)
+        super().__init__(node, typename, self.sample.topic, self.sample.qos)
         self._local: deque[tuple[int, tuple[float, ...]]] = deque(maxlen=depth)
         self.received = 0
 

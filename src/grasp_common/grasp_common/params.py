@@ -83,6 +83,32 @@ class ParamSpec:
                 )
 
 
+FRAME_PREFIX = ParamSpec(
+    "frame_prefix", "", "prepended to every frame id this node stamps (e.g. 'left/' for the "
+    "gripper in namespace /left), as robot_state_publisher's frame_prefix",
+    read_only=True)
+"""The frame prefix every node that stamps messages declares (:func:`frame_id`)."""
+
+
+def frame_id_spec(default: str, name: str = "frame_id", what: str = "its messages") -> ParamSpec:
+    """A node's frame id parameter (read-only: stamped into every message it publishes)."""
+    return ParamSpec(name, default, f"header.frame_id of {what}, after frame_prefix",
+                     read_only=True)
+
+
+def frame_id(values: Mapping[str, Any], name: str = "frame_id") -> str:
+    """``frame_prefix + <name>`` of a parameter snapshot: the frame id the node stamps.
+
+    Raises ParameterError unless it is a tf2 frame id: not empty, no leading '/', no
+    whitespace.
+    """
+    frame = f"{values.get('frame_prefix', '')}{values[name]}"
+    if not frame or frame.startswith("/") or any(c.isspace() for c in frame):
+        raise ParameterError(f"parameters 'frame_prefix' + '{name}' = {frame!r} is not a "
+                             "frame id (not empty, no leading '/', no whitespace)")
+    return frame
+
+
 def apply_change(specs: Sequence[ParamSpec], current: Mapping[str, Any],
                  changes: Iterable[tuple[str, Any]],
                  validate: Validator | None = None) -> dict[str, Any]:

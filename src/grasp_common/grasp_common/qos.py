@@ -1,17 +1,41 @@
-"""QoS profiles of the contract: sensor data for streams, reliable for commands, latched state,
-deep queues for services."""
+"""QoS profiles of the contract: reliable writers of the streams (read best effort by the
+graph), reliable commands, latched state, deep queues for services; per-topic overrides.
+
+Every publisher of the graph is reliable, so a reader with rclpy's default profile
+(``QoSProfile(depth=10)``: reliable, volatile) receives every topic; a reliable writer
+serves best-effort readers too. The graph's own readers of the streams stay best effort
+(:func:`reader_for`): a 1 kHz control loop has no use for a sample repaired late, a
+best-effort reader costs its writer no acknowledgements or heartbeats, and a best-effort
+publisher of another stack (a driver, a test injecting samples) still reaches them.
+
+Each publisher and subscription of the graph declares rclpy's QoS override parameters
+(:data:`OVERRIDABLE`, :func:`overriding`): ``qos_overrides./<topic>.publisher.<policy>``
+and ``qos_overrides./<topic>.subscription.<policy>``, read-only, set at start-up with
+``-p`` or a params file.
+"""
 
 from __future__ import annotations
+
+import copy as _copy
 
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
+    QoSPolicyKind,
     QoSProfile,
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 SENSOR_DATA = qos_profile_sensor_data
+"""rclpy's sensor-data profile (best effort, volatile, keep last 5): how the graph's own
+nodes read the streams (:func:`reader_for`)."""
+STREAM = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+"""What the writer of a stream offers: reliable, volatile, keep last 5 (the depth of
+:data:`SENSOR_DATA`). Reliable so a default (reliable) reader matches; keep-last, so a slow
+reliable reader never blocks the writer: the oldest unacknowledged sample is replaced."""
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST)
 TRANSIENT_LOCAL = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -29,16 +53,47 @@ undelivered one and the transition was lost for good. A reader keeps what its ow
 says: one of depth 1 (:data:`TRANSIENT_LOCAL`) joining late still gets just the current
 state."""
 
-BY_NAME = {"sensor_data": SENSOR_DATA, "reliable": RELIABLE, "transient_local": TRANSIENT_LOCAL}
+BY_NAME = {"stream": STREAM, "reliable": RELIABLE, "transient_local": TRANSIENT_LOCAL}
+"""The contract's profiles by the name a :class:`grasp_common.contract.Topic` gives."""
+
+READER_BY_NAME = {"stream": SENSOR_DATA, "reliable": RELIABLE,
+                  "transient_local": TRANSIENT_LOCAL}
+"""The profile the graph's own readers (and the recorder) use for each contract profile."""
 
 
 def for_topic(topic) -> QoSProfile:
-    """The QoS profile of a :class:`grasp_common.contract.Topic`: the named profile, with the
-    topic's own KEEP_LAST depth where the contract gives one (``grasp/event``: a latched
-    history of :data:`grasp_common.contract.EVENT_HISTORY`, so a late joiner asking for that
-    depth gets the last transitions, not only the newest)."""
+    """The QoS profile the publisher of a :class:`grasp_common.contract.Topic` offers: the
+    named profile, with the topic's own KEEP_LAST depth where the contract gives one
+    (``grasp/event``: a latched history of :data:`grasp_common.contract.EVENT_HISTORY`, so
+    a late joiner asking for that depth gets the last transitions, not only the newest)."""
     profile = BY_NAME[topic.qos]
     return profile if topic.depth is None else deep(profile, topic.depth)
+
+
+def reader_for(topic) -> QoSProfile:
+    """The QoS profile the graph's own nodes read a contract topic with: best effort
+    (:data:`SENSOR_DATA`) for the streams, the offered profile otherwise."""
+    profile = READER_BY_NAME[topic.qos]
+    return profile if topic.depth is None else deep(profile, topic.depth)
+
+
+OVERRIDABLE = (QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
+               QoSPolicyKind.DURABILITY)
+"""The policies every publisher and subscription of the graph lets parameters override
+(rclpy's defaults, history, depth and reliability, and durability)."""
+
+
+def overriding(entity_id: str | None = None) -> QoSOverridingOptions:
+    """rclpy's QoS overriding options for :data:`OVERRIDABLE`: the entity declares the
+    read-only parameters ``qos_overrides./<topic>.<publisher|subscription>[_<entity_id>].
+    <policy>`` whose start-up values replace the profile's."""
+    return QoSOverridingOptions(OVERRIDABLE, entity_id=entity_id)
+
+
+def copy(profile: QoSProfile) -> QoSProfile:
+    """A copy of ``profile``: rclpy applies QoS overrides to the profile it is given, in
+    place, so a shared profile (a module constant) must not be handed to it."""
+    return _copy.copy(profile)
 
 
 BURST_DEPTH = 100
@@ -60,3 +115,28 @@ SERVICE = QoSProfile(depth=SERVICE_DEPTH, reliability=ReliabilityPolicy.RELIABLE
 the request reader queues, and the response writer keeps until delivered, up to
 :data:`SERVICE_DEPTH` calls. rclpy's default of 10 drops the rest of a burst: of 50
 concurrent ``grasp/start`` calls 40 were never answered."""
+
+
+def create_publisher(node, msg_type: type, topic: str, profile: QoSProfile,
+                     overrides: bool = True, **kwargs):
+    """``node.create_publisher`` with a copy of ``profile`` and, unless ``overrides`` is
+    False, the QoS override parameters of :func:`overriding`."""
+    return node.create_publisher(msg_type, topic, copy(profile),
+                                 qos_overriding_options=overriding() if overrides else None,
+                                 **kwargs)
+
+
+def create_subscription(node, msg_type: type, topic: str, callback, profile: QoSProfile,
+                        overrides: bool = True, **kwargs):
+    """``node.create_subscription`` with a copy of ``profile`` and, unless ``overrides`` is
+    False, the QoS override parameters of :func:`overriding`."""
+    return node.create_subscription(msg_type, topic, callback, copy(profile),
+                                    qos_overriding_options=overriding() if overrides else None,
+                                    **kwargs)
+
+
+def compatible(offered: QoSProfile, requested: QoSProfile) -> bool:
+    """Whether a writer offering ``offered`` matches a reader requesting ``requested``."""
+    from rclpy.qos import QoSCompatibility, qos_check_compatible
+
+    return qos_check_compatible(offered, requested)[0] != QoSCompatibility.ERROR

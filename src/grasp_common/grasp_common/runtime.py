@@ -465,22 +465,39 @@ class LatestSample:
     """The newest message of a topic, taken on demand instead of one callback per message.
 
     A fast stream read by a slow loop (a 1 kHz topic sampled at 62.5 or 100 Hz) costs an
-    executor wake-up per message with a plain subscription. This subscription lives on a
-    helper node that no executor spins; :meth:`take` drains the reader and returns the
-    newest message (or None). The topic is resolved by the owning node, so its remappings
-    and namespace apply.
+    executor wake-up per message with a plain subscription. This one is a subscription of
+    ``node`` itself (its reader is listed under the node, with the node's namespace and
+    remappings) that is not registered with the node's entities, so no executor waits on
+    it: :meth:`take` drains the reader and returns the newest message (or None). No helper
+    node shows in the graph. Unless ``overrides`` is False it declares rclpy's QoS override
+    parameters on ``node`` (``qos_overrides./<topic>.subscription.<policy>``, see
+    :func:`grasp_common.qos.overriding`), as a subscription made by ``create_subscription``
+    does. :meth:`close` (``LatestSample.close(node)``) destroys the readers of ``node``;
+    call it before the node is destroyed.
     """
 
-    def __init__(self, node: Node, msg_type: type, topic: str, qos) -> None:
-        helper = getattr(node, "_latest_sample_helper", None)
-        if helper is None:
-            helper = Node(f"{node.get_name()}_sampler", namespace=node.get_namespace(),
-                          context=node.context, cli_args=[], use_global_arguments=False,
-                          enable_rosout=False, start_parameter_services=False)
-            node._latest_sample_helper = helper
+    def __init__(self, node: Node, msg_type: type, topic: str, qos,
+                 overrides: bool = True) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from rclpy.qos_overriding_options import _declare_qos_parameters
+        from rclpy.subscription import Subscription
+        from rclpy.type_support import check_is_valid_msg_type
+
+        from grasp_common.qos import copy, overriding
+
         self.topic = node.resolve_topic_name(topic)
+        self.qos = copy(qos)
+        if overrides:
+            # What Node.create_subscription does for its QoSOverridingOptions (rclpy has no
+            # public function for an entity it does not create).
+            _declare_qos_parameters(Subscription, node, self.topic, self.qos, overriding())
+        check_is_valid_msg_type(msg_type)  # imports the type support
         self._type = msg_type
-        self._sub = helper.create_subscription(msg_type, self.topic, _never_called, qos)
+        with node.handle:
+            # The name as given: rcl expands and remaps it as for create_subscription.
+            self._handle = _rclpy.Subscription(node.handle, msg_type, topic,
+                                               self.qos.get_c_qos_profile())
+        node.__dict__.setdefault("_latest_samples", []).append(self)
         self.received = 0
 
     def take(self):
@@ -497,7 +514,7 @@ class LatestSample:
     def take_raw(self) -> bytes | None:
         """The newest message since the last call as CDR bytes, or None when none arrived."""
         newest = None
-        handle = self._sub.handle
+        handle = self._handle
         with handle:
             while True:
                 got = handle.take_message(self._type, True)
@@ -516,7 +533,7 @@ class LatestSample:
 
     def _drain(self, raw: bool) -> list:
         out = []
-        handle = self._sub.handle
+        handle = self._handle
         with handle:
             while True:
                 got = handle.take_message(self._type, raw)
@@ -525,14 +542,12 @@ class LatestSample:
                     return out
                 out.append(got[0])
 
+    def destroy(self) -> None:
+        """Destroy the reader (once nothing uses it)."""
+        self._handle.destroy_when_not_in_use()
+
     @staticmethod
     def close(node: Node) -> None:
-        """Destroy the helper node of ``node`` (if it made one)."""
-        helper = getattr(node, "_latest_sample_helper", None)
-        if helper is not None:
-            helper.destroy_node()
-            node._latest_sample_helper = None
-
-
-def _never_called(_msg) -> None:  # pragma: no cover - the helper node is never spun
-    pass
+        """Destroy every :class:`LatestSample` reader of ``node`` (if it made any)."""
+        for sample in node.__dict__.pop("_latest_samples", []):
+            sample.destroy()

@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.timer import Timer
 from std_msgs.msg import String
 
@@ -350,7 +351,55 @@ def test_latest_sample_takes_the_newest_message_and_drains_in_order(ros_context)
     assert _wait(lambda: drained.extend(m.data for m in latest.drain()) or len(drained) >= 2)
     assert drained == ["d", "e"] and latest.received == 5
     LatestSample.close(node)
-    assert node._latest_sample_helper is None
+    assert "_latest_samples" not in node.__dict__
+
+
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_latest_sample_is_a_reader_of_its_node_that_no_executor_takes_from(
+        ros_context, monkeypatch, executor: str) -> None:
+    """No helper node in the graph: the reader is listed under the owning node, and
+    spinning that node (either executor) leaves every message to take()."""
+    monkeypatch.setenv("GRASP_EXECUTOR", executor)
+    node = _node(ros_context, f"owner_{executor}")
+    writer = _node(ros_context, f"writer_{executor}")
+    topic = f"/runtime_test/owned_{executor}"
+    pub = writer.create_publisher(String, topic, RELIABLE)
+    latest = LatestSample(node, String, topic, QoSProfile(depth=50))
+    assert _wait(lambda: pub.get_subscription_count() >= 1)
+    (info,) = writer.get_subscriptions_info_by_topic(topic)
+    assert (info.node_name, info.node_namespace) == (f"owner_{executor}", "/")
+    names = writer.get_node_names()
+    assert f"owner_{executor}" in names and not [n for n in names if "sampler" in n], names
+    assert not list(node.subscriptions)  # not one of the node's entities: no executor sees it
+    for i in range(20):
+        pub.publish(String(data=str(i)))
+    stop = time.monotonic() + 0.5
+    spin_nodes([node, writer], timeout_sec=0.05, until=lambda: time.monotonic() > stop,
+               real_time=False)
+    got = [m.data for m in latest.drain()]
+    assert got == [str(i) for i in range(20)]
+    LatestSample.close(node)
+
+
+def test_latest_sample_declares_the_qos_override_parameters(ros_context) -> None:
+    node = rclpy.create_node("override_reader", start_parameter_services=False,
+                             parameter_overrides=[Parameter(
+                                 "qos_overrides./runtime_test/over.subscription.reliability",
+                                 value="best_effort"),
+                                 Parameter("qos_overrides./runtime_test/over.subscription."
+                                           "depth", value=7)])
+    ros_context.append(node)
+    latest = LatestSample(node, String, "/runtime_test/over", RELIABLE)
+    assert latest.qos.reliability == ReliabilityPolicy.BEST_EFFORT and latest.qos.depth == 7
+    assert RELIABLE.reliability == ReliabilityPolicy.RELIABLE  # the shared profile untouched
+    (info,) = node.get_subscriptions_info_by_topic("/runtime_test/over")
+    assert info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    param = node.get_parameter("qos_overrides./runtime_test/over.subscription.durability")
+    assert param.value == "volatile"
+    plain = LatestSample(node, String, "/runtime_test/plain", RELIABLE, overrides=False)
+    assert plain.qos.reliability == ReliabilityPolicy.RELIABLE
+    assert not node.has_parameter("qos_overrides./runtime_test/plain.subscription.depth")
+    LatestSample.close(node)
 
 
 def test_health_publishes_the_report_only_when_someone_reads(ros_context) -> None:

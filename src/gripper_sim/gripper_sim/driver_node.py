@@ -40,8 +40,16 @@ from rclpy.node import Node
 from grasp_common import contract
 from grasp_common.cdr import CdrPublisher
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
-from grasp_common.params import ParameterError, ParamSpec, declare, rename_fields
-from grasp_common.qos import SENSOR_DATA, deep, for_topic
+from grasp_common.params import (
+    FRAME_PREFIX,
+    ParameterError,
+    ParamSpec,
+    declare,
+    frame_id,
+    frame_id_spec,
+    rename_fields,
+)
+from grasp_common.qos import deep, for_topic, reader_for
 from grasp_common.runtime import FastClock, Health, LatestSample, every, node_main
 from grasp_common.sample_checks import FSR_FORCE, GRIPPER_COMMAND, SampleGate, merge_reports
 from gripper_sim.driver_core import DriverLimits, Watchdog, limit_command
@@ -101,10 +109,11 @@ class SimBackend(Backend):
 
     def __init__(self, node: Node) -> None:
         self._node = node
-        self._pub = StampedPublisher(node, _TWIST, SIM_VELOCITY_COMMAND, SENSOR_DATA,
-                                     contract.GRIPPER_FRAME)
+        self._pub = StampedPublisher(node, _TWIST, SIM_VELOCITY_COMMAND,
+                                     for_topic(contract.SIM_VELOCITY_COMMAND),
+                                     frame_id(node.params))
         self._state = StampedReader(node, SIM_GRIPPER_STATE_TYPE, SIM_GRIPPER_STATE,
-                                    SENSOR_DATA)
+                                    reader_for(contract.SIM_GRIPPER_STATE))
         self._last: tuple[float, float, float] | None = None
         self._last_ns = None
 
@@ -238,6 +247,9 @@ class GripperDriverNode(Node):
                   10.0, 100.0, unit="Hz", read_only=True),
         ParamSpec("reconnect_s", 1.0, "robotiq backend: retry period of reopening the port "
                   "and of resetting a gripper fault", 0.05, 60.0, unit="s", read_only=True),
+        frame_id_spec(contract.GRIPPER_FRAME, what="gripper/joint_states and the sim "
+                      "backend's velocity command"),
+        FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -265,12 +277,12 @@ class GripperDriverNode(Node):
                                     for_topic(contract.GRIPPER_JOINT_STATES))
         self._js = self._js_pub.new(name=[JOINT_NAME], position=np.zeros(1),
                                     velocity=np.zeros(1), effort=np.zeros(1))
-        self._js.header.frame_id = contract.GRIPPER_FRAME
+        self._js.header.frame_id = frame_id(self.params)
         stamped_subscription(self, contract.GRIPPER_COMMAND.type, contract.GRIPPER_COMMAND.name,
-                             deep(for_topic(contract.GRIPPER_COMMAND)), self._on_command,
+                             deep(reader_for(contract.GRIPPER_COMMAND)), self._on_command,
                              self._on_malformed)
         stamped_subscription(self, contract.FSR_FORCE.type, contract.FSR_FORCE.name,
-                             for_topic(contract.FSR_FORCE), self._on_fsr, self._on_malformed)
+                             reader_for(contract.FSR_FORCE), self._on_fsr, self._on_malformed)
         every(self, 1.0 / self.params["joint_state_rate_hz"], self._tick)
         self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
                              hardware_id=f"gripper/{self.backend.name}")

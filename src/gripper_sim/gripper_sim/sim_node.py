@@ -44,8 +44,15 @@ from std_srvs.srv import Trigger
 
 from grasp_common import contract
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
-from grasp_common.params import ParameterError, ParamSpec, declare
-from grasp_common.qos import RELIABLE, SENSOR_DATA, SERVICE, for_topic
+from grasp_common.params import (
+    FRAME_PREFIX,
+    ParameterError,
+    ParamSpec,
+    declare,
+    frame_id,
+    frame_id_spec,
+)
+from grasp_common.qos import RELIABLE, SERVICE, create_publisher, for_topic, reader_for
 from grasp_common.runtime import Health, LatestSample, every, node_main
 from gripper_sim.driver_node import (
     SIM_GRIPPER_STATE,
@@ -106,6 +113,11 @@ class GripperSimNode(Node):
                   "publish_clock; the others run with use_sim_time)", read_only=True),
         ParamSpec("lockstep_timeout", 0.02, "lockstep: step anyway after this long without "
                   "the command", 0.001, 1.0, unit="s"),
+        frame_id_spec(contract.FSR_FRAME, "fsr_frame_id", "sim/fsr_force and "
+                      "sim/contact_force"),
+        frame_id_spec(contract.FINGER_FRAME, "finger_frame_id", "sim/surface and sim/slip"),
+        frame_id_spec(contract.GRIPPER_FRAME, "gripper_frame_id", "sim/gripper/state"),
+        FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -124,33 +136,37 @@ class GripperSimNode(Node):
             raise ParameterError("parameter 'lockstep' needs publish_clock: true")
         self.state_every = max(1, round(1000.0 / p["state_rate_hz"]))
         self.fsr_every = max(1, round(1000.0 / p["fsr_rate_hz"]))
+        fsr_frame, finger_frame = frame_id(p, "fsr_frame_id"), frame_id(p, "finger_frame_id")
         self._pub_fsr = StampedPublisher(
             self, contract.SIM_FSR_FORCE.type, contract.SIM_FSR_FORCE.name,
-            for_topic(contract.SIM_FSR_FORCE), contract.FSR_FRAME)
+            for_topic(contract.SIM_FSR_FORCE), fsr_frame)
         self._pub_force = StampedPublisher(
             self, contract.SIM_CONTACT_FORCE.type, contract.SIM_CONTACT_FORCE.name,
-            for_topic(contract.SIM_CONTACT_FORCE), contract.FSR_FRAME)
+            for_topic(contract.SIM_CONTACT_FORCE), fsr_frame)
         self._pub_surface = StampedPublisher(
             self, contract.SIM_SURFACE.type, contract.SIM_SURFACE.name,
-            for_topic(contract.SIM_SURFACE), contract.FINGER_FRAME)
+            for_topic(contract.SIM_SURFACE), finger_frame)
         self._pub_slip = StampedPublisher(
             self, contract.SIM_SLIP.type, contract.SIM_SLIP.name, for_topic(contract.SIM_SLIP),
-            contract.FINGER_FRAME)
+            finger_frame)
         self._pub_state = StampedPublisher(self, SIM_GRIPPER_STATE_TYPE, SIM_GRIPPER_STATE,
-                                           SENSOR_DATA, contract.GRIPPER_FRAME)
+                                           for_topic(contract.SIM_GRIPPER_STATE),
+                                           frame_id(p, "gripper_frame_id"))
         self._m_clock = Clock()
-        self._pub_object = self.create_publisher(
-            String, contract.SIM_OBJECT.name, for_topic(contract.SIM_OBJECT))
-        self._pub_clock = (self.create_publisher(Clock, "/clock", RELIABLE)
+        self._pub_object = create_publisher(
+            self, String, contract.SIM_OBJECT.name, for_topic(contract.SIM_OBJECT))
+        self._pub_clock = (create_publisher(self, Clock, "/clock", RELIABLE)
                            if self.sim_time else None)
         if self.lockstep:
             # Over DDS even in one process: the next step then runs from the executor,
             # after the other nodes' callbacks of this one (in-process, the steps would
             # follow each other inside the first publish).
-            stamped_subscription(self, _TWIST, SIM_VELOCITY_COMMAND, SENSOR_DATA,
+            stamped_subscription(self, _TWIST, SIM_VELOCITY_COMMAND,
+                                 reader_for(contract.SIM_VELOCITY_COMMAND),
                                  self._on_command, in_process=False)
         else:
-            self._command = StampedReader(self, _TWIST, SIM_VELOCITY_COMMAND, SENSOR_DATA)
+            self._command = StampedReader(self, _TWIST, SIM_VELOCITY_COMMAND,
+                                          reader_for(contract.SIM_VELOCITY_COMMAND))
         self.create_service(Trigger, contract.SIM_LIFT, self._on_lift,
                             qos_profile=SERVICE)
         self.create_service(Trigger, contract.SIM_RESET, self._on_reset,

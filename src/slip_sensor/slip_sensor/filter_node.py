@@ -28,12 +28,18 @@ from __future__ import annotations
 from typing import ClassVar
 
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from grasp_common import contract
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
-from grasp_common.params import ParameterError, ParamSpec, declare
-from grasp_common.qos import deep, for_topic
+from grasp_common.params import (
+    FRAME_PREFIX,
+    ParameterError,
+    ParamSpec,
+    declare,
+    frame_id,
+    frame_id_spec,
+)
+from grasp_common.qos import deep, for_topic, reader_for
 from grasp_common.runtime import FastClock, Health, LatestSample, node_main
 from grasp_common.sample_checks import (
     MOUSE_POSITION,
@@ -47,8 +53,7 @@ from slip_sensor.mouse_model import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 from slip_sensor.slip_filter import SlipFilter, SlipFilterParams
 
 # Mouse-1 samples wait in their reader until the next mouse-2 sample: keep plenty.
-_DRAIN_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                        reliability=ReliabilityPolicy.BEST_EFFORT)
+_DRAIN_QOS = deep(reader_for(contract.MOUSE1_POSITION), 100)
 _MAX_PENDING = 200
 
 
@@ -68,6 +73,9 @@ class SlipFilterNode(Node):
         ParamSpec("order", 3, "Butterworth order", 1, 12, read_only=True),
         ParamSpec("separation", SENSOR_SEPARATION_M, "distance d between the mice (3.29)",
                   1e-3, 1.0, unit="m", read_only=True),
+        frame_id_spec(contract.FINGER_FRAME, what="slip/velocity, slip/velocity_slow and "
+                      "slip/distance"),
+        FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -92,20 +100,20 @@ class SlipFilterNode(Node):
         self.unpaired = 0
         self.malformed = 0
         self._reported_drops = 0
+        frame = frame_id(p)
         self._pub_vel = StampedPublisher(self, contract.SLIP_VELOCITY.type,
                                          contract.SLIP_VELOCITY.name,
-                                         for_topic(contract.SLIP_VELOCITY), contract.FINGER_FRAME)
+                                         for_topic(contract.SLIP_VELOCITY), frame)
         self._pub_slow = StampedPublisher(self, contract.SLIP_VELOCITY_SLOW.type,
                                           contract.SLIP_VELOCITY_SLOW.name,
-                                          for_topic(contract.SLIP_VELOCITY_SLOW),
-                                          contract.FINGER_FRAME)
+                                          for_topic(contract.SLIP_VELOCITY_SLOW), frame)
         self._pub_dist = StampedPublisher(self, contract.SLIP_DISTANCE.type,
                                           contract.SLIP_DISTANCE.name,
-                                          for_topic(contract.SLIP_DISTANCE), contract.FINGER_FRAME)
+                                          for_topic(contract.SLIP_DISTANCE), frame)
         self._mouse1 = StampedReader(self, contract.MOUSE1_POSITION.type,
                                      contract.MOUSE1_POSITION.name, _DRAIN_QOS)
         stamped_subscription(self, contract.MOUSE2_POSITION.type, contract.MOUSE2_POSITION.name,
-                             deep(for_topic(contract.MOUSE2_POSITION)), self._on_mouse2,
+                             deep(reader_for(contract.MOUSE2_POSITION)), self._on_mouse2,
                              self._on_malformed)
         self._rate_ref = (self.get_clock().now().nanoseconds, 0)
         self.rate_hz = 0.0

@@ -29,7 +29,14 @@ from rclpy.node import Node
 
 from grasp_common import contract
 from grasp_common.hops import StampedPublisher
-from grasp_common.params import ParameterError, ParamSpec, declare
+from grasp_common.params import (
+    FRAME_PREFIX,
+    ParameterError,
+    ParamSpec,
+    declare,
+    frame_id,
+    frame_id_spec,
+)
 from grasp_common.qos import for_topic
 from grasp_common.replay import REPLAY_PARAMS, replay_config
 from grasp_common.runtime import FastClock, Health, node_main
@@ -75,6 +82,8 @@ class SlipSensorNode(Node):
                   read_only=True),
         ParamSpec("reconnect_s", 1.0, "evdev: seconds between looks for a missing mouse",
                   0.05, 60.0, unit="s", read_only=True),
+        frame_id_spec(contract.FINGER_FRAME, what="both mouse position streams"),
+        FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
@@ -85,12 +94,13 @@ class SlipSensorNode(Node):
                                 scale_std=p["scale_std"])
         except ValueError as exc:
             raise ParameterError(f"slip_sensor parameters: {exc}") from None
+        frame = frame_id(p)
         self._pub1 = StampedPublisher(self, contract.MOUSE1_POSITION.type,
                                       contract.MOUSE1_POSITION.name,
-                                      for_topic(contract.MOUSE1_POSITION), contract.FINGER_FRAME)
+                                      for_topic(contract.MOUSE1_POSITION), frame)
         self._pub2 = StampedPublisher(self, contract.MOUSE2_POSITION.type,
                                       contract.MOUSE2_POSITION.name,
-                                      for_topic(contract.MOUSE2_POSITION), contract.FINGER_FRAME)
+                                      for_topic(contract.MOUSE2_POSITION), frame)
         self.published = 0
         self.clock = FastClock(self)
         self._gate = SampleGate(MOUSE_POSITION, MOUSE_POSITION)

@@ -29,7 +29,7 @@ from rclpy.node import Node
 from grasp_common import contract
 from grasp_common.hops import stamped_subscription
 from grasp_common.params import ParameterError
-from grasp_common.qos import deep, for_topic
+from grasp_common.qos import deep, reader_for
 from grasp_common.replay import (
     MAX_BURST,
     BagReplay,
@@ -68,7 +68,7 @@ class SimMouseSource(MouseSource):
         self.lift_off = 0
         self.malformed = 0
         stamped_subscription(node, contract.SIM_SURFACE.type, contract.SIM_SURFACE.name,
-                             deep(for_topic(contract.SIM_SURFACE)), self._on_surface,
+                             deep(reader_for(contract.SIM_SURFACE)), self._on_surface,
                              self._on_malformed)
 
     def _on_malformed(self, _exc: ValueError) -> None:

@@ -90,7 +90,7 @@ def playback_qos(info: TopicInfo):
         with contextlib.suppress(KeyError):
             entry = contract.topic(info.name.lstrip("/"))
         qos = entry.qos if entry else "reliable"
-        reliable, latched = qos != "sensor_data", qos == "transient_local"
+        reliable, latched = True, qos == "transient_local"  # every contract writer is reliable
     depth = 1 if latched else _STREAM_DEPTH
     if latched:  # keep as many latched samples as the original publisher did
         depth = max([1] + [int(p.get("depth", 1)) for p in profiles])

@@ -6,9 +6,10 @@ queue; a writer thread drains it into :class:`~grasp_bringup.bag.writer.BagWrite
 When the queue is full the message is dropped and counted: the counts are printed on exit
 and published in the recorder's ``/diagnostics`` status (level WARN once anything dropped).
 
-Subscriptions use the contract QoS of the topic (sensor data / reliable / transient
-local) with a deep history (``depth``) so a briefly busy recorder does not lose samples in
-the DDS reader; topics outside the contract take the QoS their publishers offer. A
+Subscriptions use the QoS the graph's own readers use for the topic (best effort for the
+streams, reliable, transient local; ``grasp_common.qos.reader_for``) with a deep history
+(``depth``) so a briefly busy recorder does not lose samples in the DDS reader; topics
+outside the contract take the QoS their publishers offer. A
 discovery timer subscribes to topics that appear later (names given on the command line
 whose type is not known yet, and every new topic with ``--all``) and downgrades a
 subscription that a new best-effort or volatile publisher could not match.
@@ -260,7 +261,9 @@ class Recorder:
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         if topic.contract_qos is not None:
-            reliable = topic.contract_qos != "sensor_data"
+            # The streams are read best effort, as the graph's own nodes read them
+            # (grasp_common.qos.reader_for): no acknowledgements at 1 kHz.
+            reliable = topic.contract_qos != "stream"
             latched = topic.contract_qos == "transient_local"
         else:
             reliable, latched = True, True

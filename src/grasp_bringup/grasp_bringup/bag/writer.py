@@ -52,7 +52,7 @@ def qos_profile(reliability: str, durability: str, depth: int,
 
 
 CONTRACT_QOS: dict[str, dict[str, Any]] = {
-    "sensor_data": qos_profile("best_effort", "volatile", 5),
+    "stream": qos_profile("reliable", "volatile", 5),
     "reliable": qos_profile("reliable", "volatile", 10),
     "transient_local": qos_profile("reliable", "transient_local", 1),
 }
