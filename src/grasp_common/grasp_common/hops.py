@@ -31,6 +31,7 @@ matches when it asks whether a reader outside them is there.
 from __future__ import annotations
 
 import time
+import weakref
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -53,11 +54,6 @@ class _Topic:
 
     def __init__(self) -> None:
         self.receivers: list[_Receiver] = []  # in-process subscribers, called in order
-
-    def dds_readers(self, offered: Any) -> int:
-        """The DDS readers of the in-process subscribers that a writer offering ``offered``
-        matches (each holds one)."""
-        return sum(1 for r in self.receivers if compatible(offered, r.qos))
 
 
 _TOPICS: dict[tuple[int, str], _Topic] = {}
@@ -89,6 +85,8 @@ class StampedPublisher:
         self._publish = raw_publish(self.publisher)
         self._next_check_ns = 0
         self._remote = True
+        self._matches: weakref.WeakKeyDictionary[_Receiver, bool] = (
+            weakref.WeakKeyDictionary())
         self.dds_published = 0
 
     def publish(self, stamp_ns: int, values: Sequence[float]) -> None:
@@ -103,9 +101,22 @@ class StampedPublisher:
         now = time.monotonic_ns()
         if now >= self._next_check_ns:
             self._next_check_ns = now + int(MATCH_CHECK_S * 1e9)
-            local = self._topic.dds_readers(self.publisher.qos_profile)
-            self._remote = self.publisher.get_subscription_count() > local
+            self._remote = self.publisher.get_subscription_count() > self._local_readers()
         return self._remote
+
+    def _local_readers(self) -> int:
+        """The DDS readers of this process's hop subscribers that this writer's QoS (after
+        overrides) matches: each holds one, and counts among the matched subscriptions only
+        if the profiles are compatible. Each pair is checked once (about 7 us)."""
+        matches = self._matches
+        count = 0
+        for receiver in self._receivers:
+            match = matches.get(receiver)
+            if match is None:
+                match = matches[receiver] = compatible(self.publisher.qos_profile,
+                                                       receiver.qos)
+            count += match
+        return count
 
     @property
     def topic_name(self) -> str:
