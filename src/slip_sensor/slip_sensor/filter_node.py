@@ -30,6 +30,7 @@ from typing import ClassVar
 from rclpy.node import Node
 
 from grasp_common import contract
+from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
 from grasp_common.params import (
     FRAME_PREFIX,
@@ -49,7 +50,6 @@ from grasp_common.sample_checks import (
     StampOrder,
     merge_reports,
 )
-from slip_sensor.mouse_model import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 from slip_sensor.slip_filter import SlipFilter, SlipFilterParams
 
 # Mouse-1 samples wait in their reader until the next mouse-2 sample: keep plenty.
