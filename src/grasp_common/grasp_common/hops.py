@@ -22,12 +22,16 @@ manager does for composed C++ nodes:
 Measured on the 2-core machine this targets: a DDS hop inside one process costs the
 publishing thread tens of microseconds of Fast DDS work at 1 kHz (cache-cold after each
 sleep), an in-process hop a Python call. QoS is not negotiated in-process: the hop topics
-are best effort or reliable with volatile durability, which a direct call satisfies.
+are best effort or reliable with volatile durability, which a direct call satisfies. The
+DDS ends declare rclpy's QoS override parameters (:func:`grasp_common.qos.overriding`), and
+a publisher counts only the in-process subscribers whose DDS readers its (overridden) QoS
+matches when it asks whether a reader outside them is there.
 """
 
 from __future__ import annotations
 
 import time
+import weakref
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -35,6 +39,7 @@ from typing import Any
 from rclpy.node import Node
 
 from grasp_common.cdr import MATCH_CHECK_S, StampedCodec, raw_publish, ros_type
+from grasp_common.qos import compatible, create_publisher, create_subscription
 
 RECENT = 256
 """In-process stamps a subscriber remembers to drop the same sample arriving over DDS."""
@@ -45,11 +50,10 @@ Callback = Callable[[int, tuple[float, ...]], None]
 class _Topic:
     """The in-process ends of one topic in one rclpy context."""
 
-    __slots__ = ("dds_readers", "receivers")
+    __slots__ = ("receivers",)
 
     def __init__(self) -> None:
         self.receivers: list[_Receiver] = []  # in-process subscribers, called in order
-        self.dds_readers = 0  # DDS readers those subscribers hold (matched locally)
 
 
 _TOPICS: dict[tuple[int, str], _Topic] = {}
@@ -72,15 +76,17 @@ class StampedPublisher:
     """
 
     def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 frame_id: str = "") -> None:
+                 frame_id: str = "", overrides: bool = True) -> None:
         self.codec = StampedCodec(typename, frame_id)
-        self.publisher = node.create_publisher(ros_type(typename), topic, qos)
+        self.publisher = create_publisher(node, ros_type(typename), topic, qos, overrides)
         self._topic = _topic(node, self.publisher.topic_name)
         self._receivers = self._topic.receivers  # the live list
         self._encode = self.codec.encode
         self._publish = raw_publish(self.publisher)
         self._next_check_ns = 0
         self._remote = True
+        self._matches: weakref.WeakKeyDictionary[_Receiver, bool] = (
+            weakref.WeakKeyDictionary())
         self.dds_published = 0
 
     def publish(self, stamp_ns: int, values: Sequence[float]) -> None:
@@ -95,8 +101,22 @@ class StampedPublisher:
         now = time.monotonic_ns()
         if now >= self._next_check_ns:
             self._next_check_ns = now + int(MATCH_CHECK_S * 1e9)
-            self._remote = self.publisher.get_subscription_count() > self._topic.dds_readers
+            self._remote = self.publisher.get_subscription_count() > self._local_readers()
         return self._remote
+
+    def _local_readers(self) -> int:
+        """The DDS readers of this process's hop subscribers that this writer's QoS (after
+        overrides) matches: each holds one, and counts among the matched subscriptions only
+        if the profiles are compatible. Each pair is checked once (about 7 us)."""
+        matches = self._matches
+        count = 0
+        for receiver in self._receivers:
+            match = matches.get(receiver)
+            if match is None:
+                match = matches[receiver] = compatible(self.publisher.qos_profile,
+                                                       receiver.qos)
+            count += match
+        return count
 
     @property
     def topic_name(self) -> str:
@@ -110,8 +130,9 @@ class _Receiver:
     on DDS for it, and its callback runs from the executor, not inside their publish).
     """
 
-    def __init__(self, node: Node, typename: str, resolved_name: str,
+    def __init__(self, node: Node, typename: str, resolved_name: str, qos: Any,
                  in_process: bool = True) -> None:
+        self.qos = qos  # of its DDS reader
         self._decode = StampedCodec(typename).decode
         self._recent: deque[int] = deque(maxlen=RECENT)
         self._recent_set: set[int] = set()
@@ -121,7 +142,6 @@ class _Receiver:
         self.in_process = in_process
         if in_process:
             self._topic.receivers.append(self)
-            self._topic.dds_readers += 1
 
     def _remember(self, stamp_ns: int) -> None:
         recent = self._recent
@@ -149,7 +169,6 @@ class _Receiver:
         """Stop receiving in-process samples (the node is going away)."""
         if self.in_process and self in self._topic.receivers:
             self._topic.receivers.remove(self)
-            self._topic.dds_readers -= 1
 
 
 class StampedSubscription(_Receiver):
@@ -163,10 +182,11 @@ class StampedSubscription(_Receiver):
 
     def __init__(self, node: Node, typename: str, topic: str, qos: Any, callback: Callback,
                  on_error: Callable[[ValueError], None] | None = None,
-                 in_process: bool = True) -> None:
-        self.subscription = node.create_subscription(ros_type(typename), topic,
-                                                     self._on_bytes, qos, raw=True)
-        super().__init__(node, typename, self.subscription.topic_name, in_process)
+                 in_process: bool = True, overrides: bool = True) -> None:
+        self.subscription = create_subscription(node, ros_type(typename), topic,
+                                                self._on_bytes, qos, overrides, raw=True)
+        super().__init__(node, typename, self.subscription.topic_name,
+                         self.subscription.qos_profile, in_process)
         self._callback = callback
         self._on_error = on_error
         self._running = False
@@ -196,11 +216,14 @@ class StampedSubscription(_Receiver):
 def stamped_subscription(node: Node, typename: str, topic: str, qos: Any,
                          callback: Callback,
                          on_error: Callable[[ValueError], None] | None = None,
-                         in_process: bool = True) -> StampedSubscription:
+                         in_process: bool = True, overrides: bool = True
+                         ) -> StampedSubscription:
     """Subscribe to a header-plus-floats topic; ``callback(stamp_ns, floats)`` per sample
     (in-process samples directly, others over DDS; a malformed one goes to ``on_error``).
-    See :class:`StampedSubscription` for ``in_process``."""
-    return StampedSubscription(node, typename, topic, qos, callback, on_error, in_process)
+    See :class:`StampedSubscription` for ``in_process``; ``overrides`` declares the QoS
+    override parameters (:func:`grasp_common.qos.overriding`)."""
+    return StampedSubscription(node, typename, topic, qos, callback, on_error, in_process,
+                               overrides)
 
 
 class StampedReader(_Receiver):
@@ -214,11 +237,11 @@ class StampedReader(_Receiver):
     """
 
     def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 depth: int = 100) -> None:
+                 depth: int = 100, overrides: bool = True) -> None:
         from grasp_common.runtime import LatestSample
 
-        self.sample = LatestSample(node, ros_type(typename), topic, qos)
-        super().__init__(node, typename, self.sample.topic)
+        self.sample = LatestSample(node, ros_type(typename), topic, qos, overrides)
+        super().__init__(node, typename, self.sample.topic, self.sample.qos)
         self._local: deque[tuple[int, tuple[float, ...]]] = deque(maxlen=depth)
         self.received = 0
 
