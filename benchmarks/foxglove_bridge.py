@@ -1,12 +1,16 @@
 """Cost of the Foxglove bridge: its CPU, and the graph's losses with a client watching everything.
 
 Runs the sim_grasp graph (composed by default) in real time with a box1 grasp in progress
-and then held, the Foxglove bridge beside it (``grasp_graph --foxglove``) and one WebSocket
-client (``websockets``, in this process) subscribed to every channel the bridge advertises,
-for ``--duration`` seconds, and prints:
+and then held, the Foxglove bridge with it as ``grasp_graph --foxglove`` runs it (with
+``--mode composed`` composed with the nodes, ``--bridge process`` as a process of its own
+beside them) and one WebSocket client (``websockets``, in this process) subscribed to every
+channel the bridge advertises, for ``--duration`` seconds, and prints:
 
-* the bridge's CPU (utime + stime from /proc/<pid>/stat, % of one core) and resident
-  memory, and the graph's, as ``benchmarks/graph_latency.py`` measures them (its helpers);
+* the CPU (utime + stime from /proc/<pid>/stat, % of one core) and resident memory of each
+  process, as ``benchmarks/graph_latency.py`` measures them (its helpers), and the CPU of
+  the composed process's threads by name (the executor's ``python``, Fast DDS's, the
+  Foxglove SDK's ``tokio-runtime-w``). Composed, the bridge's cost is the composed
+  process's CPU against a run ``--without-bridge`` (the script does not subtract: run both);
 * the graph's loss as graph_latency.py computes it: the share of the simulator's 1 kHz steps
   whose mouse sample did not become a gripper/command, from the controller's ``commands``
   counter over the diagnostics header stamps; the mouse and slip/velocity rates; the
@@ -17,11 +21,12 @@ Targets (the issue's): the bridge <= 15 % of a core, and the graph's own targets
 graph_latency.py) still met. ``--layout-only`` subscribes the client only to the topics the
 project's Foxglove layout reads (what the app subscribes to with that layout open);
 ``--without-bridge`` measures the same graph without the bridge and the client;
-``--nice N`` runs the bridge at another niceness than grasp_graph's.
+``--nice N`` runs a bridge process at another niceness than grasp_graph's; ``--json PATH``
+writes the figures.
 
 Usage: ``python benchmarks/foxglove_bridge.py [--duration 30] [--mode composed|processes]
-[--layout-only] [--without-bridge] [--nice N]``. Uses ROS_DOMAIN_ID (default 115),
-localhost only, a free TCP port.
+[--bridge composed|process] [--layout-only] [--without-bridge] [--nice N] [--json PATH]``.
+Uses ROS_DOMAIN_ID (default 115), localhost only, a free TCP port.
 """
 
 from __future__ import annotations
@@ -43,13 +48,21 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import websockets
 from diagnostic_msgs.msg import DiagnosticArray
-from graph_latency import SIM_RATE_HZ, cpu_seconds, rss_mb  # puts tests/ on the path
+from graph_latency import SIM_RATE_HZ, TICK, cpu_seconds, rss_mb  # puts tests/ on the path
 from rosgraph import RosClient, ros_env, wait_for
 from std_srvs.srv import Trigger
 
 from grasp_bringup.demo import start_when_ready
 from grasp_bringup.foxglove_bridge import SUBPROTOCOL, layout_path
-from grasp_bringup.graph_runner import FOXGLOVE, FOXGLOVE_NICE, foxglove_process, start_graph
+from grasp_bringup.graph_runner import (
+    COMPOSED,
+    FOXGLOVE,
+    FOXGLOVE_NICE,
+    Graph,
+    foxglove_process,
+    start_graph,
+    with_foxglove,
+)
 from grasp_bringup.processes import process_group_members
 
 
@@ -80,9 +93,10 @@ class WatchingClient:
     Every channel, or with ``paths`` only those that one of these message paths reads.
     """
 
-    def __init__(self, port: int, paths: list[str] | None = None) -> None:
+    def __init__(self, port: int, paths: list[str] | None = None, nice: int = 0) -> None:
         self.port = port
         self.paths = paths
+        self.nice = nice
         self.counts: Counter[str] = Counter()
         self.channels: dict[int, str] = {}
         self.connected = threading.Event()
@@ -91,6 +105,8 @@ class WatchingClient:
         self._thread.start()
 
     async def _run(self) -> None:
+        if self.nice:  # this thread only (Linux niceness is per thread)
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), self.nice)
         async with websockets.connect(f"ws://127.0.0.1:{self.port}", subprotocols=[SUBPROTOCOL],
                                       max_size=None, close_timeout=1) as ws:
             self.connected.set()
@@ -117,6 +133,25 @@ class WatchingClient:
         self._thread.join(timeout=5)
 
 
+def thread_cpu(pid: int) -> dict[str, float]:
+    """CPU seconds of each thread of ``pid`` by thread name (threads of one name summed)."""
+    out: dict[str, float] = {}
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except FileNotFoundError:
+        return out
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                text = f.read()
+        except FileNotFoundError:
+            continue
+        name = text[text.index("(") + 1:text.rindex(")")]
+        fields = text.rsplit(")", 1)[1].split()
+        out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / TICK
+    return out
+
+
 def counter_rate(reports: list[tuple[int, dict]], key: str) -> float:
     """The rate of a diagnostics counter between a node's first and last report, 1/s."""
     (ta, a), (tb, b) = reports[0], reports[-1]
@@ -124,12 +159,18 @@ def counter_rate(reports: list[tuple[int, dict]], key: str) -> float:
 
 
 def run(composed: bool, duration: float, domain: int, bridge: bool,
-        nice: int = FOXGLOVE_NICE, layout_only: bool = False) -> dict:
+        nice: int = FOXGLOVE_NICE, layout_only: bool = False,
+        bridge_composed: bool = True, client_nice: int = 0) -> dict:
+    load_before = os.getloadavg()[0]
     port = free_port()
-    extra = [foxglove_process(port=port, nice=nice)] if bridge else []
-    graph = start_graph("sim_grasp", composed=composed, env=ros_env(domain),
-                        overrides={"sets": [("gripper_sim", "object", "box1")]},
+    bridge_composed = bridge and composed and bridge_composed
+    description = Graph.load("sim_grasp").with_overrides(sets=[("gripper_sim", "object", "box1")])
+    if bridge_composed:
+        description = with_foxglove(description, port=port)
+    extra = [foxglove_process(port=port, nice=nice)] if bridge and not bridge_composed else []
+    graph = start_graph(description, composed=composed, env=ros_env(domain),
                         extra_processes=extra)
+    bridge_output = COMPOSED if bridge_composed else FOXGLOVE
     diag: dict[str, list[tuple[int, dict]]] = {}
     lock = threading.Lock()
 
@@ -143,9 +184,9 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
     watcher = None
     try:
         if bridge:
-            line = graph.output_lines[FOXGLOVE].wait_for("Foxglove WebSocket server on", 30)
-            assert line is not None, graph.output(FOXGLOVE)[-20:]
-            watcher = WatchingClient(port, layout_paths() if layout_only else None)
+            line = graph.output_lines[bridge_output].wait_for("Foxglove WebSocket server on", 30)
+            assert line is not None, graph.output(bridge_output)[-20:]
+            watcher = WatchingClient(port, layout_paths() if layout_only else None, client_nice)
             assert watcher.connected.wait(10), "the client could not connect"
         with RosClient(domain, name="bench_foxglove") as client:
             client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
@@ -158,12 +199,14 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
                 diag.clear()
             procs = {n: process_group_members(pid) or [pid] for n, pid in graph.pids.items()}
             c0 = {n: sum(cpu_seconds(p) for p in ps) for n, ps in procs.items()}
+            threads0 = thread_cpu(graph.pids[COMPOSED]) if composed else {}
             self0 = os.times()
             seen0 = Counter(watcher.counts) if watcher else Counter()
             t0 = time.monotonic()
             time.sleep(duration)
             elapsed = time.monotonic() - t0
             c1 = {n: sum(cpu_seconds(p) for p in ps) for n, ps in procs.items()}
+            threads1 = thread_cpu(graph.pids[COMPOSED]) if composed else {}
             self1 = os.times()
             seen = (Counter(watcher.counts) if watcher else Counter()) - seen0
             rss = {n: sum(rss_mb(p) for p in ps) for n, ps in procs.items()}
@@ -179,13 +222,17 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
     cpu = {n: 100.0 * (c1[n] - c0[n]) / elapsed for n in c1}
     client_cpu = 100.0 * ((self1.user - self0.user) + (self1.system - self0.system)) / elapsed
     p99s = [float(w["latency_p99_ms"]) for _, w in got["grasp_controller"][1:]]
+    threads = {n: 100.0 * (t - threads0.get(n, 0.0)) / elapsed for n, t in threads1.items()}
     return {"mode": "composed" if composed else "processes", "bridge": bridge,
+            "bridge_composed": bridge_composed, "threads_cpu_pct": threads,
+            "load_before": load_before, "client_nice": client_nice,
             "elapsed": elapsed, "cpu_pct": cpu, "rss_mb": rss,
             "mouse_rate_hz": counter_rate(got["slip_sensor"], "samples"),
             "slip_rate_hz": counter_rate(got["slip_filter"], "pairs"),
             "command_rate_hz": cmd_rate,
             "loss_pct": max(0.0, 100.0 * (1.0 - cmd_rate / SIM_RATE_HZ)),
             "p99_worst_ms": max(p99s), "p99_median_ms": statistics.median(p99s),
+            "window_p99_ms": p99s,
             "client_rate": sum(seen.values()) / elapsed, "client_cpu_pct": client_cpu,
             "channels": channels, "busiest": seen.most_common(4), "forwarded": forwarded}
 
@@ -198,16 +245,29 @@ def main() -> int:
                     help="the same measurement without the bridge and the client")
     ap.add_argument("--layout-only", action="store_true",
                     help="subscribe only to the topics the layout grasp.json reads")
+    ap.add_argument("--bridge", choices=("composed", "process"), default="composed",
+                    help="with --mode composed: the bridge composed with the nodes (default, "
+                         "as grasp_graph --composed --foxglove) or a process of its own")
+    ap.add_argument("--json", type=Path, help="write the figures to this file")
+    ap.add_argument("--client-nice", type=int, default=0, metavar="N",
+                    help="niceness of the client's thread (default 0; 19: a viewer that "
+                         "yields the CPU to the graph, as one on another machine would)")
     ap.add_argument("--nice", type=int, default=FOXGLOVE_NICE,
                     help=f"niceness of the bridge process (default {FOXGLOVE_NICE}, as "
                          "grasp_graph --foxglove runs it)")
     args = ap.parse_args()
     domain = int(os.environ.get("ROS_DOMAIN_ID", "115"))
     r = run(args.mode == "composed", args.duration, domain, bridge=not args.without_bridge,
-            nice=args.nice, layout_only=args.layout_only)
-    bridge = f"with the Foxglove bridge (nice {args.nice})" if r["bridge"] else \
-        "without the Foxglove bridge"
-    print(f"== {r['mode']}, {bridge}, {r['elapsed']:.1f} s")
+            nice=args.nice, layout_only=args.layout_only,
+            bridge_composed=args.bridge == "composed", client_nice=args.client_nice)
+    if not r["bridge"]:
+        bridge = "without the Foxglove bridge"
+    elif r["bridge_composed"]:
+        bridge = "with the Foxglove bridge composed with the nodes"
+    else:
+        bridge = f"with the Foxglove bridge in its own process (nice {args.nice})"
+    print(f"== {r['mode']}, {bridge}, {r['elapsed']:.1f} s (load average before: "
+          f"{r['load_before']:.2f})")
     print(f"rates: mouse {r['mouse_rate_hz']:.1f} Hz, slip/velocity {r['slip_rate_hz']:.1f} Hz, "
           f"commands {r['command_rate_hz']:.1f} Hz; loss {r['loss_pct']:.3f} % of the "
           f"{SIM_RATE_HZ:g} Hz steps")
@@ -217,12 +277,22 @@ def main() -> int:
         print(f"  {name:18s} CPU {r['cpu_pct'][name]:6.1f} %  RSS {r['rss_mb'][name]:7.1f} MB")
     graph_cpu = sum(v for n, v in r["cpu_pct"].items() if n != FOXGLOVE)
     print(f"  {'graph total':18s} CPU {graph_cpu:6.1f} %")
+    if r["threads_cpu_pct"]:
+        print("  composed process by thread: " + ", ".join(
+            f"{n} {v:.1f} %" for n, v in sorted(r["threads_cpu_pct"].items(),
+                                                 key=lambda kv: -kv[1]) if v >= 0.05))
     if r["bridge"]:
-        print(f"bridge: CPU {r['cpu_pct'][FOXGLOVE]:.1f} % of a core (target <= 15 %); "
-              f"{r['forwarded']} messages forwarded (its diagnostics)")
+        if r["bridge_composed"]:
+            print("bridge: composed (its CPU is the composed process's against a run "
+                  f"--without-bridge); {r['forwarded']} messages forwarded (its diagnostics)")
+        else:
+            print(f"bridge: CPU {r['cpu_pct'][FOXGLOVE]:.1f} % of a core (target <= 15 %); "
+                  f"{r['forwarded']} messages forwarded (its diagnostics)")
         print(f"client: {r['channels']} channels subscribed, {r['client_rate']:.0f} messages/s "
               f"received, CPU of this process (the client) {r['client_cpu_pct']:.1f} %; busiest: "
               + ", ".join(f"{t} {n / r['elapsed']:.0f}/s" for t, n in r["busiest"]))
+    if args.json:
+        args.json.write_text(json.dumps(r, indent=2))
     return 0
 
 

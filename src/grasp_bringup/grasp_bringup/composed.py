@@ -6,7 +6,9 @@ is ``{"nodes": [{"name": ..., "plugin": "module:Class" | "/path/file.py:Class",
 ``__init__(**kwargs)`` forwards to ``Node.__init__``; it is built with
 ``cli_args=[..., '--ros-args', '-r', '__node:=<name>', ...]`` so names, namespaces,
 parameters and remappings apply per node, and all nodes are spun by
-:func:`grasp_common.runtime.run_nodes`.
+:func:`grasp_common.runtime.run_nodes`. A node entry with ``"required": false`` (the
+Foxglove bridge of ``grasp_graph --composed --foxglove``) that fails to start is reported
+on stderr and the other nodes run without it.
 """
 
 from __future__ import annotations
@@ -68,6 +70,17 @@ def parse_spec(text: str) -> list[dict[str, Any]]:
     return nodes
 
 
+def _optional(factory: Any, name: str) -> Any:
+    """Build a node that is not required; on failure say why and return None (the other
+    nodes run on without it)."""
+    try:
+        return factory()
+    except Exception as exc:  # any start-up failure of an optional node
+        print(f"{PROG}: node '{name}' (not required) did not start: {exc}; the other nodes "
+              "run on", file=sys.stderr)
+        return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Build every node of the spec and spin them together; return the exit code."""
     argv = sys.argv[1:] if argv is None else argv
@@ -92,7 +105,10 @@ def main(argv: list[str] | None = None) -> int:
         except (PluginError, ParameterError) as exc:
             print(f"{PROG}: node '{n['name']}': {exc}", file=sys.stderr)
             return 2
-        factories.append(functools.partial(cls, cli_args=cli_args))
+        factory = functools.partial(cls, cli_args=cli_args)
+        if n.get("required", True) is False:
+            factory = functools.partial(_optional, factory, n["name"])
+        factories.append(factory)
 
     return run_nodes(factories, args=[], prog=PROG)
 

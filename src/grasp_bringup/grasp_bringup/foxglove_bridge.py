@@ -9,9 +9,18 @@ on ``host:port``, ``127.0.0.1:8765`` by default, that
   ``discovery_period_s``, so topics that appear later are advertised when they appear;
 * subscribes to a topic only while a client is subscribed to its channel, and forwards each
   message's CDR bytes as they arrived, never deserialised. The raw subscriptions live on a
-  reader node that no executor spins; a steady ``flush_rate_hz`` timer takes what they hold
-  and hands the bytes to the SDK: one executor wake-up per period instead of one per
-  message, and no Python work per message beyond the hand-over;
+  reader node that no executor spins; a ``flush_rate_hz`` periodic task (on the process's
+  grid, :func:`grasp_common.runtime.every`) takes what they hold and hands the bytes to the
+  SDK in one batch: no executor wake-up per message, and no Python work per message beyond
+  the hand-over;
+* composed with the graph's nodes (one process, ``grasp_graph --composed --foxglove``),
+  takes the topics whose publishers are all in-process hops of this process
+  (:class:`grasp_common.hops.StampedPublisher`) through a tap (:func:`grasp_common.hops.add_tap`)
+  instead of a DDS reader: each publisher hands the bridge the CDR bytes it has packed,
+  which wait with their publication time for the next flush; no DDS reception (nor DDS
+  publication for the bridge) happens for them. A topic that also has a publisher outside
+  the process is read over DDS. The flush and the topic poll run in the wake-up of the
+  nodes' 1 kHz step, after it;
 * offers the ``std_srvs/Trigger`` services ``services`` (``grasp/start``, ``grasp/release``)
   through Foxglove's services capability. A call runs on one of the SDK's worker threads,
   is sent to the ROS service with ``call_async`` and answered with the ROS response (CDR);
@@ -47,8 +56,6 @@ from typing import Any, ClassVar
 import foxglove
 from foxglove import Channel, Context, MessageSchema, Schema, Service, ServiceSchema
 from foxglove.websocket import Capability
-from rclpy.clock import Clock as RosClock
-from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -57,9 +64,9 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from grasp_bringup.bag.record import _find_msgdef, _message_class
-from grasp_common import contract
+from grasp_common import contract, hops
 from grasp_common.params import ParameterError, ParamSpec, declare
-from grasp_common.runtime import Health, node_main
+from grasp_common.runtime import Health, every, node_main
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
@@ -194,7 +201,8 @@ def valid_cdr_request(payload: bytes) -> bool:
 class _Topic:
     """One advertised topic: its channel and, while a client subscribes, its raw reader."""
 
-    __slots__ = ("channel", "forwarded", "latched", "msg_class", "name", "subscription", "type")
+    __slots__ = ("channel", "forwarded", "latched", "msg_class", "name", "pending",
+                 "publishers", "subscription", "tap", "type")
 
     def __init__(self, name: str, msgtype: str, msg_class: type, channel: Channel) -> None:
         self.name = name
@@ -202,8 +210,17 @@ class _Topic:
         self.msg_class = msg_class
         self.channel = channel
         self.subscription: Any = None
+        self.tap: Any = None  # the in-process tap instead of a reader (composed)
+        # Tapped (bytes, arrival ns) until the next flush, which swaps in a new list.
+        self.pending: list[tuple[bytes, int]] = []
         self.latched = False
+        self.publishers = 0  # publishers when the reader or tap was made (or last checked)
         self.forwarded = 0
+
+    @property
+    def read(self) -> bool:
+        """Whether the topic is read (a DDS reader or an in-process tap)."""
+        return self.subscription is not None or self.tap is not None
 
 
 class _ClientSubscriptions:
@@ -261,6 +278,10 @@ class FoxgloveBridgeNode(Node):
         ParamSpec("nice", 0, "niceness added to the whole process at start-up (in a process "
                   "of its own: when the CPU is short the graph's nodes run first and the "
                   "viewer lags; leave 0 when composed with the nodes)", 0, 19, read_only=True),
+        ParamSpec("server_nice", 10, "niceness added to the WebSocket server's threads (the "
+                  "SDK's) on top of the process's: composed with the nodes, sending to the "
+                  "viewer waits when the CPU is short, the nodes do not", 0, 19,
+                  read_only=True),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
@@ -283,7 +304,7 @@ class FoxgloveBridgeNode(Node):
         self.service_calls = 0
         self.service_failures = 0
         self._closed = False
-        # Raw readers on a node that no executor spins: the flush timer takes their messages.
+        # Raw readers on a node that no executor spins: the flush takes their messages.
         self._reader = Node(f"{self.get_name()}_reader", namespace=self.get_namespace(),
                             context=self.context, cli_args=[], use_global_arguments=False,
                             enable_rosout=False, start_parameter_services=False)
@@ -293,6 +314,7 @@ class FoxgloveBridgeNode(Node):
         self._fox_context = Context()
         self._ros_services: dict[str, Any] = {}
         services = self._trigger_services()
+        threads_before = _thread_ids()
         try:
             self.server = foxglove.start_server(
                 name=self.get_fully_qualified_name(), host=self.params["host"],
@@ -301,12 +323,18 @@ class FoxgloveBridgeNode(Node):
                 services=services, context=self._fox_context)
         except Exception as exc:  # address in use, bad host: a start-up error, said plainly
             self._reader.destroy_node()
+            self.destroy_node()  # composed, the other nodes run on without it
             raise ParameterError(f"parameters 'host'/'port': cannot listen on "
                                  f"{self.params['host']}:{self.params['port']}: {exc}") from None
-        steady = RosClock(clock_type=ClockType.STEADY_TIME)
+        self.server_threads = _renice(_thread_ids() - threads_before, self.params["server_nice"])
         self._discover()
-        self.create_timer(self.params["discovery_period_s"], self._discover, clock=steady)
-        self.create_timer(1.0 / self.params["flush_rate_hz"], self._flush, clock=steady)
+        # On the process's grid of periodic tasks (grasp_common.runtime.every): composed
+        # with the nodes, in the wake-up of their 1 kHz step, after it.
+        every(self, self.params["discovery_period_s"], self._discover)
+        # On the process's grid of periodic tasks (grasp_common.runtime.every): composed
+        # with the nodes, the discovery and the flush run in the wake-up of their 1 kHz
+        # step, after it, never between a mouse sample and its command.
+        every(self, 1.0 / self.params["flush_rate_hz"], self._flush)
         self.health = Health(self, self._report, rate_hz=1.0, hardware_id="foxglove_bridge")
         self.get_logger().info(
             f"Foxglove WebSocket server on {self.url} ({SUBPROTOCOL}); services "
@@ -334,11 +362,25 @@ class FoxgloveBridgeNode(Node):
         if self._clock_reader is None and self.count_publishers(CLOCK_TOPIC) > 0:
             self._clock_reader = self._reader.create_subscription(
                 Clock, CLOCK_TOPIC, _never_called,
-                QoSProfile(depth=CLOCK_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+                QoSProfile(depth=CLOCK_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT),
+                raw=True)
         for topic in self._active:
-            latched, _ = subscription_qos(self.get_publishers_info_by_topic(topic.name), 1)
+            # Only a topic whose publishers changed in number is looked at again (the
+            # publishers' QoS is a query of ~30 us per topic; their count ~4 us).
+            if self.count_publishers(topic.name) == topic.publishers:
+                continue
+            if topic.tap is not None:
+                if not self._all_in_process(topic.name):  # a publisher elsewhere: DDS
+                    self._subscribe(topic)
+                else:
+                    topic.publishers = self.count_publishers(topic.name)
+                continue
+            publishers = self.get_publishers_info_by_topic(topic.name)
+            latched, _ = subscription_qos(publishers, 1)
             if latched != topic.latched:  # a new publisher the reader could not match
                 self._subscribe(topic)
+            else:
+                topic.publishers = len(publishers)
 
     def _advertise(self, name: str, msgtype: str) -> None:
         try:
@@ -354,12 +396,24 @@ class FoxgloveBridgeNode(Node):
         self._advertised[name] = topic
         self._by_channel[channel.id()] = topic
 
+    def _all_in_process(self, name: str) -> bool:
+        """Whether every publisher of ``name`` is an in-process hop of this process."""
+        local = hops.local_publishers(self, name)
+        return local > 0 and self.count_publishers(name) <= local
+
     def _subscribe(self, topic: _Topic) -> None:
-        """(Re)create the raw reader of ``topic`` with QoS matching its publishers."""
-        if topic.subscription is not None:
-            self._reader.destroy_subscription(topic.subscription)
-        topic.latched, profile = subscription_qos(
-            self.get_publishers_info_by_topic(topic.name), self.params["depth"])
+        """(Re)start reading ``topic``: a tap when all its publishers are in-process hops,
+        else a raw reader with QoS matching its publishers."""
+        self._unsubscribe(topic)
+        if self._all_in_process(topic.name):
+            topic.latched = False  # hop topics are volatile
+            topic.publishers = self.count_publishers(topic.name)
+            topic.tap = self._make_tap(topic)
+            hops.add_tap(self, topic.name, topic.tap)
+            return
+        publishers = self.get_publishers_info_by_topic(topic.name)
+        topic.publishers = len(publishers)
+        topic.latched, profile = subscription_qos(publishers, self.params["depth"])
         topic.subscription = self._reader.create_subscription(
             topic.msg_class, topic.name, _never_called, profile, raw=True)
 
@@ -367,6 +421,22 @@ class FoxgloveBridgeNode(Node):
         if topic.subscription is not None:
             self._reader.destroy_subscription(topic.subscription)
             topic.subscription = None
+        if topic.tap is not None:
+            hops.remove_tap(self, topic.name, topic.tap)
+            topic.tap = None
+
+    @staticmethod
+    def _make_tap(topic: _Topic) -> hops.Tap:
+        """The in-process reader of ``topic``: keeps the publisher's CDR bytes with the time
+        of publication (their reception) for the next flush, which hands them to the SDK in
+        one batch (an SDK call per message as it is published cost 11 us each, with a
+        wake-up of the SDK's sender each time; in batches of 160, 2 us: measured)."""
+        now = time.time_ns
+
+        def tap(data: bytes) -> None:
+            topic.pending.append((data, now()))  # one append: atomic against the swap
+
+        return tap
 
     def _apply_subscriptions(self) -> None:
         wanted, joined = self._clients_of.read()
@@ -377,7 +447,7 @@ class FoxgloveBridgeNode(Node):
                     self._subscribe(topic)
             else:
                 self._unsubscribe(topic)
-        self._active = [t for t in self._advertised.values() if t.subscription is not None]
+        self._active = [t for t in self._advertised.values() if t.read]
 
     # ------------------------------------------------------------------ forwarding
     def _read_clock(self) -> bool:
@@ -400,7 +470,13 @@ class FoxgloveBridgeNode(Node):
         return bool(self._graph_time) and age_ns < CLOCK_TIMEOUT_S * 1e9
 
     def _flush(self) -> None:
-        """Hand every message the readers hold to the server, with its reception time."""
+        """Hand every message the readers and taps hold to the server, with its reception
+        time.
+
+        In the executor, on the process's grid of periodic tasks: composed with the nodes,
+        in the wake-up of their 1 kHz step, after it. Tapped topics' messages wait in their
+        pending lists until then.
+        """
         if self._closed:
             return
         if self._clients_of.changed:
@@ -408,6 +484,13 @@ class FoxgloveBridgeNode(Node):
         if self._clock_reader is None:
             self.server.broadcast_time(time.time_ns())
             for topic in self._active:
+                if topic.subscription is None:
+                    batch, topic.pending = topic.pending, []
+                    log = topic.channel.base.log
+                    for data, arrival in batch:
+                        log(data, arrival)
+                    topic.forwarded += len(batch)
+                    continue
                 handle = topic.subscription.handle
                 take = handle.take_message
                 log = topic.channel.base.log
@@ -423,21 +506,25 @@ class FoxgloveBridgeNode(Node):
         # arrived before a message is there to date it (however long this flush was delayed).
         taken = []
         for topic in self._active:
+            if topic.subscription is None:
+                batch, topic.pending = topic.pending, []
+                taken.append((topic, batch))
+                continue
             handle = topic.subscription.handle
             take = handle.take_message
             msg_class = topic.msg_class
             with handle:
                 messages = []
                 while (got := take(msg_class, True)) is not None:
-                    messages.append(got)
+                    messages.append((got[0], got[1]["received_timestamp"]))
             taken.append((topic, messages))
         simulated = self._read_clock()
         self.server.broadcast_time(self._graph_time.latest if simulated else time.time_ns())
         at = self._graph_time.at if simulated else int
         for topic, messages in taken:
             log = topic.channel.base.log
-            for data, info in messages:
-                log(data, at(info["received_timestamp"]))
+            for data, arrival in messages:
+                log(data, at(arrival))
             topic.forwarded += len(messages)
 
     # ------------------------------------------------------------------ services
@@ -501,6 +588,7 @@ class FoxgloveBridgeNode(Node):
     def _report(self) -> tuple[int, str, dict[str, Any]]:
         values: dict[str, Any] = {
             "url": self.url, "advertised": len(self._advertised), "forwarding": len(self._active),
+            "in_process": sum(t.tap is not None for t in self._active),
             "subscribing_clients": self._clients_of.clients(),
             "forwarded": sum(t.forwarded for t in self._advertised.values()),
             "service_calls": self.service_calls, "service_failures": self.service_failures}
@@ -512,10 +600,34 @@ class FoxgloveBridgeNode(Node):
         if self._closed:
             return
         self._closed = True
+        for topic in self._advertised.values():
+            self._unsubscribe(topic)
         self.server.stop()
         for topic in self._advertised.values():
             topic.channel.close()
         self._reader.destroy_node()
+
+
+def _thread_ids() -> set[int]:
+    """The ids of this process's threads (empty where /proc is not there)."""
+    try:
+        return {int(t) for t in os.listdir("/proc/self/task")}
+    except OSError:
+        return set()
+
+
+def _renice(threads: set[int], nice: int) -> int:
+    """Add ``nice`` to the niceness of each thread (threads they start inherit it); how many
+    were reniced."""
+    done = 0
+    for tid in threads:
+        try:
+            current = os.getpriority(os.PRIO_PROCESS, tid)
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, current + nice))
+            done += 1
+        except OSError:  # the thread is gone, or lowering is refused: leave it
+            pass
+    return done if nice else 0
 
 
 def _never_called(_msg: Any) -> None:  # pragma: no cover - the reader node is never spun

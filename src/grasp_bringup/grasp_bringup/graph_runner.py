@@ -39,9 +39,14 @@ has exited, so a bag holds every message the nodes published::
         ...
     # the bag out/bag is closed (summary and metadata.yaml written) once the block is left
 
-:func:`foxglove_process` is the Foxglove bridge of a graph (``--foxglove``), an extra process
-in either mode, so its work never shares the nodes' executor::
+:func:`with_foxglove` composes the Foxglove bridge with the nodes (``--composed
+--foxglove``): it then takes the in-process hops directly, with no DDS reception for them.
+:func:`foxglove_process` is the bridge as a process of its own (``--foxglove`` without
+``--composed``, or beside a composed graph from Python)::
 
+    graph = with_foxglove(Graph.load("sim_grasp"), port=8765)
+    with start_graph(graph, composed=True) as g:
+        ...
     with start_graph("sim_grasp", composed=True, extra_processes=[foxglove_process()]) as g:
         ...
 """
@@ -57,7 +62,7 @@ import sys
 import threading
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -88,8 +93,8 @@ DEFAULT_GRACE_S = 5.0
 RECORD_COMPRESSIONS = ("none", "zstd", "lz4")
 
 __all__ = ["FOXGLOVE", "FOXGLOVE_NICE", "RECORDER", "Graph", "GraphError", "GraphProcess",
-           "ProcessSpec", "RecorderSpec", "build_processes", "foxglove_process", "main",
-           "recorder_process", "start_graph"]
+           "ProcessSpec", "RecorderSpec", "build_processes", "foxglove_node", "foxglove_process",
+           "main", "recorder_process", "start_graph", "with_foxglove"]
 
 
 # --------------------------------------------------------------------------- commands
@@ -105,7 +110,8 @@ def composed_command(graph: Graph) -> list[str]:
         raise GraphError(f"graph '{graph.name}': node(s) {', '.join(missing)} have no "
                          "'plugin'; cannot run --composed")
     spec = {"nodes": [{"name": n.name, "plugin": n.plugin,
-                       "cli_args": n.cli_args(graph.namespace)} for n in graph.nodes]}
+                       "cli_args": n.cli_args(graph.namespace),
+                       **({} if n.required else {"required": False})} for n in graph.nodes]}
     return [sys.executable, "-m", "grasp_bringup.composed", json.dumps(spec)]
 
 
@@ -171,6 +177,36 @@ def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
     return RecorderSpec(name, cmd, required=False, out_dir=str(out))
 
 
+def foxglove_node(port: int | None = None, host: str | None = None, nice: int = 0,
+                  name: str = FOXGLOVE) -> NodeSpec:
+    """The Foxglove bridge as a node of a graph (not required), listening on ``host:port``
+    (None: the bridge's defaults) at niceness ``nice`` (0: composed with the nodes, where
+    it must not lower theirs). Raises GraphError for a bad port or niceness."""
+    if port is not None and not 0 <= port <= 65535:
+        raise GraphError(f"Foxglove port must be in 0..65535, not {port}")
+    if not 0 <= nice <= 19:
+        raise GraphError(f"Foxglove bridge niceness must be in 0..19, not {nice}")
+    params: list[tuple[str, Any]] = [("nice", int(nice))] if nice else []
+    if host is not None:
+        params.append(("host", host))
+    if port is not None:
+        params.append(("port", int(port)))
+    return NodeSpec(name=name, executable=FOXGLOVE, package="grasp_bringup",
+                    plugin="grasp_bringup.foxglove_bridge:FoxgloveBridgeNode",
+                    parameters=tuple(params), required=False)
+
+
+def with_foxglove(graph: Graph, port: int | None = None, host: str | None = None,
+                  name: str = FOXGLOVE) -> Graph:
+    """``graph`` with the Foxglove bridge as one more node (not required), for
+    ``--composed``: in the nodes' process it takes their in-process hops through taps
+    (no DDS reception for them, see :mod:`grasp_bringup.foxglove_bridge`); a bridge that
+    cannot start is reported and the other nodes run on."""
+    if any(n.name == name for n in graph.nodes):
+        raise GraphError(f"graph '{graph.name}' already has a node '{name}'")
+    return replace(graph, nodes=(*graph.nodes, foxglove_node(port, host, nice=0, name=name)))
+
+
 def foxglove_process(namespace: str = "", port: int | None = None, host: str | None = None,
                      nice: int = FOXGLOVE_NICE, name: str = FOXGLOVE) -> ProcessSpec:
     """The Foxglove bridge of a graph (``foxglove_bridge``) as a process spec.
@@ -190,18 +226,7 @@ def foxglove_process(namespace: str = "", port: int | None = None, host: str | N
         ``port`` is outside 0..65535, ``nice`` outside 0..19, or the ``foxglove_bridge``
         executable is not installed.
     """
-    if port is not None and not 0 <= port <= 65535:
-        raise GraphError(f"Foxglove port must be in 0..65535, not {port}")
-    if not 0 <= nice <= 19:
-        raise GraphError(f"Foxglove bridge niceness must be in 0..19, not {nice}")
-    params: list[tuple[str, Any]] = [("nice", int(nice))] if nice else []
-    if host is not None:
-        params.append(("host", host))
-    if port is not None:
-        params.append(("port", int(port)))
-    node = NodeSpec(name=name, executable=FOXGLOVE, package="grasp_bringup",
-                    plugin="grasp_bringup.foxglove_bridge:FoxgloveBridgeNode",
-                    parameters=tuple(params), required=False)
+    node = foxglove_node(port, host, nice=nice, name=name)
     return ProcessSpec(name, node_command(node, namespace), required=False)
 
 
@@ -462,8 +487,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--record-zstd", action="store_true",
                         help="zstd-compress the recorded bag's chunks")
     parser.add_argument("--foxglove", action="store_true",
-                        help="also run the Foxglove bridge (its own process): a WebSocket "
-                             "server for the Foxglove app, ws://127.0.0.1:8765 by default")
+                        help="also run the Foxglove bridge, a WebSocket server for the "
+                             "Foxglove app, ws://127.0.0.1:8765 by default (with --composed "
+                             "composed with the nodes, else its own process)")
     parser.add_argument("--foxglove-port", type=int, metavar="PORT",
                         help="TCP port of the Foxglove bridge (with --foxglove; default 8765)")
     parser.add_argument("--list", action="store_true",
@@ -487,13 +513,18 @@ def extra_processes_from_args(args: argparse.Namespace, graph: Graph) -> list[Pr
 
 
 def foxglove_from_args(args: argparse.Namespace, graph: Graph) -> list[ProcessSpec]:
-    """The ``--foxglove`` bridge, passed to :func:`start_graph` as an extra process.
+    """The ``--foxglove`` bridge as an extra process for :func:`start_graph` (one process
+    per node); with ``--composed`` it is composed with the nodes instead (see
+    :func:`with_foxglove`) and this returns nothing.
 
     Raises GraphError for ``--foxglove-port`` without ``--foxglove`` or a bad port.
     """
     if not args.foxglove:
         if args.foxglove_port is not None:
             raise GraphError("--foxglove-port needs --foxglove")
+        return []
+    if args.composed:
+        foxglove_node(port=args.foxglove_port)  # the same checks
         return []
     return [foxglove_process(graph.namespace, port=args.foxglove_port)]
 
@@ -619,6 +650,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             return 0
         recorders = extra_processes_from_args(args, graph)
         bridges = foxglove_from_args(args, graph)
+        if args.foxglove and args.composed:
+            graph = with_foxglove(graph, port=args.foxglove_port)
         specs = [*recorders, *build_processes(graph, args.composed), *bridges]
     except GraphError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)

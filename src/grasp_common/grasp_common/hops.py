@@ -13,6 +13,10 @@ manager does for composed C++ nodes:
   process's own hop readers is matched (another process, a recorder, a test, a viewer),
   checked every :data:`grasp_common.cdr.MATCH_CHECK_S`. Remote readers therefore see every
   message, and a composed graph with nobody listening costs no DDS work on its hot path.
+* A *tap* (:func:`add_tap`) is an in-process reader of the CDR bytes themselves, for a
+  viewer or recorder composed with the nodes (the Foxglove bridge): every publisher of the
+  topic in this process calls it with the bytes it would send on DDS, after its
+  subscribers. A tap holds no DDS reader, so it makes no publisher publish on DDS.
 * :func:`stamped_subscription` (a callback per sample) and :class:`StampedReader` (samples
   kept until taken) receive both: in-process samples directly, and every other publisher's
   over DDS (raw bytes, unpacked without a Python message object). A sample that arrives
@@ -40,16 +44,19 @@ RECENT = 256
 """In-process stamps a subscriber remembers to drop the same sample arriving over DDS."""
 
 Callback = Callable[[int, tuple[float, ...]], None]
+Tap = Callable[[bytes], None]
 
 
 class _Topic:
     """The in-process ends of one topic in one rclpy context."""
 
-    __slots__ = ("dds_readers", "receivers")
+    __slots__ = ("dds_readers", "publishers", "receivers", "taps")
 
     def __init__(self) -> None:
         self.receivers: list[_Receiver] = []  # in-process subscribers, called in order
         self.dds_readers = 0  # DDS readers those subscribers hold (matched locally)
+        self.taps: list[Tap] = []  # in-process readers of the CDR bytes
+        self.publishers = 0  # StampedPublishers of this topic in this context
 
 
 _TOPICS: dict[tuple[int, str], _Topic] = {}
@@ -61,6 +68,29 @@ def _topic(node: Node, resolved_name: str) -> _Topic:
     if entry is None:
         entry = _TOPICS[key] = _Topic()
     return entry
+
+
+def local_publishers(node: Node, resolved_name: str) -> int:
+    """How many :class:`StampedPublisher` of ``resolved_name`` live in ``node``'s context
+    (this process's nodes composed with it)."""
+    entry = _TOPICS.get((id(node.context), resolved_name))
+    return entry.publishers if entry is not None else 0
+
+
+def add_tap(node: Node, resolved_name: str, tap: Tap) -> None:
+    """Call ``tap(cdr_bytes)`` for every message this process's publishers of
+    ``resolved_name`` publish (in the publishing thread, after their in-process
+    subscribers); undone with :func:`remove_tap`. See the module docstring."""
+    taps = _topic(node, resolved_name).taps
+    if tap not in taps:
+        taps.append(tap)
+
+
+def remove_tap(node: Node, resolved_name: str, tap: Tap) -> None:
+    """Stop calling a tap of :func:`add_tap` (no error if it is not there)."""
+    taps = _topic(node, resolved_name).taps
+    if tap in taps:
+        taps.remove(tap)
 
 
 class StampedPublisher:
@@ -76,7 +106,9 @@ class StampedPublisher:
         self.codec = StampedCodec(typename, frame_id)
         self.publisher = node.create_publisher(ros_type(typename), topic, qos)
         self._topic = _topic(node, self.publisher.topic_name)
-        self._receivers = self._topic.receivers  # the live list
+        self._topic.publishers += 1
+        self._receivers = self._topic.receivers  # the live lists
+        self._taps = self._topic.taps
         self._encode = self.codec.encode
         self._publish = raw_publish(self.publisher)
         self._next_check_ns = 0
@@ -86,7 +118,14 @@ class StampedPublisher:
     def publish(self, stamp_ns: int, values: Sequence[float]) -> None:
         for receiver in self._receivers:
             receiver.deliver(stamp_ns, values)
-        if self.has_remote_readers():
+        if self._taps:
+            data = self._encode(stamp_ns, values)
+            for tap in self._taps:
+                tap(data)
+            if self.has_remote_readers():
+                self._publish(data)
+                self.dds_published += 1
+        elif self.has_remote_readers():
             self._publish(self._encode(stamp_ns, values))
             self.dds_published += 1
 

@@ -327,6 +327,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
               prog: str = "node") -> int:
     """Init rclpy, build each node, spin them together, clean up; return an exit code.
 
+    A factory may return None (an optional node that did not start and said why): the
+    others run on without it.
+
     A bad parameter, a malformed ``--params-file`` or ROS arguments rcl cannot parse give
     one line on stderr and exit code 2. SIGINT and SIGTERM end the spinning cleanly (see
     :class:`StopRequest`): the nodes are closed and destroyed, then the context is shut
@@ -342,9 +345,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     try:
         for factory in factories:
             try:
-                nodes.append(factory())
+                node = factory()
             except _rcl_error() as exc:  # a node's own ROS arguments (composed mode)
                 raise ParameterError(f"invalid ROS arguments: {_rcl_reason(exc)}") from None
+            if node is not None:  # None: an optional node that did not start (composed)
+                nodes.append(node)
         # Everything built so far lives as long as the process: keep it out of the
         # garbage collector's passes, which then stay short while the graph runs.
         gc.collect()
