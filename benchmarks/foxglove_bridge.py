@@ -214,6 +214,7 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
                 got = {k: list(v) for k, v in diag.items()}
             channels = len(watcher.channels) if watcher else 0
             forwarded = got[FOXGLOVE][-1][1]["forwarded"] if FOXGLOVE in got else None
+            in_process = got[FOXGLOVE][-1][1].get("in_process") if FOXGLOVE in got else None
     finally:
         if watcher is not None:
             watcher.stop()
@@ -233,8 +234,11 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
             "loss_pct": max(0.0, 100.0 * (1.0 - cmd_rate / SIM_RATE_HZ)),
             "p99_worst_ms": max(p99s), "p99_median_ms": statistics.median(p99s),
             "window_p99_ms": p99s,
+            "sim_step_lag_p99_median_ms": statistics.median(
+                float(w["step_lag_p99_ms"]) for _, w in got["gripper_sim"][1:]),
             "client_rate": sum(seen.values()) / elapsed, "client_cpu_pct": client_cpu,
-            "channels": channels, "busiest": seen.most_common(4), "forwarded": forwarded}
+            "channels": channels, "busiest": seen.most_common(4), "forwarded": forwarded,
+            "in_process": in_process}
 
 
 def main() -> int:
@@ -272,7 +276,8 @@ def main() -> int:
           f"commands {r['command_rate_hz']:.1f} Hz; loss {r['loss_pct']:.3f} % of the "
           f"{SIM_RATE_HZ:g} Hz steps")
     print(f"controller p99 per 0.5 s window: median {r['p99_median_ms']:.2f} ms, worst "
-          f"{r['p99_worst_ms']:.2f} ms")
+          f"{r['p99_worst_ms']:.2f} ms; the simulator's step lag p99 per window: median "
+          f"{r['sim_step_lag_p99_median_ms']:.2f} ms")
     for name in r["cpu_pct"]:
         print(f"  {name:18s} CPU {r['cpu_pct'][name]:6.1f} %  RSS {r['rss_mb'][name]:7.1f} MB")
     graph_cpu = sum(v for n, v in r["cpu_pct"].items() if n != FOXGLOVE)
@@ -284,7 +289,8 @@ def main() -> int:
     if r["bridge"]:
         if r["bridge_composed"]:
             print("bridge: composed (its CPU is the composed process's against a run "
-                  f"--without-bridge); {r['forwarded']} messages forwarded (its diagnostics)")
+                  f"--without-bridge); {r['forwarded']} messages forwarded, "
+                  f"{r['in_process']} topics taken in-process (its diagnostics)")
         else:
             print(f"bridge: CPU {r['cpu_pct'][FOXGLOVE]:.1f} % of a core (target <= 15 %); "
                   f"{r['forwarded']} messages forwarded (its diagnostics)")

@@ -6,10 +6,8 @@ graph composed, the simulator in lockstep, so the bridge dates messages on ``/cl
 checks the advertised channels and schemas against the contract and the sample bags,
 subscribes, and decodes what it receives with rosbags to the values an rclpy subscriber of
 the test gets; it starts a grasp through the services capability and releases it; and it
-sends bad input, which is refused while the graph runs on. The same client watches the
-bridge composed with the nodes (``grasp_graph --composed --foxglove``, real time), which
-takes the in-process hops through taps instead of DDS readers. ROS domains 113, 114 and
-116.
+sends bad input, which is refused while the graph runs on. ROS domains 113 and 114
+(the bridge composed with the nodes: ``test_foxglove_composed.py``).
 """
 
 from __future__ import annotations
@@ -45,14 +43,7 @@ from grasp_bringup.foxglove_bridge import (
     subscription_qos,
     valid_cdr_request,
 )
-from grasp_bringup.graph_runner import (
-    COMPOSED,
-    FOXGLOVE,
-    Graph,
-    foxglove_process,
-    start_graph,
-    with_foxglove,
-)
+from grasp_bringup.graph_runner import FOXGLOVE, foxglove_process, start_graph
 from grasp_common import contract
 from gripper_sim.objects import get_object
 
@@ -60,7 +51,6 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 GRAPH_DOMAIN = 113
 NODE_DOMAIN = 114
-COMPOSED_DOMAIN = 116
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE_BAG = ROOT / "bags" / "box1"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -463,95 +453,6 @@ def test_a_grasp_started_from_the_client_reaches_hold_and_releases(graph) -> Non
     before, after = asyncio.run(scenario())
     assert "closing" in before and before[-1] == "hold", before
     assert after[len(before):][-1] == "idle", after
-
-
-# --------------------------------------------------------------------------- composed
-def test_the_composed_bridge_forwards_the_composed_graphs_messages_without_dds() -> None:
-    """``--composed --foxglove``: the bridge in the nodes' process, real time. A client
-    subscribed to every contract topic decodes what the graph published (matched by stamp
-    with an rclpy subscriber of the test); the hop topics are read through taps (no reader
-    of the bridge on them); a grasp started from the client reaches hold and is released;
-    the bridge's diagnostics say how many topics it takes in-process."""
-    from diagnostic_msgs.msg import DiagnosticArray
-
-    port = free_port()
-    description = with_foxglove(Graph.load("sim_grasp").with_overrides(
-        sets=[("gripper_sim", "object", "box1")]), port=port)
-    handle = start_graph(description, composed=True, env=ros_env(COMPOSED_DOMAIN))
-    try:
-        line = handle.output_lines[COMPOSED].wait_for("Foxglove WebSocket server on", 30)
-        assert line is not None, handle.output(COMPOSED)[-20:]
-        with RosClient(COMPOSED_DOMAIN, name="foxglove_composed_test") as ros:
-            slip = ros.subscribe(contract.SLIP_VELOCITY.name, TwistStamped,
-                                 QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT))
-            diagnostics = ros.subscribe("/diagnostics", DiagnosticArray, 100)
-            assert slip.wait_for_count(100, 30), handle.output(COMPOSED)[-20:]
-            periodic = [n for n, t in CONTRACT_NAMES.items() if t.rate_hz is not None]
-            hop_topics = ["/" + contract.MOUSE1_POSITION.name, "/" + contract.FSR_FORCE.name,
-                          "/" + contract.GRIPPER_COMMAND.name, "/" + contract.SIM_SURFACE.name]
-
-            async def scenario() -> tuple[FoxgloveClient, list[str], list[int]]:
-                async with connected(port) as client:
-                    await client.pump(lambda: set(CONTRACT_NAMES) <= set(client.topics())
-                                      and len(client.services) >= 2, 15)
-                    await client.subscribe(sorted(CONTRACT_NAMES))
-                    await client.pump(lambda: all(len(client.messages[n]) >= 5
-                                                  for n in periodic), 20)
-                    readers = [bridge_readers(ros, t) for t in hop_topics]
-                    response = trigger_response_decoder(client)
-                    deadline = time.monotonic() + 15
-                    while True:  # the supervisor refuses while its input streams start
-                        answer = response(await client.call(SERVICES[0],
-                                                            EMPTY_TRIGGER_REQUEST))
-                        if answer.success or not answer.message.startswith(NOT_READY) or \
-                                time.monotonic() > deadline:
-                            break
-                        await asyncio.sleep(0.2)
-                    assert answer.success, answer.message
-
-                    def states() -> list[str]:
-                        return [decode(contract.GRASP_STATE, d).data
-                                for _, d in client.messages["/grasp/state"]]
-
-                    await client.pump(lambda: set(states()) & {"hold", "fault", "timeout"}, 40)
-                    await client.call(SERVICES[1], EMPTY_TRIGGER_REQUEST)
-                    await client.pump(lambda: states()[-1:] == ["idle"] and
-                                      "hold" in states(), 15)
-                    return client, states(), readers
-
-            client, states, readers = asyncio.run(scenario())
-            reports = [{k.key: k.value for k in s.values} for m in diagnostics.messages
-                       for s in m.status if s.name.endswith(FOXGLOVE)]
-    finally:
-        codes = handle.stop()
-    assert codes == {COMPOSED: 0}, handle.output(COMPOSED)[-20:]
-    quiet = [n for n in periodic if not client.messages[n]]
-    assert not quiet, f"no message forwarded on {quiet}"
-    for name in periodic:
-        for _, data in client.messages[name]:
-            decode(CONTRACT_NAMES[name], data)  # every forwarded message is valid CDR
-    # the values are the graph's, matched by header stamp with the test's own subscriber
-    twists = {stamp_ns(m): (m.twist.linear.y, m.twist.angular.z) for m in slip.messages}
-    forwarded = [decode(contract.SLIP_VELOCITY, d) for _, d in client.messages["/slip/velocity"]]
-    pairs = [(twists[stamp_ns(m)], (m.twist.linear.y, m.twist.angular.z)) for m in forwarded
-             if stamp_ns(m) in twists]
-    assert len(pairs) >= 100, (len(twists), len(forwarded))
-    assert all(a == b for a, b in pairs)
-    # in order, once each, and none left out: every sample the test's subscriber got while
-    # the client was subscribed reached the client too
-    stamps = [stamp_ns(m) for m in forwarded]
-    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
-    during = [t for t in twists if stamps[0] <= t <= stamps[-1]]
-    missing = sorted(set(during) - set(stamps))
-    assert len(during) >= 1000 and not missing, (len(during), missing[:5], len(missing))
-    # log times are reception (publication) times on the system clock
-    lags = [(log - stamp_ns(decode(contract.FSR_FORCE, d))) * 1e-9
-            for log, d in client.messages["/fsr/force"]]
-    assert all(-0.05 < lag < 0.5 for lag in lags), (min(lags), max(lags))
-    # the hop topics were read in-process: the bridge's reader node held no DDS reader on them
-    assert readers == [0] * len(hop_topics), readers
-    assert reports and int(reports[-1]["in_process"]) >= 15, reports[-1:]
-    assert "closing" in states and "hold" in states and states[-1] == "idle", states
 
 
 # --------------------------------------------------------------------------- no graph
