@@ -211,7 +211,7 @@ class _Topic:
         self.channel = channel
         self.subscription: Any = None
         self.tap: Any = None  # the in-process tap instead of a reader (composed)
-        # Tapped (bytes, arrival ns) until the next flush, which swaps in a new list.
+        # Tapped (bytes, arrival ns) until the next flush, which takes the list.
         self.pending: list[tuple[bytes, int]] = []
         self.latched = False
         self.publishers = 0  # publishers when the reader or tap was made (or last checked)
@@ -329,11 +329,9 @@ class FoxgloveBridgeNode(Node):
         self.server_threads = _renice(_thread_ids() - threads_before, self.params["server_nice"])
         self._discover()
         # On the process's grid of periodic tasks (grasp_common.runtime.every): composed
-        # with the nodes, in the wake-up of their 1 kHz step, after it.
-        every(self, self.params["discovery_period_s"], self._discover)
-        # On the process's grid of periodic tasks (grasp_common.runtime.every): composed
-        # with the nodes, the discovery and the flush run in the wake-up of their 1 kHz
+        # with the nodes, the topic poll and the flush run in the wake-up of their 1 kHz
         # step, after it, never between a mouse sample and its command.
+        every(self, self.params["discovery_period_s"], self._discover)
         every(self, 1.0 / self.params["flush_rate_hz"], self._flush)
         self.health = Health(self, self._report, rate_hz=1.0, hardware_id="foxglove_bridge")
         self.get_logger().info(
@@ -434,7 +432,7 @@ class FoxgloveBridgeNode(Node):
         now = time.time_ns
 
         def tap(data: bytes) -> None:
-            topic.pending.append((data, now()))  # one append: atomic against the swap
+            topic.pending.append((data, now()))  # until the next flush (same thread)
 
         return tap
 
