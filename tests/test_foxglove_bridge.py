@@ -6,7 +6,8 @@ graph composed, the simulator in lockstep, so the bridge dates messages on ``/cl
 checks the advertised channels and schemas against the contract and the sample bags,
 subscribes, and decodes what it receives with rosbags to the values an rclpy subscriber of
 the test gets; it starts a grasp through the services capability and releases it; and it
-sends bad input, which is refused while the graph runs on. ROS domains 113 and 114.
+sends bad input, which is refused while the graph runs on. ROS domains 113 and 114
+(the bridge composed with the nodes: ``test_foxglove_composed.py``).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import shlex
 import socket
 import struct
 import sys
@@ -184,6 +186,16 @@ async def connected(port: int, timeout: float = 20.0):
         client = FoxgloveClient(ws)
         assert await client.pump(lambda: client.server_info, timeout)
         yield client
+
+
+def trigger_response_decoder(client: FoxgloveClient) -> Callable[[bytes], Any]:
+    """A decoder of Trigger responses built from the definition the server advertises."""
+    service = client.services[SERVICES[0]]
+    store = get_typestore(Stores.EMPTY)
+    types = get_types_from_msg(service["response"]["schema"], service["response"]["schemaName"])
+    store.register(types)
+    (response_type,) = types
+    return lambda data: store.deserialize_cdr(data, response_type)
 
 
 def decode(topic: contract.Topic, data: bytes) -> Any:
@@ -446,13 +458,26 @@ def test_a_grasp_started_from_the_client_reaches_hold_and_releases(graph) -> Non
 # --------------------------------------------------------------------------- no graph
 def test_grasp_graph_runs_the_bridge_with_foxglove(capsys) -> None:
     port = free_port()
-    assert graph_runner.main(["sim_grasp", "--composed", "--foxglove", "--foxglove-port",
+    # one process per node: the bridge is a process of its own, at niceness 10
+    assert graph_runner.main(["sim_grasp", "--foxglove", "--foxglove-port",
                               str(port), "--dry-run"]) == 0
     out = capsys.readouterr().out
     bridge = [line for line in out.splitlines() if "foxglove_bridge --ros-args" in line]
     assert len(bridge) == 1, out
     assert f"-p port:={port}" in bridge[0] and "-p nice:=10" in bridge[0]
     assert "# foxglove_bridge (not required)" in out
+    # composed: the bridge is one more node of the composed process, not required, nice 0
+    assert graph_runner.main(["sim_grasp", "--composed", "--foxglove", "--foxglove-port",
+                              str(port), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "foxglove_bridge --ros-args" not in out and "# foxglove_bridge" not in out
+    spec = json.loads(shlex.split(out.splitlines()[1])[-1])
+    (node,) = [n for n in spec["nodes"] if n["name"] == FOXGLOVE]
+    assert node["required"] is False
+    assert node["plugin"] == "grasp_bringup.foxglove_bridge:FoxgloveBridgeNode"
+    assert f"port:={port}" in node["cli_args"] and not any(
+        a.startswith("nice:=") for a in node["cli_args"])
+    assert all(n.get("required", True) for n in spec["nodes"] if n["name"] != FOXGLOVE)
     assert graph_runner.main(["sim_grasp", "--dry-run"]) == 0
     assert "foxglove_bridge" not in capsys.readouterr().out
     assert graph_runner.main(["sim_grasp", "--foxglove-port", "9000", "--dry-run"]) == 2
