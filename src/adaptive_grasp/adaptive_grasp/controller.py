@@ -111,6 +111,8 @@ class GraspController:
         # minimal force, ForceLaw.hold_force). A noise spike of F_d is not frozen in.
         estimate = maximum(self.law.hold_force(self.last, self.theta), f)
         self.held_force = where(hold, where(adapted, estimate, f), self.held_force)
+        # A law that searches for its hold force (RelaxLaw) starts from the held one.
+        self.law.start_hold(hold & adapted, self.held_force, self.theta)
         fresh = changed & (modes == _ADAPTIVE) & not_(adapted)
         if any_(fresh):
             self.law.reset(force=f, mask=fresh)
@@ -118,6 +120,11 @@ class GraspController:
         restart = changed & (modes == _CLOSE)
         self.adapted = adapted & not_(restart)
         self.mode = copy(modes)
+
+    @property
+    def relaxing(self) -> Value:
+        """Whether a hold force is still being searched for (RelaxLaw's relaxation)."""
+        return self.law.relaxing & (self.mode == _HOLD_FORCE)
 
     def step(self, x: LawInput, dt: float) -> ControlOutput:
         """One control tick: the command for every object in its current mode."""
@@ -128,6 +135,8 @@ class GraspController:
         force = as_size(x.force, n)
         hold = mode == _HOLD_FORCE
         hw = mode == _HARDWARE_LIMIT
+        if any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
+            self.held_force = self.law.hold_target(x, hold, dt, self.held_force)
         # The force each mode asks for (the measured one where a mode sets a speed instead).
         f_d = where(adaptive, out.f_d, where(
             hold, self.held_force, where(hw, self._hardware_force, force)))

@@ -10,7 +10,9 @@ loop) ``grasp/desired_force_slow`` (F_d), ``grasp/desired_force_v`` (F_d^v),
 b_hat, vector.z = phi).
 
 * Law: parameter ``law`` (``laws.LAWS``; the switched law (3.27) by default) with the
-  gains of (3.30) (or table 2.4 for the nested law) as parameters. A run-time change is
+  gains of (3.30) (or table 2.4 for the nested law) as parameters; ``relax`` (the
+  relaxing law, :class:`adaptive_grasp.laws.RelaxLaw`) takes ``safety_margin`` and
+  ``relax_rate`` and shares k3. A run-time change is
   checked as a whole (the configuration is built from the new values) and rejected with
   the reason if it is inconsistent; an accepted one applies at once while the fingers are
   stopped, else when the controller is next idle (mode ``stop``; ``config_pending`` in
@@ -52,6 +54,7 @@ from adaptive_grasp.laws import (
     LawInput,
     Limits,
     NestedGains,
+    RelaxGains,
     SwitchedGains,
     make_law,
 )
@@ -69,6 +72,7 @@ _STOP = _MODES.index(Mode.STOP)
 _CLOSE = _MODES.index(Mode.CLOSE)
 _SW = SwitchedGains()
 _NE = NestedGains()
+_RE = RelaxGains()
 _LATENCY_WINDOW = 8192
 _CONFIG_PARAMS = {"close_speed_m_s": "close_speed", "slow_close_speed_m_s": "slow_close_speed",
                   "open_speed_m_s": "open_speed", "hardware_force_n": "hardware_force",
@@ -86,7 +90,9 @@ def config_from_params(p: dict) -> ControllerConfig:
                                  w_deadband_rad_s=p["w_deadband"])
         nested = NestedGains(k1=p["nested_k1"], k2=p["nested_k2"], gamma1=p["nested_gamma1"],
                              b_hat0=p["nested_b_hat0"])
-        law = LawConfig(name=p["law"], switched=switched, nested=nested,
+        relax = RelaxGains(k3=p["k3"], safety_margin=p["safety_margin"],
+                           relax_rate_per_s=p["relax_rate"])
+        law = LawConfig(name=p["law"], switched=switched, nested=nested, relax=relax,
                         fixed_force_n=p["fixed_force"] if p["fixed_force"] > 0 else None,
                         limits=Limits(max_force_n=p["max_force"], max_speed_m_s=p["max_speed"]))
         config = ControllerConfig(law=law, close_speed_m_s=p["close_speed"],
@@ -125,6 +131,11 @@ class GraspControllerNode(Node):
                   1e6, unit="N/m"),
         ParamSpec("nested_b_hat0", _NE.b_hat0, "nested law (2.22) initial estimate", 0.0,
                   111.0, unit="N"),
+        ParamSpec("safety_margin", _RE.safety_margin, "'relax' law: fraction added to the "
+                  "slip force its relaxation finds (and to the hold force on each slip in "
+                  "hold)", 0.0, 1.0),
+        ParamSpec("relax_rate", _RE.relax_rate_per_s, "'relax' law: fraction of the hold "
+                  "force taken off per second while relaxing", 1e-3, 10.0, unit="1/s"),
         ParamSpec("fixed_force", 0.0, "force of the 'fixed' baseline (0: hardware_force)",
                   0.0, 111.0, unit="N"),
         ParamSpec("max_force", 25.0, "cap on every force demand", 0.1, FULL_SCALE_N, unit="N"),

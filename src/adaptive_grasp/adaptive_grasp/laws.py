@@ -39,7 +39,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grasp_common.arrays import Value, as_size, clamp, copy, cos, full, isnan, maximum, where
+from grasp_common.arrays import (
+    Value,
+    any_,
+    as_size,
+    clamp,
+    copy,
+    cos,
+    falses,
+    full,
+    isnan,
+    maximum,
+    minimum,
+    not_,
+    where,
+)
 from gripper_sim.objects import G
 
 CM = 0.01
@@ -125,6 +139,20 @@ class ForceLaw:
         """The force to hold once slip has stopped: by default the last F_d."""
         return out.f_d
 
+    def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
+        """The objects in ``mask`` enter HOLD after an adaptive regrasp, to hold ``force``
+        at slip angle ``theta``. The thesis' laws hold it as it is (nothing to do)."""
+
+    def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
+        """The force to hold on this tick where ``hold`` (the controller's HOLD_FORCE mode),
+        ``held`` elsewhere and by default: the thesis' laws hold a frozen force."""
+        return held
+
+    @property
+    def relaxing(self) -> Value:
+        """Whether an object's hold force is still being searched for (never, by default)."""
+        return falses(self.n)
+
     def inner(self, force: Value, f_d: Value) -> Value:
         """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
         vmax = self._max_speed
@@ -209,6 +237,216 @@ class SwitchedAdaptiveLaw(ForceLaw):
         """(3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)), so a noise
         spike of v or w at the moment of the switch is not frozen in."""
         return self.cap(maximum(out.a_hat_g, out.b_hat * cos(theta)))
+
+
+# Phases of RelaxLaw (floats so that they live in the same arrays as the estimates).
+ADAPT, RELAX, KEEP = 0.0, 1.0, 2.0
+
+
+@dataclass(frozen=True)
+class RelaxGains:
+    """Gains of :class:`RelaxLaw` (SI; k3 in (cm/s)/N as in (3.30)).
+
+    The outer loop is (3.27) with the gains of (3.30) for translation; ``rot_rate_per_s``
+    replaces gamma2 (the rotational estimate grows by this fraction of itself per second
+    while the object turns at ``w_ref_rad_s`` or faster). ``safety_margin`` is the
+    fraction added to the slip force found by the relaxation; ``relax_rate_per_s`` the
+    fraction of the hold force taken off per second while relaxing. Micro-slip is
+    ``slip_step_m`` of translation or ``angle_step_rad`` of rotation since the last
+    reference (one mouse count is 6.35 um; one count on one mouse turns the estimate
+    by 6.35 um / 35 mm = 0.18 mrad).
+    """
+
+    k1: float = 400.0
+    k2: float = 40.0
+    k3: float = 0.95
+    gamma1: float = 35.0
+    a_hat0_g: float = 2.5
+    b_hat0: float = 2.5
+    rot_rate_per_s: float = 12.0
+    w_ref_rad_s: float = 0.06
+    safety_margin: float = 0.012
+    relax_rate_per_s: float = 0.1
+    slip_step_m: float = 5e-6
+    angle_step_rad: float = 2.8e-4
+    min_force_n: float = 0.3
+    rest_s: float = 0.2
+    window_s: float = 0.3
+    fast_rate_per_s: float = 2.0
+    low_margin: float = 0.3
+    peak_v_m_s: float = 1e-3
+    peak_w_rad_s: float = 0.06
+    accel_ratio: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("k1", "k2", "k3", "gamma1", "rot_rate_per_s", "w_ref_rad_s",
+                     "relax_rate_per_s", "slip_step_m", "angle_step_rad", "min_force_n",
+                     "rest_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"RelaxGains.{name} must be > 0")
+        if self.a_hat0_g < 0 or self.b_hat0 < 0:
+            raise ValueError("initial estimates must be >= 0")
+        if not 0.0 <= self.safety_margin <= 1.0:
+            raise ValueError("safety_margin must be in [0, 1] (a fraction of the slip force)")
+
+
+class RelaxLaw(ForceLaw):
+    """Beyond the thesis: the minimal force approached from both sides.
+
+    * Regrasp (ADAPTIVE): (3.27) with the gains of (3.30) for translation, F_d^v =
+      a_hat g cos(phi) + k1 v, da_hat/dt = gamma1 g cos(phi) v (3.9), (3.11). Rotation:
+      F_d^w = b_hat cos(theta) + k2 w (3.14), but the estimate grows at a rate set by the
+      rotation speed, not by the angle turned: db_hat/dt = rho max(b_hat, b_hat(0))
+      min(w / w_ref, 1) for w > 0 (in (3.16) b_hat - b_hat(0) = gamma2 sin(theta), so
+      within the supervisor's angle limit no object needing more than b_hat(0) + gamma2
+      sin(0.6 rad) = 11.5 N could be held). F_d = max(F_d^v, F_d^w) (3.18), inner loop
+      v_g = -k3 (F_a - F_d).
+    * Relaxation (the first HOLD after a regrasp): the hold force F_h starts at the
+      supervisor's held force and falls by ``relax_rate_per_s`` of itself per second until
+      micro-slip (``slip_step_m`` of integrated v, or ``angle_step_rad`` of theta); then
+      F_h = F_h (1 + safety_margin): the slip force plus the margin. The estimates are
+      lowered with it (a_hat g cos(phi) <= F_h, b_hat cos(theta) <= F_h), so a regrasp
+      from this hold starts from the relaxed force.
+    * Hold (KEEP): each further micro-slip raises F_h by the margin again (slip during
+      hold: transport); faster slip is the supervisor's (HOLD -> REGRASP).
+    """
+
+    name = "relax"
+
+    def __init__(self, n: int | None = 1, gains: RelaxGains | None = None,
+                 limits: Limits | None = None, g: float = G):
+        self.gains = gains or RelaxGains()
+        self.g = g
+        super().__init__(n, limits, self.gains.k3)
+
+    def _initial_state(self, force: Value | None) -> dict[str, Value]:
+        gn, n = self.gains, self.n
+        return {
+            "a_hat": full(n, gn.a_hat0_g / self.g),
+            "b_hat": full(n, gn.b_hat0),
+            "phase": full(n, ADAPT),
+            "f_h": full(n, 0.0),
+            "moved": full(n, 0.0),  # integrated v since the micro-slip reference, m
+            "theta_ref": full(n, 0.0),
+            "relaxed": falses(n),  # the relaxation has run in this grasp
+            "rest": full(n, 0.0),  # time without micro-slip, s
+            "interval": full(n, math.inf),  # time between the last two micro-slip steps
+            "window": full(n, 0.0),  # time since the micro-slip reference was taken, s
+            "v_peak": full(n, 0.0),  # the regrasp's peak slip velocities and the force
+            "w_peak": full(n, 0.0),  # measured at them: there the acceleration is zero,
+            "f_low": full(n, 0.0),  # so the force is the minimal one (a lower estimate)
+            "f_slip": full(n, 0.0),  # the slip force the relaxation found (0: none yet)
+            "lowering": falses(n),  # the relaxation has begun to lower the force
+        }
+
+    def step(self, x: LawInput, dt: Value) -> LawOutput:
+        gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
+        v, w = as_size(x.v, n), as_size(x.w, n)
+        cos_t = cos(as_size(x.theta, n))
+        g_eff = g * cos(as_size(x.phi, n))
+        a_hat, b_hat = self.a_hat, self.b_hat
+        a_n = a_hat * g_eff
+        self.a_hat = clamp(a_hat + gn.gamma1 * g_eff * v * dt, 0.0, fmax / g)  # (3.11)
+        f_dv = clamp(a_n + gn.k1 * v, 0.0, fmax)  # (3.9)
+        f_dw = clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
+        turning = clamp(w / gn.w_ref_rad_s, 0.0, 1.0)
+        b_hat = self.b_hat = clamp(
+            b_hat + gn.rot_rate_per_s * maximum(b_hat, gn.b_hat0) * turning * dt, 0.0, fmax)
+        f_d = maximum(f_dv, f_dw)  # (3.18)
+        force = as_size(x.force, n)
+        # At the peak of the slip velocity the slip stops accelerating: friction balances
+        # the load, and the force measured there is the minimal one (seen from below).
+        running = dt > 0
+        new_v = running & (v > self.v_peak) & (v > gn.peak_v_m_s)
+        new_w = running & (w > self.w_peak) & (w > gn.peak_w_rad_s)
+        self.v_peak = where(new_v, v, self.v_peak)
+        self.w_peak = where(new_w, w, self.w_peak)
+        self.f_low = where(new_v | new_w, force, self.f_low)
+        return LawOutput(self.inner(force, f_d), f_d, f_dv, f_dw, a_n, b_hat)
+
+    def hold_force(self, out: LawOutput, theta: Value) -> Value:
+        """(3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta))."""
+        return self.cap(maximum(out.a_hat_g, out.b_hat * cos(theta)))
+
+    def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
+        """The first hold after a regrasp relaxes from ``force``; a later one keeps it."""
+        n = self.n
+        if not any_(mask):
+            return
+        f = as_size(force, n)
+        # After a regrasp out of the relaxation: the slip force it found plus the margin,
+        # one margin more on every such regrasp.
+        found = mask & self.relaxed & (self.f_slip > 0)
+        self.f_slip = where(found, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)),
+                            self.f_slip)
+        f = where(found, minimum(f, self.f_slip), f)
+        self.f_h = where(mask, f, self.f_h)
+        self.phase = where(mask, where(self.relaxed, KEEP, RELAX), self.phase)
+        self.relaxed = self.relaxed | mask
+        self.moved = where(mask, 0.0, self.moved)
+        self.theta_ref = where(mask, as_size(theta, n), self.theta_ref)
+        self.rest = where(mask, 0.0, self.rest)
+        self.window = where(mask, 0.0, self.window)
+        self.interval = where(mask, math.inf, self.interval)
+        self.lowering = self.lowering & not_(mask)
+
+    def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
+        gn, n = self.gains, self.n
+        phase = self.phase
+        active = hold & (phase != ADAPT)
+        if not any_(active):
+            return held
+        theta = as_size(x.theta, n)
+        moved = self.moved + as_size(x.v, n) * dt
+        slipped = active & ((abs(moved) > gn.slip_step_m)
+                            | (abs(theta - self.theta_ref) > gn.angle_step_rad))
+        relaxing = active & (phase == RELAX)
+        # The force is lowered only once the object has been at rest for rest_s (the
+        # creep after the regrasp is not the micro-slip of a too low force).
+        rest = where(slipped, 0.0, where(active, self.rest + dt, self.rest))
+        lowering = self.lowering & relaxing
+        found = relaxing & lowering & slipped  # the slip force
+        lower = relaxing & not_(slipped) & (rest >= gn.rest_s)
+        f_h = self.f_h
+        # Fast towards the regrasp's lower estimate (f_low (1 + low_margin)), slowly below.
+        floor_fast = self.f_low * (1.0 + gn.low_margin)
+        rate = gn.relax_rate_per_s * f_h + gn.fast_rate_per_s * maximum(f_h - floor_fast, 0.0)
+        lowered = maximum(f_h - rate * dt, gn.min_force_n)
+        # A micro-slip step that comes sooner after the previous one than that one did
+        # after its own predecessor: the slip accelerates, the force is too low. The
+        # first step after rest_s of rest counts as accelerating; a decelerating creep
+        # (the force already raised) does not raise it again.
+        since = self.rest + dt
+        before = where(self.rest >= gn.rest_s, math.inf, self.interval)
+        accelerating = slipped & (since < gn.accel_ratio * before)
+        self.interval = where(slipped, since, self.interval)
+        bump = found | (active & (phase == KEEP) & accelerating)
+        self.f_slip = where(found, f_h, self.f_slip)
+        f_h = where(bump, self.cap(f_h * (1.0 + gn.safety_margin)),
+                    where(lower, lowered, f_h))
+        # The relaxation ends at the first micro-slip while lowering (or at the floor).
+        at_floor = lower & (lowered <= gn.min_force_n)
+        self.phase = where(found | at_floor, KEEP, phase)
+        self.lowering = (self.lowering | lower) & not_(found | at_floor)
+        self.rest = rest
+        self.f_h = f_h
+        # The micro-slip reference is renewed every window_s without slip: mouse glitches
+        # (single counts) do not add up over a long hold.
+        window = where(active, self.window + dt, self.window)
+        renew = slipped | (window >= gn.window_s)
+        self.window = where(renew, 0.0, window)
+        self.moved = where(renew, 0.0, moved)
+        self.theta_ref = where(renew, theta, self.theta_ref)
+        # The estimates follow the hold force down (never up: slip raises them in REGRASP).
+        g_eff = self.g * cos(as_size(x.phi, n))
+        self.a_hat = where(active, minimum(self.a_hat, f_h / g_eff), self.a_hat)
+        self.b_hat = where(active, minimum(self.b_hat, f_h / maximum(cos(theta), 1e-3)),
+                           self.b_hat)
+        return where(active, f_h, held)
+
+    @property
+    def relaxing(self) -> Value:
+        return self.phase == RELAX
 
 
 @dataclass(frozen=True)
@@ -390,7 +628,7 @@ class SlipServoLaw(ForceLaw):
         return LawOutput(self.inner(fa, f_d), f_d, f_d, zero, zero, zero)
 
 
-LAWS = ("switched", "switched_fn3", "nested", "backstepping", "fixed", "slip_servo")
+LAWS = ("switched", "switched_fn3", "relax", "nested", "backstepping", "fixed", "slip_servo")
 
 
 @dataclass(frozen=True)
@@ -399,6 +637,7 @@ class LawConfig:
 
     name: str = "switched"
     switched: SwitchedGains = field(default_factory=SwitchedGains)
+    relax: RelaxGains = field(default_factory=RelaxGains)
     nested: NestedGains = field(default_factory=NestedGains)
     backstepping: BacksteppingGains = field(default_factory=BacksteppingGains)
     fixed_force_n: float | None = None
@@ -411,6 +650,8 @@ def make_law(config: LawConfig, n: int | None = 1) -> ForceLaw:
         return SwitchedAdaptiveLaw(n, config.switched, config.limits)
     if config.name == "switched_fn3":
         return SwitchedAdaptiveLaw(n, config.switched, config.limits, footnote3=True)
+    if config.name == "relax":
+        return RelaxLaw(n, config.relax, config.limits)
     if config.name == "nested":
         return NestedAdaptiveLaw(n, config.nested, config.limits)
     if config.name == "backstepping":

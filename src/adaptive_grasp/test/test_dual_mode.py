@@ -92,7 +92,10 @@ HANDLES_NAN = ("switched", "switched_fn3", "fixed", "slip_servo")
 STATE_OF_LAW = {"switched": ("a_hat", "a_sub", "b_hat"),
                 "switched_fn3": ("a_hat", "a_sub", "b_hat"), "nested": ("b_hat",),
                 "backstepping": ("b_hat", "kappa_hat", "theta_hat_1", "theta_hat_2"),
-                "fixed": (), "slip_servo": ("f_d",)}
+                "fixed": (), "slip_servo": ("f_d",),
+                "relax": ("a_hat", "b_hat", "phase", "f_h", "moved", "theta_ref",
+                          "rest", "interval", "window", "v_peak", "w_peak", "f_low",
+                          "f_slip")}
 
 
 def run_law(name: str, n: int | None, inputs: list[dict], steps: int):

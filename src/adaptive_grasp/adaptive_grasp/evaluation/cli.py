@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = [dict(m, law=law) for law, run in res["runs"].items() for m in run.metrics]
         data = {k: res[k] for k in ("scenario", "n", "seed", "duration_s", "lift_speed_m_s",
                                     "summaries")}
+        data["recommended"] = scenarios.RECOMMENDED_LAW
     data["wall_time_s"] = time.perf_counter() - t0
     (out / "table.md").write_text(table)
     report.write_csv(out / "results.csv", rows)

@@ -118,6 +118,7 @@ class RunResult:
     series: Series | None
     config: RunConfig
     steps: int
+    controller: GraspController | None = None  # the controller at the end of the run
 
 
 def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
@@ -209,8 +210,8 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
             last_motion = where(moving, t + dt, last_motion)
         if progress is not None and k % 500 == 0:
             progress(k / steps)
-        if cfg.stop_when_settled and k % 100 == 0 and _settled(so.state, sup.hold_t, t,
-                                                                settled_codes):
+        if cfg.stop_when_settled and k % 100 == 0 and not any_(ctrl.relaxing) and _settled(
+                so.state, sup.hold_t, t, settled_codes):
             k_end = k + 1
             break
     if progress is not None:
@@ -226,7 +227,7 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
         visited[tr.index].add(tr.target)
     metrics = _metrics(objects, plant, sup, co.f_d, f_meas, slip_at_onset, cfg, visited,
                        first_motion, last_motion, k_end * dt)
-    return RunResult(objects, metrics, transitions, series, cfg, k_end)
+    return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)
 
 
 def _settled(state, hold_t, t: float, settled_codes: set[int]) -> bool:

@@ -95,7 +95,10 @@ def thesis_ch3(lift_speed: float = DEFAULT_LIFT_SPEED, sweep: Sequence[float] = 
             "lift_speed_m_s": lift_speed, "lift_mode": main.config.lift.mode.value}
 
 
-MC_LAWS = ("switched", "switched_fn3", "nested", "backstepping", "slip_servo", "fixed")
+RECOMMENDED_LAW = "relax"
+"""The law the README recommends (``recommended`` in the Monte Carlo JSON)."""
+
+MC_LAWS = ("switched", "switched_fn3", "relax", "nested", "backstepping", "slip_servo", "fixed")
 
 
 def monte_carlo(n: int, seed: int = 0, laws: Sequence[str] = MC_LAWS,
