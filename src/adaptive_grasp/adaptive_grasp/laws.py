@@ -266,7 +266,7 @@ class RelaxGains:
     rot_rate_per_s: float = 12.0
     w_ref_rad_s: float = 0.06
     safety_margin: float = 0.012
-    relax_rate_per_s: float = 0.1
+    relax_rate_per_s: float = 0.07
     slip_step_m: float = 5e-6
     angle_step_rad: float = 2.8e-4
     min_force_n: float = 0.3
@@ -330,7 +330,7 @@ class RelaxLaw(ForceLaw):
             "theta_ref": full(n, 0.0),
             "relaxed": falses(n),  # the relaxation has run in this grasp
             "rest": full(n, 0.0),  # time without micro-slip, s
-            "interval": full(n, math.inf),  # time between the last two micro-slip steps
+            "interval": full(n, 0.0),  # time between the last two micro-slip steps
             "window": full(n, 0.0),  # time since the micro-slip reference was taken, s
             "v_peak": full(n, 0.0),  # the regrasp's peak slip velocities and the force
             "w_peak": full(n, 0.0),  # measured at them: there the acceleration is zero,
@@ -387,7 +387,7 @@ class RelaxLaw(ForceLaw):
         self.theta_ref = where(mask, as_size(theta, n), self.theta_ref)
         self.rest = where(mask, 0.0, self.rest)
         self.window = where(mask, 0.0, self.window)
-        self.interval = where(mask, math.inf, self.interval)
+        self.interval = where(mask, 0.0, self.interval)
         self.lowering = self.lowering & not_(mask)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
@@ -409,16 +409,16 @@ class RelaxLaw(ForceLaw):
         lower = relaxing & not_(slipped) & (rest >= gn.rest_s)
         f_h = self.f_h
         # Fast towards the regrasp's lower estimate (f_low (1 + low_margin)), slowly below.
-        floor_fast = self.f_low * (1.0 + gn.low_margin)
+        # (Without a lower estimate, f_low = 0, only slowly.)
+        floor_fast = where(self.f_low > 0.0, self.f_low * (1.0 + gn.low_margin), math.inf)
         rate = gn.relax_rate_per_s * f_h + gn.fast_rate_per_s * maximum(f_h - floor_fast, 0.0)
         lowered = maximum(f_h - rate * dt, gn.min_force_n)
-        # A micro-slip step that comes sooner after the previous one than that one did
-        # after its own predecessor: the slip accelerates, the force is too low. The
-        # first step after rest_s of rest counts as accelerating; a decelerating creep
-        # (the force already raised) does not raise it again.
+        # A micro-slip step that comes sooner after the previous one than accel_ratio of
+        # the interval before it: the slip accelerates, the force is too low. A lone step
+        # after rest (the hold force dipping by its noise) and a decelerating creep (the
+        # force already raised) do not raise it.
         since = self.rest + dt
-        before = where(self.rest >= gn.rest_s, math.inf, self.interval)
-        accelerating = slipped & (since < gn.accel_ratio * before)
+        accelerating = slipped & (since < gn.accel_ratio * self.interval)
         self.interval = where(slipped, since, self.interval)
         bump = found | (active & (phase == KEEP) & accelerating)
         self.f_slip = where(found, f_h, self.f_slip)

@@ -1,0 +1,150 @@
+"""The relaxing law (RelaxLaw, 'relax'): its parts on their own, the catalog objects in the
+closed loop, and the keys of grasp_eval's JSON that name it."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from adaptive_grasp.evaluation import outcomes, scenarios
+from adaptive_grasp.evaluation.cli import main as eval_main
+from adaptive_grasp.evaluation.harness import simulate
+from adaptive_grasp.laws import (
+    KEEP,
+    RELAX,
+    LawInput,
+    RelaxGains,
+    RelaxLaw,
+    SwitchedAdaptiveLaw,
+)
+from gripper_sim.objects import CATALOG, CHAPTER3
+
+DT = 1e-3
+
+
+def test_rotational_estimate_grows_with_time_turning_not_with_the_angle():
+    """Equal rotation speeds, different angles: the same b_hat; and it passes the 11.5 N
+    that (3.16) reaches at the 0.6 rad angle limit long before that angle is turned."""
+    gains = RelaxGains()
+    at_zero, at_half = RelaxLaw(None, gains), RelaxLaw(None, gains)
+    for _ in range(100):
+        at_zero.step(LawInput(force=3.0, v=0.0, w=0.1, theta=0.0), DT)
+        at_half.step(LawInput(force=3.0, v=0.0, w=0.1, theta=0.5), DT)
+    assert at_zero.b_hat == at_half.b_hat
+    relax, switched = RelaxLaw(None), SwitchedAdaptiveLaw(None)
+    theta = 0.0
+    for _ in range(300):  # 1 rad/s for 0.3 s: 0.3 rad
+        relax.step(LawInput(force=3.0, v=0.0, w=1.0, theta=theta), DT)
+        switched.step(LawInput(force=3.0, v=0.0, w=1.0, theta=theta), DT)
+        theta += 1.0 * DT
+    assert relax.b_hat > 11.5
+    assert switched.b_hat == pytest.approx(2.5 + 16.0 * math.sin(0.3), rel=0.02)
+
+
+def hold_until(law: RelaxLaw, steps: int, v: float = 0.0, theta: float = 0.0) -> float:
+    f = law.f_h
+    for _ in range(steps):
+        f = law.hold_target(LawInput(force=f, v=v, w=0.0, theta=theta), True, DT, f)
+    return f
+
+
+def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_margin():
+    gains = RelaxGains()
+    law = RelaxLaw(None, gains)
+    law.start_hold(True, 8.0, 0.0)
+    assert law.relaxing
+    # At rest for rest_s first: the force is not lowered yet.
+    assert hold_until(law, int(gains.rest_s / DT) - 5) == 8.0
+    lowered = hold_until(law, 1000)
+    assert lowered < 8.0 * (1.0 - 0.5 * gains.relax_rate_per_s)
+    assert law.relaxing
+    # Micro-slip: a little more than slip_step_m of translation in one tick.
+    kick = 1.2 * gains.slip_step_m / DT
+    f = hold_until(law, 1, v=kick)
+    assert not law.relaxing and law.phase == KEEP
+    assert law.f_slip == pytest.approx(lowered, rel=0.01)
+    assert f == pytest.approx(law.f_slip * (1.0 + gains.safety_margin))
+    # The estimates followed the force down.
+    assert law.a_hat * 9.81 <= f + 1e-9 and law.b_hat <= f + 1e-9
+    # Held from now on: at rest nothing changes ...
+    assert hold_until(law, 2000) == f
+    # ... a lone micro-slip step after a rest (the force dipping by its noise) changes
+    # nothing ...
+    assert hold_until(law, 1, v=kick) == f
+    assert hold_until(law, 1000) == f
+    # ... and a slip that goes on (transport: a second step 10 ms after the first) raises
+    # it by the margin.
+    hold_until(law, 1, v=kick)
+    hold_until(law, 9)
+    raised = hold_until(law, 1, v=kick)
+    assert raised == pytest.approx(f * (1.0 + gains.safety_margin))
+
+
+def test_a_single_mouse_glitch_does_not_end_the_relaxation():
+    """A spurious count of one mouse turns the angle by 6.35 um / 35 mm = 0.18 mrad and
+    moves the mean by half a count: below both micro-slip steps."""
+    gains = RelaxGains()
+    assert 6.35e-6 / 0.035 < gains.angle_step_rad and 0.5 * 6.35e-6 < gains.slip_step_m
+    law = RelaxLaw(None, gains)
+    law.start_hold(True, 8.0, 0.0)
+    hold_until(law, 500)
+    hold_until(law, 1, theta=6.35e-6 / 0.035)
+    assert law.phase == RELAX
+
+
+def test_array_mode_relaxes_each_object_on_its_own():
+    law = RelaxLaw(3)
+    law.start_hold(np.array([True, True, False]), np.array([5.0, 6.0, 7.0]), 0.0)
+    held = np.array([5.0, 6.0, 7.0])
+    hold = np.array([True, True, False])
+    for _ in range(1000):
+        held = law.hold_target(LawInput(force=held, v=0.0, w=0.0), hold, DT, held)
+    assert held[0] < 5.0 and held[1] < 6.0 and held[2] == 7.0
+    assert list(law.relaxing) == [True, True, False]
+
+
+@pytest.fixture(scope="module")
+def catalog_relax():
+    objects = [CATALOG[n] for n in CHAPTER3]
+    return simulate(objects, scenarios.ch3_config(law="relax"))
+
+
+def test_catalog_objects_are_held_adaptively_close_to_their_minimal_force(catalog_relax):
+    """The thesis' chapter-3 objects with the relaxing law: every one held adaptively with
+    the supervisor agreeing, within 5 % of the final pose's F_gt (median within 3 %: the
+    lift-speed target; 2.4 % measured here, 1.5-2.0 % over the lift sweep of
+    docs/evaluation.md), never below it by more than 1 %, and its relaxation over (a slip
+    force found)."""
+    res = catalog_relax
+    dev = np.array([m["pct_f_dev_final"] for m in res.metrics])
+    for m in res.metrics:
+        assert m["outcome"] == outcomes.HELD_ADAPTIVELY, m["object"]
+        assert not m["supervisor_disagrees"]
+        assert m["peak_force_n"] <= 25.0 + 0.5
+    assert np.all(np.abs(dev) <= 5.0), dev
+    assert np.all(dev >= -1.0), dev
+    assert np.median(np.abs(dev)) <= 3.0, dev
+    law = res.controller.law
+    assert not np.any(law.relaxing)
+    assert np.all(law.f_slip > 0)
+
+
+def test_grasp_eval_json_names_the_recommended_law_and_its_summary_keys(tmp_path):
+    js = tmp_path / "mc.json"
+    rc = eval_main(["--monte-carlo", "6", "--seed", "3", "--duration", "8", "--laws",
+                    "relax,switched", "--out", str(tmp_path / "mc"), "--json", str(js),
+                    "--quiet", "--no-plots"])
+    assert rc == 0
+    data = json.loads(js.read_text())
+    assert data["recommended"] == scenarios.RECOMMENDED_LAW == "relax"
+    assert data["recommended"] in data["summaries"]
+    for law in ("relax", "switched"):
+        s = data["summaries"][law]
+        for key in ("held_adaptively_pct", "fallback_pct", "dropped_pct"):
+            assert isinstance(s[key], float) and 0.0 <= s[key] <= 100.0
+        for key in ("abs_pct_f_dev_final", "settling_s"):
+            assert {"median", "p95"} <= set(s[key])
+            if s[key]["count"]:
+                assert s[key]["median"] <= s[key]["p95"]
+        assert s["abs_pct_f_dev_final"]["count"] <= s["outcomes"]["held_adaptively"]
