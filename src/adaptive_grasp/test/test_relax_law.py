@@ -85,7 +85,7 @@ def test_a_single_mouse_glitch_does_not_end_the_relaxation():
     """A spurious count of one mouse turns the angle by 6.35 um / 35 mm = 0.18 mrad and
     moves the mean by half a count: below both micro-slip steps."""
     gains = RelaxGains()
-    assert 6.35e-6 / 0.035 < gains.angle_step_rad and 0.5 * 6.35e-6 < gains.slip_step_m
+    assert gains.angle_step_rad > 6.35e-6 / 0.035 and gains.slip_step_m > 0.5 * 6.35e-6
     law = RelaxLaw(None, gains)
     law.start_hold(True, 8.0, 0.0)
     hold_until(law, 500)
