@@ -277,6 +277,7 @@ class RelaxGains:
     peak_v_m_s: float = 1e-3
     peak_w_rad_s: float = 0.06
     accel_ratio: float = 0.5
+    hold_damping: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "k3", "gamma1", "rot_rate_per_s", "w_ref_rad_s",
@@ -307,8 +308,11 @@ class RelaxLaw(ForceLaw):
       F_h = F_h (1 + safety_margin): the slip force plus the margin. The estimates are
       lowered with it (a_hat g cos(phi) <= F_h, b_hat cos(theta) <= F_h), so a regrasp
       from this hold starts from the relaxed force.
-    * Hold (KEEP): each further micro-slip raises F_h by the margin again (slip during
-      hold: transport); faster slip is the supervisor's (HOLD -> REGRASP).
+    * Hold (KEEP): a micro-slip that goes on (it accelerates) raises F_h by the margin
+      again (slip during hold: transport); faster slip is the supervisor's (HOLD ->
+      REGRASP). While relaxing and holding, the damping terms of (3.9) and (3.14) act on
+      top (F_h + k1 v + k2 w for v, w > 0, times ``hold_damping``): slip raises the force
+      at once, before it has moved a micro-slip step.
     """
 
     name = "relax"
@@ -442,7 +446,10 @@ class RelaxLaw(ForceLaw):
         self.a_hat = where(active, minimum(self.a_hat, f_h / g_eff), self.a_hat)
         self.b_hat = where(active, minimum(self.b_hat, f_h / maximum(cos(theta), 1e-3)),
                            self.b_hat)
-        return where(active, f_h, held)
+        # The damping terms of (3.9) and (3.14) on top: slip raises the force at once.
+        damp = gn.hold_damping * (gn.k1 * maximum(as_size(x.v, n), 0.0)
+                                  + gn.k2 * maximum(as_size(x.w, n), 0.0))
+        return where(active, self.cap(f_h + damp), held)
 
     @property
     def relaxing(self) -> Value:

@@ -61,7 +61,9 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     assert law.relaxing
     # Micro-slip: a little more than slip_step_m of translation in one tick.
     kick = 1.2 * gains.slip_step_m / DT
-    f = hold_until(law, 1, v=kick)
+    during = hold_until(law, 1, v=kick)
+    f = hold_until(law, 1)  # at rest again: without the damping term k1 v
+    assert during == pytest.approx(f + gains.hold_damping * gains.k1 * kick)
     assert not law.relaxing and law.phase == KEEP
     assert law.f_slip == pytest.approx(lowered, rel=0.01)
     assert f == pytest.approx(law.f_slip * (1.0 + gains.safety_margin))
@@ -71,13 +73,14 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     assert hold_until(law, 2000) == f
     # ... a lone micro-slip step after a rest (the force dipping by its noise) changes
     # nothing ...
-    assert hold_until(law, 1, v=kick) == f
+    hold_until(law, 1, v=kick)
     assert hold_until(law, 1000) == f
     # ... and a slip that goes on (transport: a second step 10 ms after the first) raises
     # it by the margin.
     hold_until(law, 1, v=kick)
     hold_until(law, 9)
-    raised = hold_until(law, 1, v=kick)
+    hold_until(law, 1, v=kick)
+    raised = hold_until(law, 1)
     assert raised == pytest.approx(f * (1.0 + gains.safety_margin))
 
 
