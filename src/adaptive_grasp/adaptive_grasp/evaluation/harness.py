@@ -141,6 +141,7 @@ class RunResult:
     series: Series | None
     config: RunConfig
     steps: int
+    controller: GraspController | None = None  # the controller at the end of the run
 
 
 def supervisor_for_lift(sup: SupervisorConfig, lift: LiftParams) -> SupervisorConfig:
@@ -258,7 +259,7 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
             last_motion = where(moving, t + dt, last_motion)
         if progress is not None and k % 500 == 0:
             progress(k / steps)
-        if cfg.stop_when_settled and k % 100 == 0 and _settled(
+        if cfg.stop_when_settled and k % 100 == 0 and not any_(ctrl.relaxing) and _settled(
                 so.state, sup.hold_t, t, settled_codes) and (
                 transport is None or _transported(so.state, plant, hold_code, t)):
             k_end = k + 1
@@ -278,7 +279,7 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
                        first_motion, last_motion, k_end * dt)
     if transport is not None:
         _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
-    return RunResult(objects, metrics, transitions, series, cfg, k_end)
+    return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)
 
 
 def _settled(state, hold_t, t: float, settled_codes: set[int]) -> bool:
