@@ -17,8 +17,8 @@ import resource
 import time
 from dataclasses import replace
 
-from adaptive_grasp.evaluation.harness import simulate
-from adaptive_grasp.evaluation.scenarios import ch3_config
+from grasp_eval.harness import simulate
+from grasp_eval.scenarios import ch3_config
 from gripper_sim.objects import CATALOG, random_objects
 
 

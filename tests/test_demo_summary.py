@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from adaptive_grasp.controller import ControllerConfig
-from adaptive_grasp.evaluation.harness import RunConfig, simulate
-from adaptive_grasp.evaluation.scenarios import ch3_config
 from adaptive_grasp.laws import LawConfig
 from adaptive_grasp.supervisor import STATES
 from grasp_bringup.demo import Recording, summarise
+from grasp_eval.harness import RunConfig, simulate
+from grasp_eval.scenarios import ch3_config
 from gripper_sim.objects import CATALOG
 
 # grasp_bringup.demo imports rclpy (no node is made here).

@@ -16,13 +16,12 @@ setup(
     zip_safe=True,
     maintainer='Adaptive grasp maintainers',
     maintainer_email='maintainers@adaptive-grasp.dev',
-    description='Minimal-force adaptive grasp control: chapter-2 backstepping and nested laws, chapter-3 switched law (3.27), baselines, supervisor flowchart, controller and supervisor nodes, and the faster-than-real-time evaluation harness.',
+    description='Minimal-force adaptive grasp control: chapter-2 backstepping and nested laws, chapter-3 switched law (3.27), baselines, supervisor flowchart, controller and supervisor nodes.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'grasp_controller = adaptive_grasp.controller_node:main',
-            'grasp_supervisor = adaptive_grasp.supervisor_node:main',
-            'grasp_eval = adaptive_grasp.evaluation.cli:main'
+            'grasp_supervisor = adaptive_grasp.supervisor_node:main'
         ],
     },
 )

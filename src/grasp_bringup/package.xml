@@ -14,6 +14,7 @@
   <exec_depend>fsr_driver</exec_depend>
   <exec_depend>slip_sensor</exec_depend>
   <exec_depend>adaptive_grasp</exec_depend>
+  <exec_depend>grasp_eval</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -10,7 +10,7 @@ and the final pose, settling time, slip distance, the state history) and writes
 ``grasp_<object>.png`` (F_a, F_d, F_d^v, F_d^w, v, w over time, states shaded; thesis
 figures 3.6-3.15) and ``grasp_<object>.json``.
 
-The outcome classes are grasp_eval's (:mod:`adaptive_grasp.evaluation.outcomes`): the
+The outcome classes are grasp_eval's (:mod:`grasp_eval.outcomes`): the
 supervisor's own conclusion (its final state before the release and the fallback states it
 passed through) overridden by the simulator's ground truth (``crushed``, ``lost``,
 ``lifted_off``, ``on_base`` in its ``/diagnostics`` status, read after the hold) where the
@@ -49,11 +49,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from adaptive_grasp.evaluation import outcomes
 from adaptive_grasp.laws import LAWS
 from adaptive_grasp.supervisor import State
 from grasp_common.constants import SENSOR_SEPARATION_M
 from grasp_common.runtime import LatestSample
+from grasp_eval import outcomes
 from gripper_sim.objects import CATALOG, GraspObject, get_object
 
 PROG = "grasp_demo"

@@ -5,8 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_grasp.evaluation.harness import simulate_regrasp
-from adaptive_grasp.evaluation.scenarios import CH2_G, CH2_GRIPPER
 from adaptive_grasp.laws import (
     BacksteppingLaw,
     FixedForceLaw,
@@ -21,6 +19,8 @@ from adaptive_grasp.laws import (
     make_law,
 )
 from grasp_common.constants import G
+from grasp_eval.harness import simulate_regrasp
+from grasp_eval.scenarios import CH2_G, CH2_GRIPPER
 from gripper_sim.objects import CH2_SIM
 
 DT = 1e-3

@@ -7,9 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_grasp.evaluation import outcomes, scenarios
-from adaptive_grasp.evaluation.cli import main as eval_main
-from adaptive_grasp.evaluation.harness import simulate
 from adaptive_grasp.laws import (
     KEEP,
     RELAX,
@@ -18,6 +15,9 @@ from adaptive_grasp.laws import (
     RelaxLaw,
     SwitchedAdaptiveLaw,
 )
+from grasp_eval import outcomes, scenarios
+from grasp_eval.cli import main as eval_main
+from grasp_eval.harness import simulate
 from gripper_sim.objects import CATALOG, CHAPTER3
 
 DT = 1e-3

@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from adaptive_grasp.evaluation import report, scenarios
+from grasp_eval import report, scenarios
 
 
 def _progress(enabled: bool, desc: str):

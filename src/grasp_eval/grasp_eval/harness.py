@@ -37,18 +37,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from adaptive_grasp.controller import ControllerConfig, GraspController
-from adaptive_grasp.evaluation.outcomes import (
-    DROPPED,
-    MOTION_THRESHOLD_M_S,
-    classify,
-    fallback_of,
-    minimal_force_final,
-    motion_threshold_rad_s,
-    pct_f_dev,
-    settling_time,
-    supervisor_disagrees,
-    supervisor_outcome,
-)
 from adaptive_grasp.laws import LawInput
 from adaptive_grasp.supervisor import STATES, Inputs, State, Supervisor, SupervisorConfig, code
 from fsr_driver.fsr_model import FsrModel, FsrParams
@@ -66,6 +54,18 @@ from grasp_common.arrays import (
     where,
 )
 from grasp_common.constants import G
+from grasp_eval.outcomes import (
+    DROPPED,
+    MOTION_THRESHOLD_M_S,
+    classify,
+    fallback_of,
+    minimal_force_final,
+    motion_threshold_rad_s,
+    pct_f_dev,
+    settling_time,
+    supervisor_disagrees,
+    supervisor_outcome,
+)
 from gripper_sim.driver_core import DriverLimits, limit_command
 from gripper_sim.objects import GraspObject
 from gripper_sim.plant import GripperParams, GripperPlant, LiftMode, LiftParams, TransportParams

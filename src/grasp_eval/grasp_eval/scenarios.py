@@ -13,8 +13,6 @@ from dataclasses import replace
 import numpy as np
 
 from adaptive_grasp.controller import ControllerConfig
-from adaptive_grasp.evaluation import outcomes, thesis
-from adaptive_grasp.evaluation.harness import RunConfig, RunResult, simulate, simulate_regrasp
 from adaptive_grasp.laws import (
     BacksteppingLaw,
     LawConfig,
@@ -22,6 +20,8 @@ from adaptive_grasp.laws import (
     NestedAdaptiveLaw,
     NestedGains,
 )
+from grasp_eval import outcomes, thesis
+from grasp_eval.harness import RunConfig, RunResult, simulate, simulate_regrasp
 from gripper_sim.objects import CATALOG, CH2_SIM, CHAPTER2, CHAPTER3, random_objects
 from gripper_sim.plant import GripperParams, LiftParams, TransportParams
 

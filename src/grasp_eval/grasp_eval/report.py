@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive_grasp.evaluation.outcomes import HELD, MOTION_THRESHOLD_M_S
-from adaptive_grasp.evaluation.thesis import deformation_label
 from adaptive_grasp.supervisor import STATES
+from grasp_eval.outcomes import HELD, MOTION_THRESHOLD_M_S
+from grasp_eval.thesis import deformation_label
 
 
 def _num(x, fmt: str = ".2f") -> str:

@@ -11,10 +11,10 @@ from dataclasses import replace
 import pytest
 
 from adaptive_grasp.controller import ControllerConfig
-from adaptive_grasp.evaluation import outcomes, scenarios
-from adaptive_grasp.evaluation.harness import RunConfig, RunResult, simulate
 from adaptive_grasp.laws import LawConfig
 from adaptive_grasp.supervisor import Inputs, State, Supervisor, SupervisorConfig
+from grasp_eval import outcomes, scenarios
+from grasp_eval.harness import RunConfig, RunResult, simulate
 from gripper_sim.objects import CATALOG, random_objects
 from gripper_sim.plant import LiftMode, LiftParams, TransportParams
 

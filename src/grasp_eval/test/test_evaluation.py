@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from adaptive_grasp.evaluation import outcomes, scenarios, thesis
-from adaptive_grasp.evaluation.cli import main as eval_main
-from adaptive_grasp.evaluation.harness import RunConfig, simulate
+from grasp_eval import outcomes, scenarios, thesis
+from grasp_eval.cli import main as eval_main
+from grasp_eval.harness import RunConfig, simulate
 from gripper_sim.objects import CATALOG, CHAPTER3
 
 
@@ -174,7 +174,7 @@ def test_grasp_eval_monte_carlo_json_path(tmp_path):
     (["--scenario", "thesis-ch2", "--lift-speed", "-3"], "lift speed"),
 ])
 def test_grasp_eval_bad_arguments(tmp_path, args, needle):
-    proc = subprocess.run([sys.executable, "-m", "adaptive_grasp.evaluation.cli", *args,
+    proc = subprocess.run([sys.executable, "-m", "grasp_eval.cli", *args,
                            "--out", str(tmp_path / "x"), "--quiet"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
@@ -186,8 +186,8 @@ def test_one_object_alone_equals_the_same_object_in_a_batch():
     object 0's noise from the same stream: the results agree to rounding."""
     from dataclasses import replace
 
-    from adaptive_grasp.evaluation.harness import simulate
-    from adaptive_grasp.evaluation.scenarios import ch3_config
+    from grasp_eval.harness import simulate
+    from grasp_eval.scenarios import ch3_config
     from gripper_sim.objects import CATALOG
 
     cfg = replace(ch3_config(duration_s=6.0), stop_when_settled=False)
