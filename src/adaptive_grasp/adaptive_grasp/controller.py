@@ -149,3 +149,54 @@ class GraspController:
         self.last = LawOutput(v_g, where(adaptive, out.f_d, last.f_d), f_dv, f_dw, a_hat_g,
                               b_hat)
         return ControlOutput(v_g, f_d, f_dv, f_dw, a_hat_g, b_hat)
+
+
+NOMINAL_DT_S = 1e-3
+"""The sample period of the slip stream (1 kHz), s: the step taken after a gap."""
+MAX_DT_S = 0.05
+"""The longest time between two slip samples taken as their dt, s; longer is a gap."""
+
+
+class SampleLoop:
+    """What the controller does with each slip sample, for the node and the harness alike.
+
+    * **dt guard**: dt is the time since the previous sample, or one nominal step
+      (:data:`NOMINAL_DT_S`) when that is not in (0, :data:`MAX_DT_S`] (a reordered sample,
+      a gap, the first sample);
+    * **stale force**: a force sample older than ``fsr_timeout_s`` at the slip sample
+      commands 0 for that sample (the law does not step on one object, is masked per object
+      on many);
+    * **slip angle**: theta, the integral of w over the samples ((3.29) integrated), from 0
+      at the start of each grasp (when the mode becomes ``CLOSE``).
+
+    ``step`` returns the command ``v_g`` and the controller's output (None on one object
+    whose force was stale).
+    """
+
+    def __init__(self, ctrl: GraspController, fsr_timeout_s: float) -> None:
+        self.ctrl = ctrl
+        self.fsr_timeout_s = fsr_timeout_s
+        self.theta: Value = as_size(0.0, ctrl.n)
+        self._last_t_ns: int | None = None
+
+    def dt(self, t_ns: int) -> float:
+        """The guarded dt of a sample stamped ``t_ns`` (integer ns), s; remembers it."""
+        last, self._last_t_ns = self._last_t_ns, t_ns
+        dt = NOMINAL_DT_S if last is None else (t_ns - last) * 1e-9
+        return dt if 0.0 < dt <= MAX_DT_S else NOMINAL_DT_S
+
+    def step(self, t_ns: int, mode: Value, x: LawInput, force_age_s: Value
+             ) -> tuple[Value, ControlOutput | None]:
+        """One slip sample (stamped ``t_ns``, integer ns) in ``mode`` with ``x`` (its theta
+        is ignored: integrated here) and the force's age at the sample, s."""
+        ctrl, n = self.ctrl, self.ctrl.n
+        dt = self.dt(t_ns)
+        fresh = force_age_s <= self.fsr_timeout_s
+        if n is None and not fresh:
+            return 0.0, None
+        entering = (_as_codes(mode, n) == _CLOSE) & (ctrl.mode != _CLOSE)
+        self.theta = where(entering, 0.0, self.theta)
+        ctrl.set_mode(mode, x.force)
+        self.theta = self.theta + x.w * dt
+        out = ctrl.step(LawInput(force=x.force, v=x.v, w=x.w, theta=self.theta, phi=x.phi), dt)
+        return (out.v_g if n is None else where(fresh, out.v_g, 0.0)), out

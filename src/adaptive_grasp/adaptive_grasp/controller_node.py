@@ -47,7 +47,7 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64, String
 
-from adaptive_grasp.controller import ControllerConfig, GraspController
+from adaptive_grasp.controller import ControllerConfig, GraspController, SampleLoop
 from adaptive_grasp.laws import (
     LAWS,
     LawConfig,
@@ -173,14 +173,13 @@ class GraspControllerNode(Node):
         self.params = declare(self, self.PARAMS, validate=config_from_params,
                               on_change=self._on_params)
         self.ctrl = GraspController(config_from_params(self.params), n=None)
+        self.loop = SampleLoop(self.ctrl, self.params["fsr_timeout"])
         self._pending_config: ControllerConfig | None = None
         self.phi = self.params["roll"]
         self.state = State.IDLE
         self.mode_code = _STOP
         self.force = math.nan
         self._force_ns: int | None = None
-        self._last_slip_ns: int | None = None
-        self.theta = 0.0
         self._fsr_gate = SampleGate(FSR_FORCE)
         self._slip_gate = SampleGate(SLIP_V, SLIP_W)
         self.stale_commands = 0
@@ -223,12 +222,22 @@ class GraspControllerNode(Node):
         self.params = values
         if not values["roll_from_topic"]:
             self.phi = values["roll"]
+        self.loop.fsr_timeout_s = values["fsr_timeout"]
         config = config_from_params(values)
         if self.mode_code == _STOP:
-            self.ctrl = GraspController(config, n=None)
+            self._set_controller(GraspController(config, n=None))
             self._pending_config = None
         else:
             self._pending_config = config
+
+    def _set_controller(self, ctrl: GraspController) -> None:
+        """A new controller core (a new configuration), on the same sample loop."""
+        self.ctrl = self.loop.ctrl = ctrl
+
+    @property
+    def theta(self) -> float:
+        """The slip angle integrated since the grasp started, rad."""
+        return self.loop.theta
 
     def _on_malformed(self, _exc: ValueError) -> None:
         self.malformed += 1
@@ -280,30 +289,23 @@ class GraspControllerNode(Node):
             # re-announces it when this controller answers after a silence).
             self.stalled = True
             self.stalls += 1
-        dt = 1e-3 if self._last_slip_ns is None else (t_ns - self._last_slip_ns) * 1e-9
-        self._last_slip_ns = t_ns
-        if not 0.0 < dt <= 0.05:  # reordered or after a gap: one nominal step
-            dt = 1e-3
-        # the force's age at the slip sample
-        fresh = (self._force_ns is not None
-                 and (t_ns - self._force_ns) * 1e-9 <= self.params["fsr_timeout"])
         if self.mode_code == _STOP and self._pending_config is not None:
-            self.ctrl = GraspController(self._pending_config, n=None)
+            self._set_controller(GraspController(self._pending_config, n=None))
             self._pending_config = None
         if self.stalled:
+            self.loop.dt(t_ns)  # the sample still sets the next one's dt
             self.stalled_commands += 1
             v_g = 0.0
-        elif fresh:
-            if self.mode_code == _CLOSE and self.ctrl.mode != _CLOSE:
-                self.theta = 0.0
-            self.ctrl.set_mode(self.mode_code, self.force)
-            self.theta += w * dt
-            out = self._out = self.ctrl.step(
-                LawInput(force=self.force, v=v, w=w, theta=self.theta, phi=self.phi), dt)
-            v_g = out.v_g
         else:
-            self.stale_commands += 1
-            v_g = 0.0
+            # the force's age at the slip sample (none yet: stale)
+            age_s = math.inf if self._force_ns is None else (t_ns - self._force_ns) * 1e-9
+            v_g, out = self.loop.step(t_ns, self.mode_code,
+                                      LawInput(force=self.force, v=v, w=w, phi=self.phi),
+                                      age_s)
+            if out is None:
+                self.stale_commands += 1
+            else:
+                self._out = out
         # The latency is taken as the command is handed to the publisher (an in-process
         # driver then runs inside the publish call).
         lat = (self.clock.now_ns() - t_ns) * 1e-9

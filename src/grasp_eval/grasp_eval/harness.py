@@ -36,7 +36,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from adaptive_grasp.controller import ControllerConfig, GraspController
+from adaptive_grasp.controller import ControllerConfig, GraspController, SampleLoop
 from adaptive_grasp.laws import LawInput
 from adaptive_grasp.supervisor import STATES, Inputs, State, Supervisor, SupervisorConfig, code
 from fsr_driver.fsr_model import FsrModel, FsrParams
@@ -104,6 +104,7 @@ class RunConfig:
     stop_when_settled: bool = True  # end early once every object is settled
     transport: TransportParams | None = None  # move the held objects (None: no transport)
     transport_delay_s: float = 0.5  # after the first HOLD
+    fsr_timeout_s: float = 0.05  # a force older at a slip sample commands 0 (the node's)
 
     def __post_init__(self) -> None:
         if not (0 < self.duration_s <= 600):
@@ -179,6 +180,9 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     sup = Supervisor(supervisor_for_lift(cfg.supervisor, cfg.lift), n=n,
                      contact_force=contact)
     ctrl = GraspController(cfg.controller, n=n)
+    # the node's per-sample rules (dt guard, stale force, slip angle); the FSR's 16 ms
+    # samples are never older than fsr_timeout here
+    loop = SampleLoop(ctrl, fsr_timeout_s=cfg.fsr_timeout_s)
     phi = values(n, [o.roll_rad for o in objects])
     duration = cfg.duration_s
     if transport is not None:
@@ -242,10 +246,10 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
                     plant.start_transport(due)
             onset = (so.state == onset_code) & isnan(slip_at_onset)
             slip_at_onset = where(onset, plant.state.slip, slip_at_onset)
-            ctrl.set_mode(so.mode, f_meas)
-        co = ctrl.step(LawInput(force=f_meas, v=v, w=w, theta=ang, phi=phi), dt)
+        v_g, co = loop.step(k * 1_000_000, so.mode, LawInput(force=f_meas, v=v, w=w, phi=phi),
+                            f_age)
         effort = maximum(f_meas, out.force)  # the gripper's own effort reading
-        v_cmd = limit_command(co.v_g, effort, out.gap, cfg.driver)
+        v_cmd = limit_command(v_g, effort, out.gap, cfg.driver)
         if buf is not None:
             for key, arr in (("force", f_meas), ("true_force", out.force), ("f_d", co.f_d),
                              ("f_dv", co.f_dv), ("f_dw", co.f_dw), ("v", v), ("w", w),
