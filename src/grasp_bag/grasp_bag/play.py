@@ -100,6 +100,12 @@ def playback_qos(info: TopicInfo):
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
+MATCH_SETTLE_S = 0.5
+"""Wait this long after the last subscriber matched before playing: the player learns of a
+subscriber before the subscriber has matched the player's writer, and a best-effort
+subscriber drops what arrives in between (seen: the first of 40 messages lost, under load)."""
+
+
 class Player:
     """Publish a bag from a node (the node need not be spun).
 
@@ -157,12 +163,16 @@ class Player:
         self.stats = PlayStats()
 
     def wait_for_subscribers(self, timeout_s: float) -> list[str]:
-        """Wait until every publisher has a subscriber; the topics still without one."""
+        """Wait until every publisher has a subscriber, then :data:`MATCH_SETTLE_S` more;
+        the topics still without one."""
         deadline = time.monotonic() + timeout_s
         while True:
             missing = [name for name, pub in self.publishers.items()
                        if pub.get_subscription_count() == 0]
-            if not missing or time.monotonic() >= deadline:
+            if not missing:
+                time.sleep(MATCH_SETTLE_S)
+                return missing
+            if time.monotonic() >= deadline:
                 return missing
             time.sleep(0.02)
 
