@@ -11,6 +11,9 @@ within 10 % of the object's F_gt (the thesis' %F_dev are 2.8-7.8 %, tables 3.1-3
 object is off its base and in the fingers; the plant's force never exceeded the driver's
 limit; ``grasp/release`` opens the fingers and the supervisor returns to ``idle``.
 
+The relaxing law (``law:=relax``, beyond the thesis) grasps box1 and box2 in real time and,
+after 6 s of hold, holds within 5 % of F_gt.
+
 The two modes are not compared with each other: neither is reproducible from run to run
 to better than a few percentage points of %F_dev, because the click falls at a different
 step of the sensors' noise streams and of the FSR's 16-step sampling each time (measured:
@@ -43,10 +46,12 @@ DRIVER_MAX_FORCE_N = 30.0  # gripper_driver's max_force default (ros2_ws/params/
 F_DEV_TOL = 0.10
 
 
-def grasp_overrides(name: str, lockstep: bool = True) -> dict:
-    """The parameters the protocol sets per object: roll from the arm, initial grasp force."""
+def grasp_overrides(name: str, lockstep: bool = True, law: str | None = None) -> dict:
+    """The parameters the protocol sets per object: roll from the arm, initial grasp force
+    (and the controller's law, if given)."""
     obj = get_object(name)
     return {"sets": [*(LOCKSTEP_SETS if lockstep else []), ("gripper_sim", "object", name),
+                     *([("grasp_controller", "law", law)] if law else []),
                      ("grasp_controller", "roll", repr(float(obj.roll_rad))),
                      ("grasp_supervisor", "contact_force_n",
                       repr(float(max(1.5, obj.initial_force_n))))]}
@@ -63,12 +68,22 @@ def test_one_click_grasp_holds_with_near_minimal_force(name: str, lockstep: bool
     one_click_grasp(name, domain_id, lockstep)
 
 
-def one_click_grasp(name: str, domain_id: int, lockstep: bool) -> float:
-    """Grasp, hold, check, release; returns the final true force of the hold, N."""
+@pytest.mark.parametrize("name", ["box1", "box2"])
+def test_the_relaxing_law_holds_near_the_minimal_force_live(name: str, domain_id: int) -> None:
+    """``law:=relax`` in the real-time graph, a translational and a rotational object: after
+    its relaxation (about 4 s of hold in the harness) the grip is within 5 % of F_gt (the
+    harness: +1.5 % on both)."""
+    one_click_grasp(name, domain_id, lockstep=False, law="relax", hold_s=6.0, tol=0.05)
+
+
+def one_click_grasp(name: str, domain_id: int, lockstep: bool, law: str | None = None,
+                    hold_s: float = 0.5, tol: float = F_DEV_TOL) -> float:
+    """Grasp, hold ``hold_s``, check the final force within ``tol`` of F_gt, release;
+    returns the final true force of the hold, N."""
     obj = get_object(name)
     env = ros_env(domain_id, {"GRASP_EXECUTOR": "events"})
     graph = start_graph("sim_grasp", composed=True, env=env,
-                        overrides=grasp_overrides(name, lockstep))
+                        overrides=grasp_overrides(name, lockstep, law))
     try:
         with RosClient(domain_id) as client:
             state = client.subscribe("grasp/state", String, LATCHED)
@@ -85,9 +100,13 @@ def one_click_grasp(name: str, domain_id: int, lockstep: bool) -> float:
             assert done and states_of(state)[-1] == "hold", states_of(state)
             assert {"closing", "regrasp"} <= set(states_of(state)), states_of(state)
             n = len(force)
-            assert force.wait_for_count(n + 500, 5)  # half a second of hold
+            assert force.wait_for_count(n + int(1000 * hold_s), hold_s + 5)  # the hold
+            assert states_of(state)[-1] == "hold", states_of(state)
             final = force.messages[-1].wrench.force.z
-            assert abs(final - obj.f_gt_n) <= F_DEV_TOL * obj.f_gt_n, (final, obj.f_gt_n)
+            print(f"\n{name} ({law or 'switched'}, {'lockstep' if lockstep else 'real time'}):"
+                  f" {final:.2f} N, F_gt {obj.f_gt_n:.2f} N "
+                  f"({100 * (final - obj.f_gt_n) / obj.f_gt_n:+.1f} %)")
+            assert abs(final - obj.f_gt_n) <= tol * obj.f_gt_n, (final, obj.f_gt_n)
             peak = max(m.wrench.force.z for m in force.messages)
             assert peak < DRIVER_MAX_FORCE_N, peak
             height = truth.messages[-1].twist.linear.z
