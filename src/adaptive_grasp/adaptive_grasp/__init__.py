@@ -1,1 +1,1 @@
-"""Minimal-force adaptive grasp control: chapter-2 backstepping and nested laws, chapter-3 switched law (3.27), baselines, supervisor flowchart, controller and supervisor nodes, and the faster-than-real-time evaluation harness."""
+"""Minimal-force adaptive grasp control: chapter-2 backstepping and nested laws, chapter-3 switched law (3.27), baselines, supervisor flowchart, controller and supervisor nodes."""

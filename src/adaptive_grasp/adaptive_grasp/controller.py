@@ -188,7 +188,8 @@ class SampleLoop:
     def step(self, t_ns: int, mode: Value, x: LawInput, force_age_s: Value
              ) -> tuple[Value, ControlOutput | None]:
         """One slip sample (stamped ``t_ns``, integer ns) in ``mode`` with ``x`` (its theta
-        is ignored: integrated here) and the force's age at the sample, s."""
+        is ignored: integrated here) and the force's age at the sample, s.
+        """
         ctrl, n = self.ctrl, self.ctrl.n
         dt = self.dt(t_ns)
         fresh = force_age_s <= self.fsr_timeout_s

@@ -218,7 +218,8 @@ class GraspControllerNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_params(self, values: dict) -> None:
         """Apply an accepted change (``declare`` validated it with config_from_params): at
-        once while the fingers are stopped, else when the controller is next idle."""
+        once while the fingers are stopped, else when the controller is next idle.
+        """
         self.params = values
         if not values["roll_from_topic"]:
             self.phi = values["roll"]
@@ -244,6 +245,7 @@ class GraspControllerNode(Node):
 
     @property
     def fsr_dropped(self) -> int:
+        """Force samples dropped by the sample checks so far."""
         return self._fsr_gate.total_dropped
 
     def _on_fsr(self, stamp_ns: int, wrench: tuple[float, ...]) -> None:

@@ -62,7 +62,8 @@ CM = 0.01
 @dataclass
 class LawInput:
     """Measurements for one control tick: floats (scalar mode) or arrays of one entry per
-    object (scalars broadcast in array mode)."""
+    object (scalars broadcast in array mode).
+    """
 
     force: Value  # F_a measured, N
     v: Value  # translational slip velocity, m/s
@@ -85,6 +86,8 @@ class LawOutput:
 
 @dataclass(frozen=True)
 class Limits:
+    """The hardware limits a law respects: largest force demand, N, and gripper speed, m/s."""
+
     max_force_n: float = 25.0
     max_speed_m_s: float = 0.05
 
@@ -141,11 +144,13 @@ class ForceLaw:
 
     def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
         """The objects in ``mask`` enter HOLD after an adaptive regrasp, to hold ``force``
-        at slip angle ``theta``. The thesis' laws hold it as it is (nothing to do)."""
+        at slip angle ``theta``. The thesis' laws hold it as it is (nothing to do).
+        """
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
         """The force to hold on this tick where ``hold`` (the controller's HOLD_FORCE mode),
-        ``held`` elsewhere and by default: the thesis' laws hold a frozen force."""
+        ``held`` elsewhere and by default: the thesis' laws hold a frozen force.
+        """
         return held
 
     @property
@@ -212,6 +217,9 @@ class SwitchedAdaptiveLaw(ForceLaw):
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick of (3.27): F_d = max(F_d^v, F_d^w) (3.9), (3.14), (3.18), estimates by (3.11),
+        (3.16).
+        """
         gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
         v, w = as_size(x.v, n), as_size(x.w, n)
         v_ad = where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
@@ -235,7 +243,8 @@ class SwitchedAdaptiveLaw(ForceLaw):
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
         """(3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)), so a noise
-        spike of v or w at the moment of the switch is not frozen in."""
+        spike of v or w at the moment of the switch is not frozen in.
+        """
         return self.cap(maximum(out.a_hat_g, out.b_hat * cos(theta)))
 
 
@@ -344,6 +353,9 @@ class RelaxLaw(ForceLaw):
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One regrasp tick: F_d of (3.9), (3.14), (3.18), a_hat by (3.11), b_hat at a rotation-
+        speed rate; the slip-velocity peaks and the force at them are noted.
+        """
         gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
         v, w = as_size(x.v, n), as_size(x.w, n)
         cos_t = cos(as_size(x.theta, n))
@@ -395,6 +407,9 @@ class RelaxLaw(ForceLaw):
         self.lowering = self.lowering & not_(mask)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
+        """The relaxing, then kept hold force where ``hold`` (see the class docstring), ``held``
+        elsewhere.
+        """
         gn, n = self.gains, self.n
         phase = self.phase
         active = hold & (phase != ADAPT)
@@ -453,6 +468,7 @@ class RelaxLaw(ForceLaw):
 
     @property
     def relaxing(self) -> Value:
+        """Whether an object's hold force is still being lowered towards micro-slip."""
         return self.phase == RELAX
 
 
@@ -470,12 +486,14 @@ class NestedGains:
 
     @classmethod
     def table_2_2(cls) -> NestedGains:
+        """The simulation gains of table 2.2."""
         return cls(k1=8.0, k2=20.0, gamma1=60.0, b_hat0=2.0)
 
 
 class NestedAdaptiveLaw(ForceLaw):
     """Simplified nested adaptive law (2.22): F_d = b_hat + k1 v, db_hat/dt = gamma1 v,
-    v_g = -k2 (F_a - F_d). Translational slip only (chapter 2)."""
+    v_g = -k2 (F_a - F_d). Translational slip only (chapter 2).
+    """
 
     name = "nested"
 
@@ -488,6 +506,7 @@ class NestedAdaptiveLaw(ForceLaw):
         return {"b_hat": full(self.n, self.gains.b_hat0)}
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick of (2.22): F_d = b_hat + k1 v, db_hat/dt = gamma1 v."""
         gn, n, fmax = self.gains, self.n, self._max_force
         v = as_size(x.v, n)
         b_hat = self.b_hat
@@ -554,6 +573,7 @@ class BacksteppingLaw(ForceLaw):
         return np.stack([self.theta_hat_1, self.theta_hat_2], axis=1)
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick of the backstepping law: (2.5), (2.11), (2.14), (2.19), (2.20)."""
         gn, n, fmax, vmax = self.gains, self.n, self._max_force, self._max_speed
         k1, bound = gn.k1, gn.theta_bound
         v, fa = as_size(x.v, n), as_size(x.force, n)
@@ -593,6 +613,7 @@ class FixedForceLaw(ForceLaw):
                              f"{self.limits.max_force_n:g}] N, got {self.force_n:g}")
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick: the inner loop towards the fixed force."""
         n = self.n
         f_d, zero = full(n, self.force_n), full(n, 0.0)
         return LawOutput(self.inner(as_size(x.force, n), f_d), f_d, f_d, zero, zero, zero)
@@ -624,6 +645,7 @@ class SlipServoLaw(ForceLaw):
         return {"f_d": full(n, math.nan) if force is None else copy(as_size(force, n))}
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick: F_d grows by ``factor_per_tick`` per ``tick_s`` while slipping, else holds."""
         gn, n = self.gains, self.n
         fa = as_size(x.force, n)
         f_d = where(isnan(self.f_d), fa, self.f_d)

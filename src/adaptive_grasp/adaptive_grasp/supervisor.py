@@ -80,6 +80,8 @@ from grasp_common.arrays import (
 
 
 class State(enum.StrEnum):
+    """The states of the supervisor's grasp flowchart."""
+
     IDLE = "idle"
     CLOSING = "closing"
     LIFTING = "lifting"
@@ -245,7 +247,8 @@ def _nan_to_num(x: Value, nan: float) -> Value:
 def _first_match(rules: tuple[tuple[Value, int, int], ...], n: int | None
                  ) -> tuple[Value, Value]:
     """Target state and reason codes of the first rule ``(condition, target, reason)``
-    whose condition holds, per object; -1 where none does."""
+    whose condition holds, per object; -1 where none does.
+    """
     if n is None:
         for condition, target, reason in rules:
             if condition:
@@ -260,7 +263,8 @@ def _first_match(rules: tuple[tuple[Value, int, int], ...], n: int | None
 @dataclass
 class Inputs:
     """What the supervisor watches at one instant (floats in scalar mode, else arrays of one
-    per object; scalars broadcast in array mode)."""
+    per object; scalars broadcast in array mode).
+    """
 
     force: Value  # F_a from the FSR, N
     f_d: Value  # current F_d of the controller, N
@@ -277,6 +281,8 @@ class Inputs:
 
 @dataclass
 class Transition:
+    """One state change of one object: time, object index, source and target states, reason."""
+
     t: float
     index: int  # which object (0 for a node)
     source: State
@@ -350,9 +356,11 @@ class Supervisor:
 
     @property
     def mode(self) -> Mode:
+        """The controller mode of object 0's state."""
         return MODE_OF_STATE[self.state]
 
     def states(self) -> list[State]:
+        """The state of every object (one in scalar mode)."""
         codes = (self.codes,) if self.n is None else self.codes
         return [STATES[int(c)] for c in codes]
 
@@ -519,7 +527,8 @@ class Supervisor:
                v: Value, w: Value, dist: Value, ang: Value, f_age: Value,
                s_age: Value, c_age: Value) -> list[Transition]:
         """Enter the target states where ``changed``; the transitions, also kept in
-        :attr:`history`."""
+        :attr:`history`.
+        """
         c, codes = self.config, self.codes
         out = []
         for i in take(self._index, changed):

@@ -312,7 +312,8 @@ class GraspSupervisorNode(Node):
     # ------------------------------------------------------------------ loop
     def _tick(self, slip_stamp_ns: int | None = None) -> None:
         """Step the flowchart: at a slip sample stamped ``slip_stamp_ns`` (force and
-        controller ages by stamps), or from the timer (every age by arrival)."""
+        controller ages by stamps), or from the timer (every age by arrival).
+        """
         now_ns = self._stepped_ns = self.get_clock().now().nanoseconds
         self._read_streams(now_ns)
         self._check_lift_answer(now_ns)
@@ -375,6 +376,7 @@ class GraspSupervisorNode(Node):
         return level, text, values
 
     def close(self) -> None:
+        """Destroy the node's LatestSample readers."""
         LatestSample.close(self)
 
 

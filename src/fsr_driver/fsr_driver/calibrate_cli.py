@@ -199,6 +199,7 @@ def plot(result: CalibrationResult, path: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser of the calibration tool."""
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("csv", nargs="?", help="CSV with mass_g and voltage or ratio columns")
@@ -220,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Fit and save the calibration the parsed arguments ask for, print its report, plot it; 0."""
     models = MODELS if args.model == "auto" else (args.model,)
     if not (math.isfinite(args.supply_v) and args.supply_v > 0):
         raise CalibrationError(f"--supply-v must be > 0, got {args.supply_v}")
@@ -250,6 +252,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point: exits with the run's code, 2 on a calibration or file error."""
     args = build_parser().parse_args(argv)
     try:
         code = run(args)

@@ -315,18 +315,22 @@ class ModelFit:
 
     @property
     def rmse_n(self) -> float:
+        """Root-mean-square residual of the fit, N."""
         return float(np.sqrt(np.mean(self.residuals_n ** 2)))
 
     @property
     def max_abs_error_n(self) -> float:
+        """Largest absolute residual of the fit, N."""
         return float(np.max(np.abs(self.residuals_n)))
 
     @property
     def cv_rmse_n(self) -> float:
+        """Root-mean-square cross-validated error, N."""
         return float(np.sqrt(np.mean(self.cv_errors_n ** 2)))
 
     @property
     def cv_max_abs_error_n(self) -> float:
+        """Largest absolute cross-validated error, N."""
         return float(np.max(np.abs(self.cv_errors_n)))
 
 
@@ -344,6 +348,7 @@ class CalibrationResult:
 
     @property
     def best(self) -> ModelFit:
+        """The fit of the chosen model."""
         return self.candidates[self.calibration.model]
 
 
@@ -536,7 +541,8 @@ def simulate_readings(masses_g: ArrayLike, kind: str = "voltage",
                       params: FsrParams = NOMINAL_PARAMS, seed: int | None = 0,
                       g: float = G) -> np.ndarray:
     """Readings the FSR model (:class:`fsr_driver.fsr_model.FsrModel`: curve, noise, ADC)
-    gives for the masses, in ``kind`` units; used for the example data and tests."""
+    gives for the masses, in ``kind`` units; used for the example data and tests.
+    """
     _check_kind(kind)
     m = np.asarray(masses_g, dtype=float).ravel()
     model = FsrModel(params, n=m.size, seed=seed)

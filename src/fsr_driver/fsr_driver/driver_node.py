@@ -146,6 +146,7 @@ class FsrDriverNode(Node):
         return level, message, values
 
     def close(self) -> None:
+        """Close the source and destroy the node's LatestSample readers."""
         self.source.close()
         LatestSample.close(self)
 

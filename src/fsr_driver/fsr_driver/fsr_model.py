@@ -100,7 +100,8 @@ class FsrParams:
 
 def _finite(values: ArrayLike, name: str) -> Value:
     """``values`` as a float (a Python or NumPy number) or a float array (anything else),
-    checked finite."""
+    checked finite.
+    """
     if isinstance(values, float | int | np.number):
         value = float(values)
         if not math.isfinite(value):

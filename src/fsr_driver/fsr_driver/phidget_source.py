@@ -211,7 +211,8 @@ class PhidgetForceSource:
 
     def sample(self, now_ns: int | None = None) -> float | None:
         """Newest force, N, or None when detached or stale (monotonic clock; ``now_ns``
-        is accepted for the driver interface and not used)."""
+        is accepted for the driver interface and not used).
+        """
         s = self.state.stream.latest(self._clock())
         return None if s is None else s.force_n
 

@@ -1,7 +1,7 @@
-"""FSR readings from a generic ADC that prints one reading per line on a serial port.
+r"""FSR readings from a generic ADC that prints one reading per line on a serial port.
 
 Any microcontroller or USB ADC that writes text lines works (``/dev/ttyUSB0``,
-``/dev/ttyACM0``, a pseudo-terminal). Accepted lines (ASCII, ``\\n`` or ``\\r\\n``):
+``/dev/ttyACM0``, a pseudo-terminal). Accepted lines (ASCII, ``\n`` or ``\r\n``):
 
 =============================  ==================================================
 ``1.234``                      one number: a reading of the configured ``kind``
@@ -215,7 +215,8 @@ class PortHandle:
 
 def open_port(path: str, baudrate: int) -> PortHandle:
     """Open ``path`` non-blocking and raw at ``baudrate`` (pyserial when installed,
-    otherwise ``os.open`` and ``termios``); OSError on failure."""
+    otherwise ``os.open`` and ``termios``); OSError on failure.
+    """
     try:
         import serial
     except ImportError:

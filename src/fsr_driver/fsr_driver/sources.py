@@ -113,14 +113,17 @@ class SimForceSource(ForceSource):
             self.on_samples([(stamp_ns, reading.force_n)])
 
     def poll(self, now_ns: int) -> list[Sample]:
+        """Nothing: samples are published from the truth subscription's callback."""
         return []
 
     def status(self) -> tuple[int, str]:
+        """WARN until the first true-force sample, then OK."""
         if self.samples == 0:
             return 1, f"waiting for {contract.SIM_FSR_FORCE.name}"
         return 0, f"measuring {contract.SIM_FSR_FORCE.name}"
 
     def describe(self) -> dict:
+        """Counts of measured, non-finite and saturated true-force samples."""
         return {"true_force_samples": self.samples, "nonfinite_truth": self.nonfinite,
                 "saturated_samples": self.saturated}
 
@@ -139,15 +142,18 @@ class ReplayForceSource(ForceSource):
         self._now = 0
 
     def poll(self, now_ns: int) -> list[Sample]:
+        """The bag samples that fell due by ``now_ns`` (at most :data:`MAX_BURST`)."""
         self._now = now_ns
         idx, stamps = self.timeline.due(now_ns, MAX_BURST)
         forces = self.replay.values[idx, 0]
         return [(int(s), float(f)) for s, f in zip(stamps, forces, strict=True)]
 
     def status(self) -> tuple[int, str]:
+        """The replay's status (see :func:`grasp_bag.replay.replay_status`)."""
         return replay_status(self.timeline, self.replay, self._now)
 
     def describe(self) -> dict:
+        """The replay's key/values (see :func:`grasp_bag.replay.replay_describe`)."""
         return replay_describe(self.timeline, self.replay)
 
 
@@ -201,6 +207,7 @@ class HardwareForceSource(ForceSource):
         self._reads = getattr(core, "poll", None)
 
     def poll(self, now_ns: int) -> list[Sample]:
+        """The core's calibrated readings, stamped on the node clock at their receive time."""
         if self._reads is not None:
             self._reads(0.0)
         mono = self._clock()
@@ -208,12 +215,15 @@ class HardwareForceSource(ForceSource):
                 for s in self.core.drain()]
 
     def status(self) -> tuple[int, str]:
+        """The core's status."""
         return self.core.status()
 
     def describe(self) -> dict:
+        """The core's key/values."""
         return self.core.describe()
 
     def close(self) -> None:
+        """Close the core (its port or device)."""
         self.core.close()
 
 

@@ -199,7 +199,8 @@ class ReplayTimeline:
 
     def start(self, t0_ns: int, now_ns: int | None = None) -> None:
         """Play the start offset at node time ``t0_ns``; samples already due at ``now_ns``
-        (a start time in the past) are skipped, so the replay joins in step."""
+        (a start time in the past) are skipped, so the replay joins in step.
+        """
         self.t0_ns = int(t0_ns)
         self._due = self.t0_ns + self._delay
         self._cursor = 0
@@ -212,6 +213,7 @@ class ReplayTimeline:
 
     @property
     def started(self) -> bool:
+        """True once :meth:`start` has been called."""
         return self._due is not None
 
     @property
@@ -222,7 +224,8 @@ class ReplayTimeline:
     def due(self, now_ns: int, limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Indices (into the replay's arrays) and node-clock stamps of the samples that
         fall due up to ``now_ns``, oldest first, each returned once; at most ``limit``
-        (the rest follow on the next calls, with their scheduled stamps)."""
+        (the rest follow on the next calls, with their scheduled stamps).
+        """
         if self._due is None:
             raise RuntimeError("start() the timeline first")
         idx, stamps = [], []

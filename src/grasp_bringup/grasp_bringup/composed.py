@@ -72,7 +72,8 @@ def parse_spec(text: str) -> list[dict[str, Any]]:
 
 def _optional(factory: Any, name: str) -> Any:
     """Build a node that is not required; on failure say why and return None (the other
-    nodes run on without it)."""
+    nodes run on without it).
+    """
     try:
         return factory()
     except Exception as exc:  # any start-up failure of an optional node

@@ -247,7 +247,8 @@ class Recording:
     """What the demo saw of one run: ``series[key] = (times, values)`` (graph time, s; forces
     N, v in mm/s, v_true m/s, w and w_true rad/s, distance and height m), the supervisor's
     states and events ``(t, text)``, and the simulator's ground truth ``(t, values)`` from
-    its diagnostics."""
+    its diagnostics.
+    """
 
     series: dict[str, tuple[list[float], list[float]]] = field(
         default_factory=lambda: {k: ([], []) for k in SIGNALS})
@@ -256,6 +257,7 @@ class Recording:
     truth: list[tuple[float, dict]] = field(default_factory=list)
 
     def first(self, name: str) -> float | None:
+        """Graph time the supervisor first entered state ``name``, or None."""
         return next((t for t, s in self.states if s == name), None)
 
     def truth_at(self, t: float) -> dict | None:
@@ -402,7 +404,8 @@ def _value_at(series: tuple[list[float], list[float]], t: float) -> float:
 
 def _settling(rec: Recording, t0: float, t_final: float) -> tuple[float, float, float]:
     """First and last sample of true slip above the motion threshold in ``[t0, t_final]``,
-    and the settling time between them (nan without motion or while still moving)."""
+    and the settling time between them (nan without motion or while still moving).
+    """
     w_threshold = outcomes.motion_threshold_rad_s(SENSOR_SEPARATION_M)
     (ts, vs), (_, ws) = rec.series["v_true"], rec.series["w_true"]
     window = [(t, v > outcomes.MOTION_THRESHOLD_M_S or w > w_threshold)
@@ -528,6 +531,7 @@ def _plot(rec: _Signals, figures: dict, t0: float, t_end: float, out_png: Path,
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser of the demo."""
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--object", default="box1", choices=sorted(CATALOG),
                    help="object of the catalog (default box1)")

@@ -252,6 +252,9 @@ def outdated(root: Path) -> dict[str, tuple[str, str]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Write the generated docs, or with ``--check`` only compare them; the exit code (1: out of
+    date, 2: error).
+    """
     parser = argparse.ArgumentParser(prog=COMMAND.split()[-1], description=__doc__.split("\n")[0])
     parser.add_argument("--check", action="store_true",
                         help="write nothing; exit 1 if a file differs from what it would be")

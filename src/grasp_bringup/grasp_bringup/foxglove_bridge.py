@@ -401,7 +401,8 @@ class FoxgloveBridgeNode(Node):
 
     def _subscribe(self, topic: _Topic) -> None:
         """(Re)start reading ``topic``: a tap when all its publishers are in-process hops,
-        else a raw reader with QoS matching its publishers."""
+        else a raw reader with QoS matching its publishers.
+        """
         self._unsubscribe(topic)
         if self._all_in_process(topic.name):
             topic.latched = False  # hop topics are volatile
@@ -428,7 +429,8 @@ class FoxgloveBridgeNode(Node):
         """The in-process reader of ``topic``: keeps the publisher's CDR bytes with the time
         of publication (their reception) for the next flush, which hands them to the SDK in
         one batch (an SDK call per message as it is published cost 11 us each, with a
-        wake-up of the SDK's sender each time; in batches of 160, 2 us: measured)."""
+        wake-up of the SDK's sender each time; in batches of 160, 2 us: measured).
+        """
         now = time.time_ns
 
         def tap(data: bytes) -> None:
@@ -616,7 +618,8 @@ def _thread_ids() -> set[int]:
 
 def _renice(threads: set[int], nice: int) -> int:
     """Add ``nice`` to the niceness of each thread (threads they start inherit it); how many
-    were reniced."""
+    were reniced.
+    """
     done = 0
     for tid in threads:
         try:

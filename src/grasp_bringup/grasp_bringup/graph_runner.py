@@ -181,7 +181,8 @@ def foxglove_node(port: int | None = None, host: str | None = None, nice: int = 
                   name: str = FOXGLOVE) -> NodeSpec:
     """The Foxglove bridge as a node of a graph (not required), listening on ``host:port``
     (None: the bridge's defaults) at niceness ``nice`` (0: composed with the nodes, where
-    it must not lower theirs). Raises GraphError for a bad port or niceness."""
+    it must not lower theirs). Raises GraphError for a bad port or niceness.
+    """
     if port is not None and not 0 <= port <= 65535:
         raise GraphError(f"Foxglove port must be in 0..65535, not {port}")
     if not 0 <= nice <= 19:
@@ -201,7 +202,8 @@ def with_foxglove(graph: Graph, port: int | None = None, host: str | None = None
     """``graph`` with the Foxglove bridge as one more node (not required), for
     ``--composed``: in the nodes' process it takes their in-process hops through taps
     (no DDS reception for them, see :mod:`grasp_bringup.foxglove_bridge`); a bridge that
-    cannot start is reported and the other nodes run on."""
+    cannot start is reported and the other nodes run on.
+    """
     if any(n.name == name for n in graph.nodes):
         raise GraphError(f"graph '{graph.name}' already has a node '{name}'")
     return replace(graph, nodes=(*graph.nodes, foxglove_node(port, host, nice=0, name=name)))
@@ -278,6 +280,7 @@ class GraphProcess:
         return all(p.alive() for p in self.processes)
 
     def returncode(self, name: str) -> int | None:
+        """The exit code of process ``name`` (None while it runs)."""
         return self._proc(name).returncode
 
     def poll(self) -> int | None:
@@ -354,7 +357,8 @@ class GraphProcess:
 
     def clean_shm(self, who: str = "the graph") -> list[str]:
         """Remove the Fast DDS shared-memory files created since the graph started whose
-        owner is gone (a process killed or crashed); the names removed."""
+        owner is gone (a process killed or crashed); the names removed.
+        """
         try:
             removed = clean_stale(only=fastdds_files() - self._shm_before, wait=True)
         except OSError as exc:  # /dev/shm unreadable: nothing to do

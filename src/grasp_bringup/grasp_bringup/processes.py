@@ -31,6 +31,7 @@ class LineBuffer:
         self._cond = threading.Condition()
 
     def append(self, line: str) -> None:
+        """Buffer one line and wake the waiters."""
         with self._cond:
             self._lines.append(line)
             self._total += 1
@@ -48,6 +49,7 @@ class LineBuffer:
             return self._total
 
     def text(self) -> str:
+        """The buffered lines joined by newlines."""
         return "\n".join(self.lines())
 
     def find(self, pattern: str | re.Pattern[str]) -> str | None:
@@ -135,6 +137,7 @@ class ManagedProcess:
         return self.popen.poll()
 
     def alive(self) -> bool:
+        """Whether the process is still running."""
         return self.popen.poll() is None
 
     def send_signal(self, sig: int) -> None:

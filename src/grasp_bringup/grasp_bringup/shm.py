@@ -103,7 +103,8 @@ def _family(base: str, names: set[str]) -> set[str]:
 
 def mapped_names(shm_dir: Path = SHM_DIR) -> set[str]:
     """Names of ``shm_dir`` files some live process maps (processes whose maps cannot be
-    read, such as init in a container, are skipped)."""
+    read, such as init in a container, are skipped).
+    """
     mapped: set[str] = set()
     prefix = f"{shm_dir}/"
     for pid in os.listdir("/proc"):
@@ -122,7 +123,8 @@ def mapped_names(shm_dir: Path = SHM_DIR) -> set[str]:
 
 def _age_s(path: Path, now: float) -> float | None:
     """Seconds since ``path`` was last written (a lock file: since it was made); None when
-    it is gone."""
+    it is gone.
+    """
     try:
         return now - path.stat().st_mtime
     except FileNotFoundError:
@@ -142,7 +144,8 @@ def stale_files(shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_S,
 def _scan(shm_dir: Path, min_age_s: float, only: Iterable[str] | None
           ) -> tuple[set[str], float]:
     """The stale files, and how long until the youngest file kept for its age is old
-    enough to be judged (0: none)."""
+    enough to be judged (0: none).
+    """
     names = fastdds_files(shm_dir)
     wanted = None if only is None else {_base(n) for n in only}
     now = time.time()

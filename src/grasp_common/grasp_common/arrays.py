@@ -59,7 +59,8 @@ def values(n: int | None, seq) -> Value:
 
 def as_vector(x: Any, n: int) -> np.ndarray:
     """``x`` as a float array of shape (n,) (no copy when it already is one; read-only view
-    for other shapes that broadcast)."""
+    for other shapes that broadcast).
+    """
     if isinstance(x, _ND):
         if x.shape == (n,) and x.dtype == np.float64:
             return x
@@ -141,22 +142,27 @@ def finite_or(x: Any, fallback: Any) -> Value:
 
 
 def sqrt(x: Any) -> Value:
+    """``np.sqrt`` on arrays, ``math.sqrt`` on floats."""
     return np.sqrt(x) if isinstance(x, _ND) else math.sqrt(x)
 
 
 def exp(x: Any) -> Value:
+    """``np.exp`` on arrays, ``math.exp`` on floats."""
     return np.exp(x) if isinstance(x, _ND) else math.exp(x)
 
 
 def sin(x: Any) -> Value:
+    """``np.sin`` on arrays, ``math.sin`` on floats."""
     return np.sin(x) if isinstance(x, _ND) else math.sin(x)
 
 
 def cos(x: Any) -> Value:
+    """``np.cos`` on arrays, ``math.cos`` on floats."""
     return np.cos(x) if isinstance(x, _ND) else math.cos(x)
 
 
 def tanh(x: Any) -> Value:
+    """``np.tanh`` on arrays, ``math.tanh`` on floats."""
     return np.tanh(x) if isinstance(x, _ND) else math.tanh(x)
 
 
@@ -173,6 +179,7 @@ def rint(x: Any) -> Value:
 
 
 def floor(x: Any) -> Value:
+    """``np.floor`` on arrays, ``math.floor`` as a float on scalars."""
     return np.floor(x) if isinstance(x, _ND) else float(math.floor(x))
 
 

@@ -83,6 +83,7 @@ class StampedCodec:
         self._in: dict[int, struct.Struct] = {len(self._text): self._out}
 
     def encode(self, stamp_ns: int, values: Sequence[float]) -> bytes:
+        """The CDR bytes of a message with header stamp ``stamp_ns`` and ``values``."""
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         return self._out.pack(_CDR_LE, sec, nanosec, len(self._text), self._text, *values)
 
@@ -153,6 +154,7 @@ class CdrPublisher:
         self._readers = True
 
     def new(self, **fields: Any) -> Any:
+        """A rosbags message object of this publisher's type (see :func:`message`)."""
         return message(self.typename, **fields)
 
     def has_readers(self) -> bool:
@@ -164,6 +166,7 @@ class CdrPublisher:
         return self._readers
 
     def publish(self, msg: Any) -> None:
+        """Serialize and publish ``msg``, only while a reader is matched."""
         if self.has_readers():
             self._publish(bytes(self._serialize(msg, self.typename)))
 
@@ -173,7 +176,8 @@ def cdr_subscription(node: Node, typename: str, topic: str, qos: Any,
                      on_error: Callable[[Exception], None] | None = None,
                      overrides: bool = True):
     """Subscribe with rosbags' decoder: ``callback(msg)`` gets a rosbags message object
-    (``overrides``: the QoS override parameters of :func:`grasp_common.qos.overriding`)."""
+    (``overrides``: the QoS override parameters of :func:`grasp_common.qos.overriding`).
+    """
     from grasp_common.qos import create_subscription
 
     deserialize = TYPESTORE.deserialize_cdr
@@ -193,7 +197,8 @@ def cdr_subscription(node: Node, typename: str, topic: str, qos: Any,
 
 def message(typename: str, **fields: Any) -> Any:
     """A rosbags message object of ``typename`` with zero/empty defaults for every field
-    not given (nested messages built the same way)."""
+    not given (nested messages built the same way).
+    """
     cls = TYPESTORE.types[typename]
     values = {}
     for name, (kind, sub) in _fields(typename):

@@ -76,7 +76,8 @@ def _topic(node: Node, resolved_name: str) -> _Topic:
 
 def local_publishers(node: Node, resolved_name: str) -> int:
     """How many :class:`StampedPublisher` of ``resolved_name`` live in ``node``'s context
-    (this process's nodes composed with it)."""
+    (this process's nodes composed with it).
+    """
     entry = _TOPICS.get((id(node.context), resolved_name))
     return entry.publishers if entry is not None else 0
 
@@ -84,7 +85,8 @@ def local_publishers(node: Node, resolved_name: str) -> int:
 def add_tap(node: Node, resolved_name: str, tap: Tap) -> None:
     """Call ``tap(cdr_bytes)`` for every message this process's publishers of
     ``resolved_name`` publish (in the publishing thread, after their in-process
-    subscribers); undone with :func:`remove_tap`. See the module docstring."""
+    subscribers); undone with :func:`remove_tap`. See the module docstring.
+    """
     taps = _topic(node, resolved_name).taps
     if tap not in taps:
         taps.append(tap)
@@ -122,6 +124,9 @@ class StampedPublisher:
         self.dds_published = 0
 
     def publish(self, stamp_ns: int, values: Sequence[float]) -> None:
+        """Deliver to the in-process subscribers and taps, and on DDS when a remote reader is
+        matched.
+        """
         for receiver in self._receivers:
             receiver.deliver(stamp_ns, values)
         if self._taps:
@@ -146,7 +151,8 @@ class StampedPublisher:
     def _local_readers(self) -> int:
         """The DDS readers of this process's hop subscribers that this writer's QoS (after
         overrides) matches: each holds one, and counts among the matched subscriptions only
-        if the profiles are compatible. Each pair is checked once (about 7 us)."""
+        if the profiles are compatible. Each pair is checked once (about 7 us).
+        """
         matches = self._matches
         count = 0
         for receiver in self._receivers:
@@ -159,6 +165,7 @@ class StampedPublisher:
 
     @property
     def topic_name(self) -> str:
+        """The publisher's fully resolved topic name."""
         return self.publisher.topic_name
 
 
@@ -231,6 +238,7 @@ class StampedSubscription(_Receiver):
         self._running = False
 
     def deliver(self, stamp_ns: int, values: Sequence[float]) -> None:
+        """Call the callback with an in-process sample (RuntimeError on a cycle of hops)."""
         if self._running:
             raise RuntimeError(f"in-process hops form a cycle back to the subscription of "
                                f"{self.subscription.topic_name}; subscribe one of them with "
@@ -260,7 +268,8 @@ def stamped_subscription(node: Node, typename: str, topic: str, qos: Any,
     """Subscribe to a header-plus-floats topic; ``callback(stamp_ns, floats)`` per sample
     (in-process samples directly, others over DDS; a malformed one goes to ``on_error``).
     See :class:`StampedSubscription` for ``in_process``; ``overrides`` declares the QoS
-    override parameters (:func:`grasp_common.qos.overriding`)."""
+    override parameters (:func:`grasp_common.qos.overriding`).
+    """
     return StampedSubscription(node, typename, topic, qos, callback, on_error, in_process,
                                overrides)
 
@@ -285,6 +294,7 @@ class StampedReader(_Receiver):
         self.received = 0
 
     def deliver(self, stamp_ns: int, values: Sequence[float]) -> None:
+        """Keep an in-process sample until :meth:`drain`."""
         self._remember(stamp_ns)
         self._local.append((stamp_ns, tuple(values)))
 

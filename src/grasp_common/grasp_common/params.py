@@ -140,7 +140,8 @@ def apply_change(specs: Sequence[ParamSpec], current: Mapping[str, Any],
 
 def rename_fields(text: str, names: Mapping[str, str]) -> str:
     """``text`` with every whole word that is a key of ``names`` replaced by its value: a
-    core's message about its fields, told in the node's parameter names."""
+    core's message about its fields, told in the node's parameter names.
+    """
     return re.sub(r"\b\w+\b", lambda m: names.get(m[0], m[0]), text)
 
 
@@ -281,7 +282,8 @@ def _check_namespace(tree: Mapping, where: str) -> None:
 def check_params_file(path: str | Path) -> None:
     """Raise ParameterError (naming the file) unless ``path`` is a readable ROS 2 parameter
     file: YAML whose documents map node names (or namespaces) to ``ros__parameters``
-    mappings. An empty document sets nothing and is accepted."""
+    mappings. An empty document sets nothing and is accepted.
+    """
     import yaml
 
     try:

@@ -65,14 +65,16 @@ def for_topic(topic) -> QoSProfile:
     """The QoS profile the publisher of a :class:`grasp_common.contract.Topic` offers: the
     named profile, with the topic's own KEEP_LAST depth where the contract gives one
     (``grasp/event``: a latched history of :data:`grasp_common.contract.EVENT_HISTORY`, so
-    a late joiner asking for that depth gets the last transitions, not only the newest)."""
+    a late joiner asking for that depth gets the last transitions, not only the newest).
+    """
     profile = BY_NAME[topic.qos]
     return profile if topic.depth is None else deep(profile, topic.depth)
 
 
 def reader_for(topic) -> QoSProfile:
     """The QoS profile the graph's own nodes read a contract topic with: best effort
-    (:data:`SENSOR_DATA`) for the streams, the offered profile otherwise."""
+    (:data:`SENSOR_DATA`) for the streams, the offered profile otherwise.
+    """
     profile = READER_BY_NAME[topic.qos]
     return profile if topic.depth is None else deep(profile, topic.depth)
 
@@ -84,15 +86,17 @@ OVERRIDABLE = (QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABI
 
 
 def overriding(entity_id: str | None = None) -> QoSOverridingOptions:
-    """rclpy's QoS overriding options for :data:`OVERRIDABLE`: the entity declares the
+    """The rclpy QoS overriding options for :data:`OVERRIDABLE`: the entity declares the
     read-only parameters ``qos_overrides./<topic>.<publisher|subscription>[_<entity_id>].
-    <policy>`` whose start-up values replace the profile's."""
+    <policy>`` whose start-up values replace the profile's.
+    """
     return QoSOverridingOptions(OVERRIDABLE, entity_id=entity_id)
 
 
 def copy(profile: QoSProfile) -> QoSProfile:
     """A copy of ``profile``: rclpy applies QoS overrides to the profile it is given, in
-    place, so a shared profile (a module constant) must not be handed to it."""
+    place, so a shared profile (a module constant) must not be handed to it.
+    """
     return _copy.copy(profile)
 
 
@@ -120,7 +124,8 @@ concurrent ``grasp/start`` calls 40 were never answered."""
 def create_publisher(node, msg_type: type, topic: str, profile: QoSProfile,
                      overrides: bool = True, **kwargs):
     """``node.create_publisher`` with a copy of ``profile`` and, unless ``overrides`` is
-    False, the QoS override parameters of :func:`overriding`."""
+    False, the QoS override parameters of :func:`overriding`.
+    """
     return node.create_publisher(msg_type, topic, copy(profile),
                                  qos_overriding_options=overriding() if overrides else None,
                                  **kwargs)
@@ -129,7 +134,8 @@ def create_publisher(node, msg_type: type, topic: str, profile: QoSProfile,
 def create_subscription(node, msg_type: type, topic: str, callback, profile: QoSProfile,
                         overrides: bool = True, **kwargs):
     """``node.create_subscription`` with a copy of ``profile`` and, unless ``overrides`` is
-    False, the QoS override parameters of :func:`overriding`."""
+    False, the QoS override parameters of :func:`overriding`.
+    """
     return node.create_subscription(msg_type, topic, callback, copy(profile),
                                     qos_overriding_options=overriding() if overrides else None,
                                     **kwargs)

@@ -83,6 +83,7 @@ class Periodic:
         self.cancelled = True
 
     def run_due(self, now_ns: int) -> None:
+        """Call the callback if its deadline has come; missed deadlines are skipped."""
         if now_ns < self.next_ns or self.cancelled:
             return
         self.callback()
@@ -146,7 +147,8 @@ def _real_time_scheduling(logger=None) -> bool:
 
 def _reduce_timer_slack() -> None:
     """Ask Linux for 1 us timer slack on this thread (the default 50 us adds to every
-    wake-up of the spin loop); harmless where unsupported."""
+    wake-up of the spin loop); harmless where unsupported.
+    """
     try:
         import ctypes
 
@@ -196,6 +198,7 @@ class StopRequest:
         self._spinning = True
 
     def __call__(self) -> bool:
+        """Whether SIGINT or SIGTERM has been received."""
         return self.requested
 
     def restore(self) -> None:
@@ -209,7 +212,8 @@ class StopRequest:
 def init_for_stop_request(args: list[str] | None = None, **kwargs: Any) -> StopRequest:
     """``rclpy.init`` without rclpy's signal handlers, and a :class:`StopRequest` in their
     place (in the main thread; elsewhere rclpy's handlers as usual). The project's Fast DDS
-    profile applies unless the user configured Fast DDS (:mod:`grasp_common.dds_profile`)."""
+    profile applies unless the user configured Fast DDS (:mod:`grasp_common.dds_profile`).
+    """
     from rclpy.signals import SignalHandlerOptions
 
     from grasp_common.dds_profile import use_project_profile
@@ -298,13 +302,14 @@ def _rcl_error() -> type[Exception]:
 
 
 def _rcl_reason(exc: Exception) -> str:
-    """rcl's message without the C source locations it ends with."""
+    """The rcl error message without the C source locations it ends with."""
     return re.sub(r", at [^,]+:\d+", "", str(exc)).strip()
 
 
 def check_ros_args(args: Sequence[str]) -> None:
     """Check every ``--params-file`` of the ROS arguments in ``args`` before rcl reads it
-    (ParameterError naming the file, see :func:`grasp_common.params.check_params_file`)."""
+    (ParameterError naming the file, see :func:`grasp_common.params.check_params_file`).
+    """
     for path in params_files(args):
         check_params_file(path)
 
@@ -414,6 +419,7 @@ class FastClock:
         self.sim_time = self._clock.ros_time_is_active
 
     def now_ns(self) -> int:
+        """The node clock's time, ns (the system clock unless simulated time is on)."""
         if self.sim_time:
             return self._clock.now().nanoseconds
         return time.time_ns()
@@ -446,6 +452,7 @@ class Health:
                             phase_s=(7 * Health._count % 97) * 1e-3 + 0.5e-3)
 
     def publish(self) -> None:
+        """Publish the node's ``/diagnostics`` status now (nothing while no reader is matched)."""
         if not self._pub.has_readers():
             return
         new = self._message

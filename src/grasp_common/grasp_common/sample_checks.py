@@ -183,6 +183,7 @@ class SampleGate:
 
     @property
     def max_age_s(self) -> float:
+        """The consumer's own timeout for the stream, s."""
         return self._age_ns * 1e-9
 
     @max_age_s.setter
@@ -221,6 +222,7 @@ class SampleGate:
 
     @property
     def total_dropped(self) -> int:
+        """Samples dropped so far, all reasons together."""
         return sum(self.dropped.values())
 
     def values(self, prefix: str) -> dict[str, Any]:
@@ -229,7 +231,8 @@ class SampleGate:
 
     def report(self) -> tuple[int, str]:
         """``(WARN, text)`` if samples were dropped since the previous report, else
-        ``(OK, "")``."""
+        ``(OK, "")``.
+        """
         total = self.total_dropped
         new = total - self._reported
         self._reported = total
@@ -241,7 +244,8 @@ class SampleGate:
 
 def merge_reports(level: int, message: str, gates: list[SampleGate]) -> tuple[int, str]:
     """A node's ``(level, message)`` with its gates' rule applied: the worse level, and the
-    gates' texts after the node's own message (unless that is just "ok")."""
+    gates' texts after the node's own message (unless that is just "ok").
+    """
     texts = []
     for gate in gates:
         g_level, text = gate.report()
@@ -276,7 +280,8 @@ class StampOrder:
 
     def accept(self, stamp_ns: int) -> int:
         """The step from the last accepted stamp, ns (> 0); 0 when ``stamp_ns`` starts a
-        time base (the first stamp, or a re-synchronisation); -1 when it is late."""
+        time base (the first stamp, or a re-synchronisation); -1 when it is late.
+        """
         last = self.last_ns
         if last is not None and stamp_ns <= last:
             if self._run < self.resync_after:
@@ -341,7 +346,8 @@ class JumpGate:
         """Whether ``y`` at ``t_ns`` is within reach of the last accepted sample: within
         the speed bound, or on the course of the last accepted motion within
         :data:`MAX_SURFACE_ACCEL_M_S2` (a surface that got faster than the bound smoothly,
-        an object falling through the fingers, is motion, not a jump)."""
+        an object falling through the fingers, is motion, not a jump).
+        """
         if self._t_ns is None or self._near(t_ns, y, self._t_ns, self._y):
             return True
         dt = (t_ns - self._t_ns) * 1e-9

@@ -46,6 +46,7 @@ def _speed(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser of ``grasp_eval``."""
     p = argparse.ArgumentParser(prog="grasp_eval", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     what = p.add_mutually_exclusive_group(required=True)
@@ -70,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point: run the chosen scenario and write its reports; the exit code."""
     args = build_parser().parse_args(argv)
     out: Path = args.out
     try:

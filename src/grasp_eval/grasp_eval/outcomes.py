@@ -55,13 +55,15 @@ def pct_f_dev(force_n: float, f_gt_n: float) -> float:
 def minimal_force_final(f_translational_n: float, f_rotational_n: float,
                         slip_angle_rad: float) -> float:
     """F_gt of the final pose, N: the gravity torque falls with cos(theta), so an object
-    that turned by ``slip_angle_rad`` needs ``max(F_trans, F_rot cos(theta))``."""
+    that turned by ``slip_angle_rad`` needs ``max(F_trans, F_rot cos(theta))``.
+    """
     return max(f_translational_n, f_rotational_n * math.cos(slip_angle_rad))
 
 
 def settling_time(first_motion_s: float, last_motion_s: float, still_moving: bool) -> float:
     """From the first to the last instant of true slip above the motion threshold, s; nan
-    for a run that ends with the object still moving (or that never moved: nan bounds)."""
+    for a run that ends with the object still moving (or that never moved: nan bounds).
+    """
     return math.nan if still_moving else last_motion_s - first_motion_s
 
 

@@ -34,10 +34,12 @@ def _clean(obj):
 
 
 def write_json(path: Path, data: dict) -> None:
+    """Write ``data`` as JSON (NaN and inf as null, sorted keys)."""
     path.write_text(json.dumps(_clean(data), indent=2, sort_keys=True) + "\n")
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
+    """Write ``rows`` as CSV; nested dict values are left out."""
     keys: list[str] = []
     for r in rows:
         keys += [k for k in r if k not in keys and not isinstance(r[k], dict)]
@@ -90,6 +92,7 @@ def ch3_markdown(result: dict) -> str:
 
 
 def ch2_markdown(result: dict) -> str:
+    """The chapter-2 table, one row per law, and the thesis' values in a last row."""
     th = result["thesis"]
     lines = [
         "Chapter-2 simulation (tables 2.1, 2.2; ideal sensors, the base gone at t = 0, "
@@ -113,7 +116,8 @@ def ch2_markdown(result: dict) -> str:
 
 def mc_markdown(result: dict) -> str:
     """Two tables: the outcome classes of every controller, then force, settling and slip
-    of the objects it held adaptively after a regrasp."""
+    of the objects it held adaptively after a regrasp.
+    """
     lines = [
         f"Monte Carlo: {result['n']} random novel objects (seed {result['seed']}), "
         f"{result['duration_s']:g} s each, lift {result['lift_speed_m_s'] * 1e3:g} mm/s; one "

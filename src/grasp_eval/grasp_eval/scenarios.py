@@ -69,7 +69,8 @@ def ch2_bottles_config(lift_speed: float = DEFAULT_LIFT_SPEED, seed: int = 0) ->
 def thesis_ch3(lift_speed: float = DEFAULT_LIFT_SPEED, sweep: Sequence[float] = LIFT_SWEEP,
                seed: int = 0, progress: Callable[[float], None] | None = None) -> dict:
     """Every chapter-3 experiment with realistic sensors, and the chapter-2 bottles with
-    the chapter-2 nested law (2.22) and its gains (table 2.4)."""
+    the chapter-2 nested law (2.22) and its gains (table 2.4).
+    """
     objects = [CATALOG[n] for n in CHAPTER3]
     main = simulate(objects, ch3_config(lift_speed, seed=seed), record=range(len(objects)),
                     progress=progress)
@@ -193,7 +194,8 @@ def summarise(res: RunResult) -> dict:
 
 def _transport_summary(m: list[dict]) -> dict:
     """``transport`` (runs with a transport only): objects transported, dropped in it,
-    and their slip in it (mm, over the objects transported and not dropped)."""
+    and their slip in it (mm, over the objects transported and not dropped).
+    """
     if not m or "transport_started" not in m[0]:
         return {}
     started = np.array([r["transport_started"] for r in m])

@@ -47,6 +47,8 @@ from grasp_common.constants import FSR_FULL_SCALE_N
 
 @dataclass(frozen=True)
 class DriverLimits:
+    """The limits the driver enforces (hardware protection, see the module docstring)."""
+
     max_speed_m_s: float = 0.05
     max_force_n: float = 30.0
     min_gap_m: float = 0.0
@@ -90,7 +92,8 @@ class DriverLimits:
     @cached_property
     def stopping_band_n(self) -> float:
         """How far below ``stop_force_n`` closing at full speed starts to slow down, N:
-        ``kappa v_max T``."""
+        ``kappa v_max T``.
+        """
         return self.contact_stiffness_n_per_m * self.max_speed_m_s * self.braking_time_s
 
 
@@ -130,7 +133,9 @@ class Watchdog:
     last_t: float = -math.inf
 
     def feed(self, t: float) -> None:
+        """Note a command at time ``t``, s."""
         self.last_t = t
 
     def tripped(self, t: float) -> bool:
+        """Whether no command arrived for more than ``timeout_s`` before ``t``."""
         return t - self.last_t > self.timeout_s

@@ -119,12 +119,16 @@ class SimBackend(Backend):
         self._last_ns = None
 
     def command(self, velocity_m_s: float, stamp_ns: int | None = None) -> None:
+        """Publish the velocity on the simulator's command topic."""
         if stamp_ns is None:
             stamp_ns = self._node.clock.now_ns()
         # the sample's stamp travels on, so a lockstep simulator can match it
         self._pub.publish(stamp_ns, (velocity_m_s, 0.0, 0.0, 0.0, 0.0, 0.0))
 
     def state(self) -> tuple[float, float, float] | None:
+        """The newest simulator state ``(gap, d(gap)/dt, effort)`` (the last one if none is new), or
+        None before the first.
+        """
         sample = self._state.take()
         if sample is not None:
             self._last = sample[1]
@@ -132,6 +136,7 @@ class SimBackend(Backend):
         return self._last
 
     def age(self, now_ns: int) -> float:
+        """Seconds since a new state sample was last taken (inf before the first)."""
         return math.inf if self._last_ns is None else (now_ns - self._last_ns) * 1e-9
 
 
@@ -175,21 +180,29 @@ class RobotiqBackend(Backend):
         self._gripper.start()
 
     def command(self, velocity_m_s: float, stamp_ns: int | None = None) -> None:
+        """Store the velocity for the gripper's next I/O cycle (``stamp_ns`` is not used)."""
         self._gripper.command(velocity_m_s)
 
     def state(self) -> tuple[float, float, float] | None:
+        """The gripper's state; None before the first reading, while the port is closed or when
+        stale.
+        """
         return self._gripper.state()
 
     def age(self, now_ns: int) -> float:
+        """Seconds since the gripper's last status reading (``now_ns`` is not used)."""
         return self._gripper.age()
 
     def diagnostics(self) -> dict:
+        """The gripper's diagnostics key/values."""
         return self._gripper.diagnostics()
 
     def health(self) -> tuple[int, str] | None:
+        """The gripper's own health, or None."""
         return self._gripper.health()
 
     def close(self) -> None:
+        """Stop the I/O thread, ask the fingers to stay where they are, close the port."""
         self._gripper.close()
 
 
@@ -291,7 +304,8 @@ class GripperDriverNode(Node):
     @staticmethod
     def _limits(values: dict) -> DriverLimits:
         """The limits of a parameter snapshot (ParameterError, naming the parameters, if
-        they are inconsistent)."""
+        they are inconsistent).
+        """
         try:
             return DriverLimits(**{field: values[param]
                                    for field, param in _LIMIT_PARAMS.items()})
@@ -427,6 +441,7 @@ class GripperDriverNode(Node):
         return 0, "ok"
 
     def close(self) -> None:
+        """Close the backend and destroy the node's LatestSample readers."""
         self.backend.close()
         LatestSample.close(self)
 

@@ -127,10 +127,12 @@ class GraspObject:
     @property
     def f_static_n(self) -> float:
         """Force below which the object at rest starts to slip: ``f_gt_n / static_ratio``
-        (both demands scale with the static ratio)."""
+        (both demands scale with the static ratio).
+        """
         return self.f_gt_n / self.static_ratio
 
     def to_dict(self) -> dict:
+        """The fields as a dict, with the derived ``f_gt_n`` and ``f_static_n``."""
         d = asdict(self)
         d["f_gt_n"] = self.f_gt_n
         d["f_static_n"] = self.f_static_n
@@ -253,7 +255,8 @@ NOVEL_RANGES = {
 
 def random_objects(n: int, seed: int | None = None) -> list[GraspObject]:
     """``n`` random novel objects drawn from :data:`NOVEL_RANGES` (reproducible by seed),
-    each with a static ratio from :func:`static_ratio_of`."""
+    each with a static ratio from :func:`static_ratio_of`.
+    """
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < n:

@@ -76,6 +76,8 @@ _HALF_PI = math.pi / 2
 
 
 class LiftMode(enum.StrEnum):
+    """How the object leaves its base: lifted by the arm, or the base removed (module docstring)."""
+
     ARM = "arm"
     REMOVE_BASE = "remove_base"
 
@@ -140,7 +142,8 @@ class TransportParams:
 
     def motion(self, tau: Value) -> tuple[Value, Value]:
         """Arm acceleration (m/s^2, up positive) and velocity (m/s) at ``tau`` s after the
-        start (zero before, in the pause and after the end)."""
+        start (zero before, in the pause and after the end).
+        """
         leg, a_max = self.leg_s, self.peak_accel_m_s2
         down_start = leg + self.pause_s
         up = (tau >= 0.0) & (tau < leg)
@@ -155,6 +158,8 @@ class TransportParams:
 
 @dataclass(frozen=True)
 class LiftParams:
+    """The lift: its mode, speed (m/s) and height (m)."""
+
     mode: LiftMode = LiftMode.ARM
     speed_m_s: float = 0.005
     height_m: float = 0.02
@@ -180,7 +185,8 @@ def _as_mask(mask: object, n: int | None) -> object:
 @dataclass
 class PlantState:
     """Explicit state, one entry per object: floats and bools in scalar mode, else (n,)
-    arrays."""
+    arrays.
+    """
 
     gap: Value  # finger opening, m
     finger_velocity: Value  # closing velocity, m/s
@@ -207,7 +213,8 @@ class PlantState:
 @dataclass
 class PlantOutput:
     """What the plant shows the world after a step (floats in scalar mode, else arrays with
-    one entry per object)."""
+    one entry per object).
+    """
 
     force: Value  # true applied force F_a, N
     surface1: Value  # surface displacement under mouse 1, m
@@ -322,7 +329,8 @@ class GripperPlant:
 
     def start_transport(self, mask: Value = True) -> None:
         """Start the transport move (:class:`TransportParams`) where ``mask``, once per
-        object: an object whose transport has started keeps its start time."""
+        object: an object whose transport has started keeps its start time.
+        """
         m = _as_mask(mask, self.n)
         s = self.state
         new = m & isnan(s.transport_t0)

@@ -468,7 +468,8 @@ class RobotiqGripper:
 
     def state(self) -> tuple[float, float, float] | None:
         """``(gap m, d(gap)/dt m/s, effort N)``; None before the first reading, while the
-        port is not open and when the newest reading is older than :data:`STALE_STATE_S`."""
+        port is not open and when the newest reading is older than :data:`STALE_STATE_S`.
+        """
         with self._lock:
             state, t = self._state, self._state_t
         if state is None or self._client is None or self._clock() - t > STALE_STATE_S:
@@ -580,7 +581,7 @@ class RobotiqGripper:
         self._phase_t = now
 
     def _activate(self, now: float) -> None:
-        """rACT = 0 (reset, clears the faults), then rACT = 1; gSTA = 3 is awaited."""
+        """Activate: rACT = 0 (reset, clears the faults), then rACT = 1; gSTA = 3 is awaited."""
         self.activations += 1
         self.phase = "activating"
         self._phase_t = now
@@ -598,7 +599,8 @@ class RobotiqGripper:
 
     def _check_silence(self, now: float) -> None:
         """No reply for ``reconnect_s`` (and at least :data:`SILENT_REPLIES` reply
-        timeouts): close the port; it is reopened ``reconnect_s`` later."""
+        timeouts): close the port; it is reopened ``reconnect_s`` later.
+        """
         since = max(self._last_reply_t, self._open_t)
         silence = max(self.settings.reconnect_s, SILENT_REPLIES * self.settings.reply_timeout_s)
         if now - since >= silence:

@@ -349,7 +349,8 @@ class RobotiqEmulator:
 
     def mangle_replies(self, how: str, count: int = 1) -> None:
         """Spoil the next ``count`` replies: ``crc`` (last byte flipped), ``noise`` (random
-        bytes of the same length) or ``drop`` (no reply)."""
+        bytes of the same length) or ``drop`` (no reply).
+        """
         if how not in ("crc", "noise", "drop"):
             raise ValueError(f"how must be crc, noise or drop, not {how!r}")
         with self._lock:
@@ -492,7 +493,8 @@ class RobotiqEmulator:
     # --- pymodbus hooks (in the loop) -------------------------------------------------------
     def _trace(self, sending: bool, data: bytes) -> bytes:
         """Spoil outgoing replies as :meth:`mangle_replies` asked; a request for another
-        slave gets no reply (on RS-485 another device would answer, or none)."""
+        slave gets no reply (on RS-485 another device would answer, or none).
+        """
         if not sending or not data:
             return data
         if data[0] != self.slave_id:

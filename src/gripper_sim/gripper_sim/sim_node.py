@@ -341,6 +341,7 @@ class GripperSimNode(Node):
         return 0, "ok", values
 
     def close(self) -> None:
+        """Destroy the node's LatestSample readers."""
         LatestSample.close(self)  # no-op in lockstep mode (no helper node)
 
 

@@ -219,6 +219,7 @@ class SlipFilterNode(Node):
         return level, text, values
 
     def close(self) -> None:
+        """Destroy the node's LatestSample readers."""
         LatestSample.close(self)
 
 

@@ -132,6 +132,7 @@ class SlipSensorNode(Node):
         return level, message, values
 
     def close(self) -> None:
+        """Close the source."""
         self.source.close()
 
 

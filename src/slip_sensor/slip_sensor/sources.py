@@ -53,7 +53,8 @@ REPLAY_PERIOD_S = 0.001
 
 class MouseSource(SensorSource):
     """Interface of a mouse-position source: it calls ``on_sample`` itself (from a timer or
-    a subscription); health and clean-up as :class:`SensorSource`."""
+    a subscription); health and clean-up as :class:`SensorSource`.
+    """
 
 
 class SimMouseSource(MouseSource):
@@ -88,11 +89,13 @@ class SimMouseSource(MouseSource):
         self._on_sample(stamp_ns, p1, p2)
 
     def status(self) -> tuple[int, str]:
+        """WARN until the first surface sample, then OK."""
         if self.samples == 0:
             return 1, "waiting for sim/surface"
         return 0, "measuring sim/surface"
 
     def describe(self) -> dict:
+        """Counts of surface, lift-off and malformed samples."""
         return {"surface_samples": self.samples, "lift_off_samples": self.lift_off,
                 "malformed_surface": self.malformed}
 
@@ -125,9 +128,11 @@ class ReplayMouseSource(MouseSource):
             self._on_sample(t_ns, float(values[i, 0]), float(values[i, 1]))
 
     def status(self) -> tuple[int, str]:
+        """The replay's status (see :func:`grasp_bag.replay.replay_status`)."""
         return replay_status(self.timeline, self.replay, self._now)
 
     def describe(self) -> dict:
+        """The replay's key/values (see :func:`grasp_bag.replay.replay_describe`)."""
         return replay_describe(self.timeline, self.replay)
 
 
@@ -197,12 +202,15 @@ class EvdevMouseSource(MouseSource):
         self._on_sample(self._clock.now().nanoseconds, y1, y2)
 
     def status(self) -> tuple[int, str]:
+        """The mouse pair's status."""
         return self.pair.status()
 
     def describe(self) -> dict:
+        """Published samples and the mouse pair's key/values."""
         return {"published_samples": self.samples, **self.pair.describe()}
 
     def close(self) -> None:
+        """Close the mouse pair's devices."""
         self.pair.close()
 
 
