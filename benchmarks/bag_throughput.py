@@ -44,9 +44,11 @@ def _twist_blobs(n: int) -> list[bytes]:
     v3, out = t["geometry_msgs/msg/Vector3"], []
     for i in range(n):
         msg = t["geometry_msgs/msg/TwistStamped"](
-            t["std_msgs/msg/Header"](t["builtin_interfaces/msg/Time"](i // 1000, i % 1000),
-                                     "slip_finger"),
-            t["geometry_msgs/msg/Twist"](v3(0.0, 1e-6 * i, 0.0), v3(0.0, 0.0, -1e-6 * i)))
+            t["std_msgs/msg/Header"](
+                t["builtin_interfaces/msg/Time"](i // 1000, i % 1000), "slip_finger"
+            ),
+            t["geometry_msgs/msg/Twist"](v3(0.0, 1e-6 * i, 0.0), v3(0.0, 0.0, -1e-6 * i)),
+        )
         out.append(bytes(store.serialize_cdr(msg, "geometry_msgs/msg/TwistStamped")))
     return out
 
@@ -70,8 +72,10 @@ def offline(n: int, workdir: Path) -> None:
         summary = writer.close()
         dt = time.perf_counter() - t0
         size = summary.mcap_path.stat().st_size
-        print(f"  write {compression:>4}: {n / dt:>9.0f} msg/s  ({size / 1e6:.1f} MB, "
-              f"{summary.chunk_count} chunks)")
+        print(
+            f"  write {compression:>4}: {n / dt:>9.0f} msg/s  ({size / 1e6:.1f} MB, "
+            f"{summary.chunk_count} chunks)"
+        )
         mcap_file = summary.mcap_path
         for order in (False, True):
             t0 = time.perf_counter()
@@ -153,19 +157,29 @@ def _peak_rss_mb(pid: int) -> float:
 def live(seconds: float, workdir: Path, executor: str, compression: str) -> None:
     from grasp_bag.reader import open_bag
 
-    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("BENCH_DOMAIN_ID", "59"),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
-               GRASP_EXECUTOR=executor)
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=os.environ.get("BENCH_DOMAIN_ID", "59"),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONUNBUFFERED="1",
+        GRASP_EXECUTOR=executor,
+    )
     env.pop("ROS_LOCALHOST_ONLY", None)
     bag = workdir / f"live_{executor}_{compression}"
     grasp_bag = str(Path(sys.executable).parent / "grasp_bag")
     rec_cmd = [grasp_bag, "record", "-o", str(bag), *[n for n, _ in LIVE_STREAMS]]
     if compression == "zstd":
         rec_cmd.append("--zstd")
-    rec = subprocess.Popen(rec_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                           text=True)
-    pub = subprocess.Popen([sys.executable, __file__, "--publisher", str(seconds)], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rec = subprocess.Popen(
+        rec_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    pub = subprocess.Popen(
+        [sys.executable, __file__, "--publisher", str(seconds)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         line = pub.stdout.readline()
         if "READY" not in line:
@@ -188,22 +202,31 @@ def live(seconds: float, workdir: Path, executor: str, compression: str) -> None
     dropped = re.search(r"(\d+) dropped|DROPPED (\d+)", rec_out)
     drops = int(next(g for g in dropped.groups() if g)) if dropped else -1
     total_sent, total_rec = sum(sent.values()), sum(recorded.get(n, 0) for n in sent)
-    print(f"live ({executor} executor, compression {compression}, {seconds:g} s, "
-          f"{total_sent / seconds:.0f} msg/s offered):")
-    print(f"  sent {total_sent}, recorded {total_rec} "
-          f"({total_sent - total_rec} lost before the recorder's queue), queue drops {drops}")
+    print(
+        f"live ({executor} executor, compression {compression}, {seconds:g} s, "
+        f"{total_sent / seconds:.0f} msg/s offered):"
+    )
+    print(
+        f"  sent {total_sent}, recorded {total_rec} "
+        f"({total_sent - total_rec} lost before the recorder's queue), queue drops {drops}"
+    )
     for name in sent:
         print(f"    {name:<30} sent {sent[name]:>6}  recorded {recorded.get(name, 0):>6}")
-    print(f"  recorder CPU {100 * (cpu1 - cpu0) / (wall1 - wall0):.0f} % of one core, "
-          f"peak RSS {peak:.0f} MB, bag {reader.size_bytes / 1e6:.1f} MB")
+    print(
+        f"  recorder CPU {100 * (cpu1 - cpu0) / (wall1 - wall0):.0f} % of one core, "
+        f"peak RSS {peak:.0f} MB, bag {reader.size_bytes / 1e6:.1f} MB"
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--messages", type=int, default=200_000)
     parser.add_argument("--live-seconds", type=float, default=10.0)
-    parser.add_argument("--executors", default="single,events",
-                        help="comma separated GRASP_EXECUTOR values for the live part")
+    parser.add_argument(
+        "--executors",
+        default="single,events",
+        help="comma separated GRASP_EXECUTOR values for the live part",
+    )
     parser.add_argument("--compression", default="zstd", choices=("none", "zstd"))
     parser.add_argument("--skip-offline", action="store_true")
     parser.add_argument("--skip-live", action="store_true")

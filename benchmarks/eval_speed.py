@@ -32,17 +32,21 @@ def main() -> None:
     t0 = time.perf_counter()
     simulate([CATALOG["box3"]], cfg, record=[0])
     wall = time.perf_counter() - t0
-    print(f"one detailed object: {args.duration:g} s simulated in {wall:.2f} s wall "
-          f"= {args.duration / wall:.1f}x real time (target >= 100x)")
+    print(
+        f"one detailed object: {args.duration:g} s simulated in {wall:.2f} s wall "
+        f"= {args.duration / wall:.1f}x real time (target >= 100x)"
+    )
 
     objects = random_objects(args.objects, seed=0)
     t0 = time.perf_counter()
     res = simulate(objects, cfg)
     wall = time.perf_counter() - t0
     held = sum(m["outcome"] == "held_adaptively" for m in res.metrics)
-    print(f"monte carlo: {args.objects} objects x {args.duration:g} s at 1 kHz in {wall:.1f} s "
-          f"wall (target < 30 s); {args.objects * args.duration / wall:.0f} object-seconds per "
-          f"second; {held}/{args.objects} held adaptively")
+    print(
+        f"monte carlo: {args.objects} objects x {args.duration:g} s at 1 kHz in {wall:.1f} s "
+        f"wall (target < 30 s); {args.objects * args.duration / wall:.0f} object-seconds per "
+        f"second; {held}/{args.objects} held adaptively"
+    )
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak resident memory: {peak_mb:.0f} MB (target < 2048 MB)")
 

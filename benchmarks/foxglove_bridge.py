@@ -107,8 +107,12 @@ class WatchingClient:
     async def _run(self) -> None:
         if self.nice:  # this thread only (Linux niceness is per thread)
             os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), self.nice)
-        async with websockets.connect(f"ws://127.0.0.1:{self.port}", subprotocols=[SUBPROTOCOL],
-                                      max_size=None, close_timeout=1) as ws:
+        async with websockets.connect(
+            f"ws://127.0.0.1:{self.port}",
+            subprotocols=[SUBPROTOCOL],
+            max_size=None,
+            close_timeout=1,
+        ) as ws:
             self.connected.set()
             topic_of: dict[int, str] = {}
             while not self._stop.is_set():
@@ -119,12 +123,21 @@ class WatchingClient:
                 if isinstance(frame, str):
                     msg = json.loads(frame)
                     if msg["op"] == "advertise":
-                        new = {c["id"]: c["topic"] for c in msg["channels"]
-                               if self.paths is None or reads(c["topic"], self.paths)}
+                        new = {
+                            c["id"]: c["topic"]
+                            for c in msg["channels"]
+                            if self.paths is None or reads(c["topic"], self.paths)
+                        }
                         self.channels.update(new)
                         topic_of.update(new)  # subscription id = channel id
-                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                            {"id": cid, "channelId": cid} for cid in new]}))
+                        await ws.send(
+                            json.dumps(
+                                {
+                                    "op": "subscribe",
+                                    "subscriptions": [{"id": cid, "channelId": cid} for cid in new],
+                                }
+                            )
+                        )
                 elif frame[0] == 1:
                     self.counts[topic_of[struct.unpack_from("<I", frame, 1)[0]]] += 1
 
@@ -146,7 +159,7 @@ def thread_cpu(pid: int) -> dict[str, float]:
                 text = f.read()
         except FileNotFoundError:
             continue
-        name = text[text.index("(") + 1:text.rindex(")")]
+        name = text[text.index("(") + 1 : text.rindex(")")]
         fields = text.rsplit(")", 1)[1].split()
         out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / TICK
     return out
@@ -158,9 +171,16 @@ def counter_rate(reports: list[tuple[int, dict]], key: str) -> float:
     return (int(b[key]) - int(a[key])) / ((tb - ta) * 1e-9)
 
 
-def run(composed: bool, duration: float, domain: int, bridge: bool,
-        nice: int = FOXGLOVE_NICE, layout_only: bool = False,
-        bridge_composed: bool = True, client_nice: int = 0) -> dict:
+def run(
+    composed: bool,
+    duration: float,
+    domain: int,
+    bridge: bool,
+    nice: int = FOXGLOVE_NICE,
+    layout_only: bool = False,
+    bridge_composed: bool = True,
+    client_nice: int = 0,
+) -> dict:
     load_before = os.getloadavg()[0]
     port = free_port()
     bridge_composed = bridge and composed and bridge_composed
@@ -168,8 +188,7 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
     if bridge_composed:
         description = with_foxglove(description, port=port)
     extra = [foxglove_process(port=port, nice=nice)] if bridge and not bridge_composed else []
-    graph = start_graph(description, composed=composed, env=ros_env(domain),
-                        extra_processes=extra)
+    graph = start_graph(description, composed=composed, env=ros_env(domain), extra_processes=extra)
     bridge_output = COMPOSED if bridge_composed else FOXGLOVE
     diag: dict[str, list[tuple[int, dict]]] = {}
     lock = threading.Lock()
@@ -179,7 +198,8 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
         with lock:
             for s in arr.status:
                 diag.setdefault(s.name.rsplit("/", 1)[-1], []).append(
-                    (stamp, {k.key: k.value for k in s.values}))
+                    (stamp, {k.key: k.value for k in s.values})
+                )
 
     watcher = None
     try:
@@ -224,79 +244,134 @@ def run(composed: bool, duration: float, domain: int, bridge: bool,
     client_cpu = 100.0 * ((self1.user - self0.user) + (self1.system - self0.system)) / elapsed
     p99s = [float(w["latency_p99_ms"]) for _, w in got["grasp_controller"][1:]]
     threads = {n: 100.0 * (t - threads0.get(n, 0.0)) / elapsed for n, t in threads1.items()}
-    return {"mode": "composed" if composed else "processes", "bridge": bridge,
-            "bridge_composed": bridge_composed, "threads_cpu_pct": threads,
-            "load_before": load_before, "client_nice": client_nice,
-            "elapsed": elapsed, "cpu_pct": cpu, "rss_mb": rss,
-            "mouse_rate_hz": counter_rate(got["slip_sensor"], "samples"),
-            "slip_rate_hz": counter_rate(got["slip_filter"], "pairs"),
-            "command_rate_hz": cmd_rate,
-            "loss_pct": max(0.0, 100.0 * (1.0 - cmd_rate / SIM_RATE_HZ)),
-            "p99_worst_ms": max(p99s), "p99_median_ms": statistics.median(p99s),
-            "window_p99_ms": p99s,
-            "sim_step_lag_p99_median_ms": statistics.median(
-                float(w["step_lag_p99_ms"]) for _, w in got["gripper_sim"][1:]),
-            "client_rate": sum(seen.values()) / elapsed, "client_cpu_pct": client_cpu,
-            "channels": channels, "busiest": seen.most_common(4), "forwarded": forwarded,
-            "in_process": in_process}
+    return {
+        "mode": "composed" if composed else "processes",
+        "bridge": bridge,
+        "bridge_composed": bridge_composed,
+        "threads_cpu_pct": threads,
+        "load_before": load_before,
+        "client_nice": client_nice,
+        "elapsed": elapsed,
+        "cpu_pct": cpu,
+        "rss_mb": rss,
+        "mouse_rate_hz": counter_rate(got["slip_sensor"], "samples"),
+        "slip_rate_hz": counter_rate(got["slip_filter"], "pairs"),
+        "command_rate_hz": cmd_rate,
+        "loss_pct": max(0.0, 100.0 * (1.0 - cmd_rate / SIM_RATE_HZ)),
+        "p99_worst_ms": max(p99s),
+        "p99_median_ms": statistics.median(p99s),
+        "window_p99_ms": p99s,
+        "sim_step_lag_p99_median_ms": statistics.median(
+            float(w["step_lag_p99_ms"]) for _, w in got["gripper_sim"][1:]
+        ),
+        "client_rate": sum(seen.values()) / elapsed,
+        "client_cpu_pct": client_cpu,
+        "channels": channels,
+        "busiest": seen.most_common(4),
+        "forwarded": forwarded,
+        "in_process": in_process,
+    }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--mode", choices=("composed", "processes"), default="composed")
-    ap.add_argument("--without-bridge", action="store_true",
-                    help="the same measurement without the bridge and the client")
-    ap.add_argument("--layout-only", action="store_true",
-                    help="subscribe only to the topics the layout grasp.json reads")
-    ap.add_argument("--bridge", choices=("composed", "process"), default="composed",
-                    help="with --mode composed: the bridge composed with the nodes (default, "
-                         "as grasp_graph --composed --foxglove) or a process of its own")
+    ap.add_argument(
+        "--without-bridge",
+        action="store_true",
+        help="the same measurement without the bridge and the client",
+    )
+    ap.add_argument(
+        "--layout-only",
+        action="store_true",
+        help="subscribe only to the topics the layout grasp.json reads",
+    )
+    ap.add_argument(
+        "--bridge",
+        choices=("composed", "process"),
+        default="composed",
+        help="with --mode composed: the bridge composed with the nodes (default, "
+        "as grasp_graph --composed --foxglove) or a process of its own",
+    )
     ap.add_argument("--json", type=Path, help="write the figures to this file")
-    ap.add_argument("--client-nice", type=int, default=0, metavar="N",
-                    help="niceness of the client's thread (default 0; 19: a viewer that "
-                         "yields the CPU to the graph, as one on another machine would)")
-    ap.add_argument("--nice", type=int, default=FOXGLOVE_NICE,
-                    help=f"niceness of the bridge process (default {FOXGLOVE_NICE}, as "
-                         "grasp_graph --foxglove runs it)")
+    ap.add_argument(
+        "--client-nice",
+        type=int,
+        default=0,
+        metavar="N",
+        help="niceness of the client's thread (default 0; 19: a viewer that "
+        "yields the CPU to the graph, as one on another machine would)",
+    )
+    ap.add_argument(
+        "--nice",
+        type=int,
+        default=FOXGLOVE_NICE,
+        help=f"niceness of the bridge process (default {FOXGLOVE_NICE}, as "
+        "grasp_graph --foxglove runs it)",
+    )
     args = ap.parse_args()
     domain = int(os.environ.get("ROS_DOMAIN_ID", "115"))
-    r = run(args.mode == "composed", args.duration, domain, bridge=not args.without_bridge,
-            nice=args.nice, layout_only=args.layout_only,
-            bridge_composed=args.bridge == "composed", client_nice=args.client_nice)
+    r = run(
+        args.mode == "composed",
+        args.duration,
+        domain,
+        bridge=not args.without_bridge,
+        nice=args.nice,
+        layout_only=args.layout_only,
+        bridge_composed=args.bridge == "composed",
+        client_nice=args.client_nice,
+    )
     if not r["bridge"]:
         bridge = "without the Foxglove bridge"
     elif r["bridge_composed"]:
         bridge = "with the Foxglove bridge composed with the nodes"
     else:
         bridge = f"with the Foxglove bridge in its own process (nice {args.nice})"
-    print(f"== {r['mode']}, {bridge}, {r['elapsed']:.1f} s (load average before: "
-          f"{r['load_before']:.2f})")
-    print(f"rates: mouse {r['mouse_rate_hz']:.1f} Hz, slip/velocity {r['slip_rate_hz']:.1f} Hz, "
-          f"commands {r['command_rate_hz']:.1f} Hz; loss {r['loss_pct']:.3f} % of the "
-          f"{SIM_RATE_HZ:g} Hz steps")
-    print(f"controller p99 per 0.5 s window: median {r['p99_median_ms']:.2f} ms, worst "
-          f"{r['p99_worst_ms']:.2f} ms; the simulator's step lag p99 per window: median "
-          f"{r['sim_step_lag_p99_median_ms']:.2f} ms")
+    print(
+        f"== {r['mode']}, {bridge}, {r['elapsed']:.1f} s (load average before: "
+        f"{r['load_before']:.2f})"
+    )
+    print(
+        f"rates: mouse {r['mouse_rate_hz']:.1f} Hz, slip/velocity {r['slip_rate_hz']:.1f} Hz, "
+        f"commands {r['command_rate_hz']:.1f} Hz; loss {r['loss_pct']:.3f} % of the "
+        f"{SIM_RATE_HZ:g} Hz steps"
+    )
+    print(
+        f"controller p99 per 0.5 s window: median {r['p99_median_ms']:.2f} ms, worst "
+        f"{r['p99_worst_ms']:.2f} ms; the simulator's step lag p99 per window: median "
+        f"{r['sim_step_lag_p99_median_ms']:.2f} ms"
+    )
     for name in r["cpu_pct"]:
         print(f"  {name:18s} CPU {r['cpu_pct'][name]:6.1f} %  RSS {r['rss_mb'][name]:7.1f} MB")
     graph_cpu = sum(v for n, v in r["cpu_pct"].items() if n != FOXGLOVE)
     print(f"  {'graph total':18s} CPU {graph_cpu:6.1f} %")
     if r["threads_cpu_pct"]:
-        print("  composed process by thread: " + ", ".join(
-            f"{n} {v:.1f} %" for n, v in sorted(r["threads_cpu_pct"].items(),
-                                                 key=lambda kv: -kv[1]) if v >= 0.05))
+        print(
+            "  composed process by thread: "
+            + ", ".join(
+                f"{n} {v:.1f} %"
+                for n, v in sorted(r["threads_cpu_pct"].items(), key=lambda kv: -kv[1])
+                if v >= 0.05
+            )
+        )
     if r["bridge"]:
         if r["bridge_composed"]:
-            print("bridge: composed (its CPU is the composed process's against a run "
-                  f"--without-bridge); {r['forwarded']} messages forwarded, "
-                  f"{r['in_process']} topics taken in-process (its diagnostics)")
+            print(
+                "bridge: composed (its CPU is the composed process's against a run "
+                f"--without-bridge); {r['forwarded']} messages forwarded, "
+                f"{r['in_process']} topics taken in-process (its diagnostics)"
+            )
         else:
-            print(f"bridge: CPU {r['cpu_pct'][FOXGLOVE]:.1f} % of a core (target <= 15 %); "
-                  f"{r['forwarded']} messages forwarded (its diagnostics)")
-        print(f"client: {r['channels']} channels subscribed, {r['client_rate']:.0f} messages/s "
-              f"received, CPU of this process (the client) {r['client_cpu_pct']:.1f} %; busiest: "
-              + ", ".join(f"{t} {n / r['elapsed']:.0f}/s" for t, n in r["busiest"]))
+            print(
+                f"bridge: CPU {r['cpu_pct'][FOXGLOVE]:.1f} % of a core (target <= 15 %); "
+                f"{r['forwarded']} messages forwarded (its diagnostics)"
+            )
+        print(
+            f"client: {r['channels']} channels subscribed, {r['client_rate']:.0f} messages/s "
+            f"received, CPU of this process (the client) {r['client_cpu_pct']:.1f} %; busiest: "
+            + ", ".join(f"{t} {n / r['elapsed']:.0f}/s" for t, n in r["busiest"])
+        )
     if args.json:
         args.json.write_text(json.dumps(r, indent=2))
     return 0

@@ -59,8 +59,10 @@ from grasp_bringup.processes import process_group_members
 
 TICK = os.sysconf("SC_CLK_TCK")
 MODES = ("composed", "split", "processes")
-SPLIT = (("gripper_sim", "gripper_driver", "fsr_driver"),
-         ("slip_sensor", "slip_filter", "grasp_controller", "grasp_supervisor"))
+SPLIT = (
+    ("gripper_sim", "gripper_driver", "fsr_driver"),
+    ("slip_sensor", "slip_filter", "grasp_controller", "grasp_supervisor"),
+)
 SIM_RATE_HZ = 1000.0
 
 
@@ -87,10 +89,15 @@ def rss_mb(pid: int) -> float:
 def start(mode: str, env: dict):
     sets = [("gripper_sim", "object", "box1")]
     if mode == "split":
-        return [start_graph("sim_grasp", composed=True, env=env,
-                            overrides={"sets": sets, "only": list(group)}) for group in SPLIT]
-    return [start_graph("sim_grasp", composed=mode == "composed", env=env,
-                        overrides={"sets": sets})]
+        return [
+            start_graph(
+                "sim_grasp", composed=True, env=env, overrides={"sets": sets, "only": list(group)}
+            )
+            for group in SPLIT
+        ]
+    return [
+        start_graph("sim_grasp", composed=mode == "composed", env=env, overrides={"sets": sets})
+    ]
 
 
 def run(mode: str, duration: float, domain: int) -> dict:
@@ -104,7 +111,8 @@ def run(mode: str, duration: float, domain: int) -> dict:
         with lock:
             for s in arr.status:
                 diag.setdefault(s.name.rsplit("/", 1)[-1], []).append(
-                    (stamp, {k.key: k.value for k in s.values}))
+                    (stamp, {k.key: k.value for k in s.values})
+                )
 
     try:
         with RosClient(domain, name="bench") as client:
@@ -116,8 +124,12 @@ def run(mode: str, duration: float, domain: int) -> dict:
             time.sleep(1.0)  # past the first diagnostics window of the grasp
             with lock:
                 diag.clear()
-            pids = [p for g in graphs for pid in g.pids.values()
-                    for p in (process_group_members(pid) or [pid])]
+            pids = [
+                p
+                for g in graphs
+                for pid in g.pids.values()
+                for p in (process_group_members(pid) or [pid])
+            ]
             c0 = sum(cpu_seconds(p) for p in pids)
             t0 = time.monotonic()
             time.sleep(duration)
@@ -179,44 +191,56 @@ def platform_floor(duration: float) -> dict:
         late.append((time.monotonic_ns() - deadline) * 1e-6)
     with contextlib.suppress(PermissionError, OSError):
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    windows = [sorted(late[i:i + 500])[int(0.99 * 500)] for i in range(0, len(late) - 499, 500)]
+    windows = [sorted(late[i : i + 500])[int(0.99 * 500)] for i in range(0, len(late) - 499, 500)]
     ordered = sorted(late)
     n = len(ordered)
-    return {"p50_ms": ordered[n // 2], "p99_ms": ordered[int(0.99 * n)],
-            "p999_ms": ordered[int(0.999 * n)], "max_ms": ordered[-1],
-            "p99_window_median_ms": statistics.median(windows),
-            "p99_worst_ms": max(windows), "windows": len(windows),
-            "windows_p99_over_2ms": sum(w > 2.0 for w in windows)}
+    return {
+        "p50_ms": ordered[n // 2],
+        "p99_ms": ordered[int(0.99 * n)],
+        "p999_ms": ordered[int(0.999 * n)],
+        "max_ms": ordered[-1],
+        "p99_window_median_ms": statistics.median(windows),
+        "p99_worst_ms": max(windows),
+        "windows": len(windows),
+        "windows_p99_over_2ms": sum(w > 2.0 for w in windows),
+    }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--mode", choices=(*MODES, "all"), default="all")
-    ap.add_argument("--busy", action="store_true",
-                    help="run a busy-loop process beside the graph")
+    ap.add_argument("--busy", action="store_true", help="run a busy-loop process beside the graph")
     ap.add_argument("--json", type=Path, help="write the figures to this file")
-    ap.add_argument("--platform", action="store_true",
-                    help="also measure how late the machine wakes a bare 1 kHz loop")
+    ap.add_argument(
+        "--platform",
+        action="store_true",
+        help="also measure how late the machine wakes a bare 1 kHz loop",
+    )
     args = ap.parse_args()
     domain = int(os.environ.get("ROS_DOMAIN_ID", "77"))
     modes = MODES if args.mode == "all" else (args.mode,)
-    busy = (subprocess.Popen([sys.executable, "-c", "while True: pass"])
-            if args.busy else None)
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None
     results = {}
     try:
         for mode in modes:
             r = results[mode] = run(mode, args.duration, domain)
             print(f"== {mode}{' + busy loop' if busy else ''}, {r['duration_s']:.0f} s")
-            print(f"latency mouse stamp -> gripper/command: p50 {r['p50_ms']:.3f} ms; p99 per "
-                  f"0.5 s window: median {r['p99_window_median_ms']:.3f} ms, worst "
-                  f"{r['p99_worst_ms']:.3f} ms ({r['windows_p99_over_2ms']} of {r['windows']} "
-                  f"above 2 ms); max {r['max_ms']:.2f} ms")
-            print(f"rates: mice {r['mouse_rate_hz']:.1f} Hz, slip/velocity "
-                  f"{r['slip_rate_hz']:.1f} Hz, gripper/command {r['command_rate_hz']:.1f} Hz; "
-                  f"lost {r['loss_pct']:.3f} % of the 1 kHz steps")
-            print(f"simulator step lag behind its clock: p50 {r['sim_step_lag_p50_ms']:.3f} ms, "
-                  f"worst window p99 {r['sim_step_lag_p99_worst_ms']:.3f} ms")
+            print(
+                f"latency mouse stamp -> gripper/command: p50 {r['p50_ms']:.3f} ms; p99 per "
+                f"0.5 s window: median {r['p99_window_median_ms']:.3f} ms, worst "
+                f"{r['p99_worst_ms']:.3f} ms ({r['windows_p99_over_2ms']} of {r['windows']} "
+                f"above 2 ms); max {r['max_ms']:.2f} ms"
+            )
+            print(
+                f"rates: mice {r['mouse_rate_hz']:.1f} Hz, slip/velocity "
+                f"{r['slip_rate_hz']:.1f} Hz, gripper/command {r['command_rate_hz']:.1f} Hz; "
+                f"lost {r['loss_pct']:.3f} % of the 1 kHz steps"
+            )
+            print(
+                f"simulator step lag behind its clock: p50 {r['sim_step_lag_p50_ms']:.3f} ms, "
+                f"worst window p99 {r['sim_step_lag_p99_worst_ms']:.3f} ms"
+            )
             print(f"CPU {r['cpu_pct']:.1f} % of one core, RSS {r['rss_mb']:.0f} MB")
     finally:
         if busy is not None:
@@ -224,11 +248,13 @@ def main() -> int:
             busy.wait()
     if args.platform:
         r = results["platform"] = platform_floor(args.duration)
-        print(f"== platform: a bare 1 kHz loop wakes late by p50 {r['p50_ms']:.3f} ms, p99 "
-              f"{r['p99_ms']:.3f} ms, p99.9 {r['p999_ms']:.3f} ms, max {r['max_ms']:.2f} ms; "
-              f"p99 per 0.5 s window: median {r['p99_window_median_ms']:.3f} ms, worst "
-              f"{r['p99_worst_ms']:.3f} ms ({r['windows_p99_over_2ms']} of {r['windows']} "
-              f"above 2 ms)")
+        print(
+            f"== platform: a bare 1 kHz loop wakes late by p50 {r['p50_ms']:.3f} ms, p99 "
+            f"{r['p99_ms']:.3f} ms, p99.9 {r['p999_ms']:.3f} ms, max {r['max_ms']:.2f} ms; "
+            f"p99 per 0.5 s window: median {r['p99_window_median_ms']:.3f} ms, worst "
+            f"{r['p99_worst_ms']:.3f} ms ({r['windows_p99_over_2ms']} of {r['windows']} "
+            f"above 2 ms)"
+        )
     if args.json:
         key = {m: (f"{m}_busy" if busy else m) for m in results}
         args.json.write_text(json.dumps({key[m]: r for m, r in results.items()}, indent=2))

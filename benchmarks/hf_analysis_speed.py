@@ -30,8 +30,10 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     times = [run_once(args.csv) for _ in range(max(args.repeat, 1))]
-    print(f"hf_analysis full analysis with figures: first {times[0]:.2f} s, "
-          f"best {min(times):.2f} s over {len(times)} runs (target < 10 s)")
+    print(
+        f"hf_analysis full analysis with figures: first {times[0]:.2f} s, "
+        f"best {min(times):.2f} s over {len(times)} runs (target < 10 s)"
+    )
 
 
 if __name__ == "__main__":

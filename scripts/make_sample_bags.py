@@ -36,9 +36,18 @@ from grasp_bag.reader import BagError, open_bag
 from gripper_sim.objects import CATALOG, get_object
 
 REPO = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ("box1", "sand_bottle_284", "box2", "box3", "sand_bottle_113",
-               "water_bottle_113", "water_bottle_cyl", "box3_rolled30",  # chapter 3
-               "half_bottle", "full_bottle")  # chapter 2
+EXPERIMENTS = (
+    "box1",
+    "sand_bottle_284",
+    "box2",
+    "box3",
+    "sand_bottle_113",
+    "water_bottle_113",
+    "water_bottle_cyl",
+    "box3_rolled30",  # chapter 3
+    "half_bottle",
+    "full_bottle",
+)  # chapter 2
 HOLD_S = 1.0
 SIZE_BUDGET_BYTES = 20 * 2**20
 ATTEMPTS = 2
@@ -47,14 +56,26 @@ ATTEMPTS = 2
 def record(name: str, out: Path, timeout_s: float = 120.0) -> int:
     """Run the demo for ``name`` into the bag ``out/name``; its exit code (0: hold reached)."""
     with tempfile.TemporaryDirectory(prefix="grasp_sample_") as tmp:
-        cmd = [sys.executable, "-m", "grasp_bringup.demo", "--object", name, "--out", tmp,
-               "--record", str(out / name), "--record-zstd", "--no-release",
-               "--hold", str(HOLD_S), "--lockstep"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "grasp_bringup.demo",
+            "--object",
+            name,
+            "--out",
+            tmp,
+            "--record",
+            str(out / name),
+            "--record-zstd",
+            "--no-release",
+            "--hold",
+            str(HOLD_S),
+            "--lockstep",
+        ]
         env = dict(os.environ)
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         try:
-            done = subprocess.run(cmd, env=env, capture_output=True, text=True,
-                                  timeout=timeout_s)
+            done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout_s)
         except subprocess.TimeoutExpired:
             print(f"  {name}: no result within {timeout_s:g} s", file=sys.stderr)
             return 1
@@ -85,8 +106,18 @@ def summarise_bag(path: Path) -> dict[str, Any]:
     force: tuple[list[float], list[float]] = ([], [])
     fsr: tuple[list[float], list[float]] = ([], [])
     peak_v = peak_w = 0.0
-    wanted = [t for t in ("/sim/object", "/diagnostics", "/grasp/state", "/sim/contact_force",
-                          "/fsr/force", "/slip/velocity") if t in topics]
+    wanted = [
+        t
+        for t in (
+            "/sim/object",
+            "/diagnostics",
+            "/grasp/state",
+            "/sim/contact_force",
+            "/fsr/force",
+            "/slip/velocity",
+        )
+        if t in topics
+    ]
     for topic, stamp, msg in reader.messages(wanted):
         t = stamp * 1e-9
         if topic == "/sim/object":
@@ -108,17 +139,25 @@ def summarise_bag(path: Path) -> dict[str, Any]:
             peak_v = max(peak_v, abs(msg.twist.linear.y))
             peak_w = max(peak_w, abs(msg.twist.angular.z))
     t_hold = next((t for t, s in states if s == "hold"), None)
-    t_final = reader.end_ns * 1e-9 if t_hold is None else min(reader.end_ns * 1e-9,
-                                                                t_hold + HOLD_S)
+    t_final = reader.end_ns * 1e-9 if t_hold is None else min(reader.end_ns * 1e-9, t_hold + HOLD_S)
     f_gt = float(obj.get("f_gt_n", math.nan))
     final = _value_at(*force, t_final)
     size = sum(f.stat().st_size for f in path.iterdir() if f.is_file())
     return {
-        "name": path.name, "object": obj, "law": law, "duration_s": reader.duration_s,
-        "size_bytes": size, "messages": reader.count(), "topics": len(topics),
-        "f_gt_n": f_gt, "final_force_n": final, "final_fsr_n": _value_at(*fsr, t_final),
-        "pct_f_dev": 100.0 * (final - f_gt) / f_gt, "peak_v_mm_s": peak_v * 1e3,
-        "peak_w_rad_s": peak_w, "states": [s for _, s in states],
+        "name": path.name,
+        "object": obj,
+        "law": law,
+        "duration_s": reader.duration_s,
+        "size_bytes": size,
+        "messages": reader.count(),
+        "topics": len(topics),
+        "f_gt_n": f_gt,
+        "final_force_n": final,
+        "final_fsr_n": _value_at(*fsr, t_final),
+        "pct_f_dev": 100.0 * (final - f_gt) / f_gt,
+        "peak_v_mm_s": peak_v * 1e3,
+        "peak_w_rad_s": peak_w,
+        "states": [s for _, s in states],
         "hold_after_s": None if t_hold is None else reader.end_ns * 1e-9 - t_hold,
         "compression": reader.compression,
     }
@@ -129,8 +168,10 @@ def _shows(name: str, law: str) -> str:
     if obj.source.startswith("table 2."):
         return f"chapter-2 {law} law (2.22), 0.5 N contact; translational slip"
     if abs(obj.roll_rad) > 0:
-        return (f"gripper rolled {math.degrees(obj.roll_rad):.0f} deg (g cos(phi) in (3.27)); "
-                f"{obj.motion} slip")
+        return (
+            f"gripper rolled {math.degrees(obj.roll_rad):.0f} deg (g cos(phi) in (3.27)); "
+            f"{obj.motion} slip"
+        )
     return f"{obj.motion} slip, {law} law (3.27)"
 
 
@@ -181,7 +222,8 @@ def write_readme(out: Path, rows: list[dict[str, Any]]) -> str:
             f"| {r['final_force_n']:.2f} N ({r['final_fsr_n']:.2f} N) | {r['f_gt_n']:.2f} N "
             f"| {r['pct_f_dev']:+.1f} % "
             f"| {r['peak_v_mm_s']:.1f} mm/s, {r['peak_w_rad_s']:.2f} rad/s "
-            f"| {' > '.join(r['states'])} |")
+            f"| {' > '.join(r['states'])} |"
+        )
     lines += ["", f"Total: {_size(total)} in {len(rows)} bags.", ""]
     text = "\n".join(lines)
     (out / "README.md").write_text(text)
@@ -190,11 +232,15 @@ def write_readme(out: Path, rows: list[dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--only", nargs="+", metavar="NAME", choices=EXPERIMENTS,
-                        help="regenerate only these bags")
+    parser.add_argument(
+        "--only", nargs="+", metavar="NAME", choices=EXPERIMENTS, help="regenerate only these bags"
+    )
     parser.add_argument("--out", type=Path, default=REPO / "bags", help="bag folder")
-    parser.add_argument("--readme-only", action="store_true",
-                        help="do not record; rewrite the README from the bags present")
+    parser.add_argument(
+        "--readme-only",
+        action="store_true",
+        help="do not record; rewrite the README from the bags present",
+    )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     failed = []
@@ -217,8 +263,9 @@ def main(argv: list[str] | None = None) -> int:
     print(write_readme(args.out, rows))
     total = sum(r["size_bytes"] for r in rows)
     if total > SIZE_BUDGET_BYTES:
-        print(f"the bags take {_size(total)}, more than {_size(SIZE_BUDGET_BYTES)}",
-              file=sys.stderr)
+        print(
+            f"the bags take {_size(total)}, more than {_size(SIZE_BUDGET_BYTES)}", file=sys.stderr
+        )
         return 1
     if failed:
         print(f"no hold reached for: {', '.join(failed)}", file=sys.stderr)

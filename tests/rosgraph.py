@@ -40,8 +40,19 @@ from grasp_bringup.processes import (
 )
 from grasp_bringup.shm import SHM_DIR, clean_stale, fastdds_files, is_locked
 
-__all__ = ["Collector", "Proc", "RosClient", "cleanup_shm", "is_locked", "leftover_pids",
-           "ros_env", "running", "shm_snapshot", "start_process", "wait_for"]
+__all__ = [
+    "Collector",
+    "Proc",
+    "RosClient",
+    "cleanup_shm",
+    "is_locked",
+    "leftover_pids",
+    "ros_env",
+    "running",
+    "shm_snapshot",
+    "start_process",
+    "wait_for",
+]
 STOP_TIMEOUT_S = 5.0
 
 
@@ -51,16 +62,19 @@ def ros_env(domain_id: int, extra: Mapping[str, str] | None = None) -> dict[str,
     if not 0 <= int(domain_id) <= 232:
         raise ValueError(f"ROS_DOMAIN_ID {domain_id} outside 0..232")
     env = dict(os.environ)
-    env.update({
-        "ROS_DOMAIN_ID": str(int(domain_id)),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-        "PYTHONUNBUFFERED": "1",
-        "RCUTILS_COLORIZED_OUTPUT": "0",
-    })
+    env.update(
+        {
+            "ROS_DOMAIN_ID": str(int(domain_id)),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "PYTHONUNBUFFERED": "1",
+            "RCUTILS_COLORIZED_OUTPUT": "0",
+        }
+    )
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; would conflict with the range
     env.pop("ROS_STATIC_PEERS", None)
     # the project's Fast DDS profile, if this process chose it, is the child's own choice
     from grasp_common.dds_profile import LOCALHOST_PROFILE, PROFILE, PROFILES_ENV
+
     if env.get(PROFILES_ENV) in (str(PROFILE), str(LOCALHOST_PROFILE)):
         del env[PROFILES_ENV]
     env.update(extra or {})
@@ -84,8 +98,13 @@ def cleanup_shm(before: set[str]) -> list[str]:
 class Proc:
     """A child process (own process group) with captured output and a staged stop."""
 
-    def __init__(self, cmd: Sequence[str], env: Mapping[str, str], name: str | None = None,
-                 cwd: str | None = None) -> None:
+    def __init__(
+        self,
+        cmd: Sequence[str],
+        env: Mapping[str, str],
+        name: str | None = None,
+        cwd: str | None = None,
+    ) -> None:
         self.cmd = [str(c) for c in cmd]
         self.name = name or Path(self.cmd[0]).name
         self._shm_before = shm_snapshot()
@@ -134,8 +153,9 @@ class Proc:
         return f"Proc({self.name!r}, pid={self.pid}, returncode={self.returncode})"
 
 
-def start_process(cmd: Sequence[str], env: Mapping[str, str], name: str | None = None,
-                  cwd: str | None = None) -> Proc:
+def start_process(
+    cmd: Sequence[str], env: Mapping[str, str], name: str | None = None, cwd: str | None = None
+) -> Proc:
     """Start ``cmd`` in its own process group with output captured."""
     return Proc(cmd, env, name=name, cwd=cwd)
 
@@ -219,8 +239,12 @@ class RosClient:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.domain_id = int(domain_id)
         self.context = Context()
-        rclpy.init(args=[], context=self.context, domain_id=self.domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(
+            args=[],
+            context=self.context,
+            domain_id=self.domain_id,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
         self.node = rclpy.create_node(name, context=self.context)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
@@ -242,8 +266,9 @@ class RosClient:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         if qos is None:
-            qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.RELIABLE)
+            qos = QoSProfile(
+                depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+            )
         collector = Collector()
         self.node.create_subscription(msg_type, topic, collector, qos)
         return collector
@@ -252,8 +277,7 @@ class RosClient:
         """How many publishers of ``topic`` this node has discovered."""
         return self.node.count_publishers(topic)
 
-    def call(self, srv_type: type, name: str, request: Any = None,
-             timeout: float = 5.0) -> Any:
+    def call(self, srv_type: type, name: str, request: Any = None, timeout: float = 5.0) -> Any:
         """Call service ``name`` and return the response; TimeoutError if none comes."""
         deadline = time.monotonic() + timeout
         client = self.node.create_client(srv_type, name)

@@ -37,25 +37,32 @@ MEDIAN_TOL_S, MAX_TOL_S, SPAN_REL_TOL = 3e-3, 25e-3, 0.05
 def _wrench(i: int, t_ns: int) -> bytes:
     types = STORE.types
     msg = types["geometry_msgs/msg/WrenchStamped"](
-        types["std_msgs/msg/Header"](types["builtin_interfaces/msg/Time"](*divmod(t_ns, 10**9)),
-                                     "fsr_finger"),
-        types["geometry_msgs/msg/Wrench"](types["geometry_msgs/msg/Vector3"](0.0, 0.0, float(i)),
-                                          types["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0)))
+        types["std_msgs/msg/Header"](
+            types["builtin_interfaces/msg/Time"](*divmod(t_ns, 10**9)), "fsr_finger"
+        ),
+        types["geometry_msgs/msg/Wrench"](
+            types["geometry_msgs/msg/Vector3"](0.0, 0.0, float(i)),
+            types["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0),
+        ),
+    )
     return bytes(STORE.serialize_cdr(msg, "geometry_msgs/msg/WrenchStamped"))
 
 
 def _string(text: str) -> bytes:
-    return bytes(STORE.serialize_cdr(STORE.types["std_msgs/msg/String"](text),
-                                     "std_msgs/msg/String"))
+    return bytes(
+        STORE.serialize_cdr(STORE.types["std_msgs/msg/String"](text), "std_msgs/msg/String")
+    )
 
 
 def make_bag(path: Path) -> list[int]:
     """A bag with /fsr/force at irregular log times and latched /grasp/state; the times."""
     writer = BagWriter(path)
-    force = writer.add_topic("/fsr/force", "geometry_msgs/msg/WrenchStamped",
-                             [qos_profile("best_effort", "volatile", 5)])
-    state = writer.add_topic("/grasp/state", "std_msgs/msg/String",
-                             [CONTRACT_QOS["transient_local"]])
+    force = writer.add_topic(
+        "/fsr/force", "geometry_msgs/msg/WrenchStamped", [qos_profile("best_effort", "volatile", 5)]
+    )
+    state = writer.add_topic(
+        "/grasp/state", "std_msgs/msg/String", [CONTRACT_QOS["transient_local"]]
+    )
     times, t = [], T0_NS
     for i in range(N_FORCE):
         times.append(t)
@@ -68,8 +75,9 @@ def make_bag(path: Path) -> list[int]:
 
 
 @pytest.mark.graph
-def test_play_timing_rate_remap_latched_and_clock(tmp_path: Path, ros_env: dict,
-                                                  domain_id: int) -> None:
+def test_play_timing_rate_remap_latched_and_clock(
+    tmp_path: Path, ros_env: dict, domain_id: int
+) -> None:
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -84,20 +92,37 @@ def test_play_timing_rate_remap_latched_and_clock(tmp_path: Path, ros_env: dict,
         with lock:
             arrivals.append((time.monotonic(), msg.wrench.force.z))
 
-    best_effort = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.BEST_EFFORT)
-    latched = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    best_effort = QoSProfile(
+        depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+    )
+    latched = QoSProfile(
+        depth=10,
+        history=HistoryPolicy.KEEP_LAST,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
     with rosgraph.RosClient(domain_id, "bag_play_watch") as client:
         client.node.create_subscription(WrenchStamped, "/replayed/force", on_force, best_effort)
         original = client.subscribe("/fsr/force", WrenchStamped, best_effort)
         states = client.subscribe("/grasp/state", String, latched)
         clock = client.subscribe("/clock", Clock, best_effort)
         player = rosgraph.start_process(
-            [GRASP_BAG, "play", str(bag), "--rate", str(RATE), "--remap",
-             "fsr/force:=/replayed/force", "--clock", "50", "--wait-for-subscribers", "20"],
-            ros_env, name="grasp_bag_play")
+            [
+                GRASP_BAG,
+                "play",
+                str(bag),
+                "--rate",
+                str(RATE),
+                "--remap",
+                "fsr/force:=/replayed/force",
+                "--clock",
+                "50",
+                "--wait-for-subscribers",
+                "20",
+            ],
+            ros_env,
+            name="grasp_bag_play",
+        )
         with rosgraph.running(player):
             assert player.wait(60.0) == 0, player.text()
             assert rosgraph.wait_for(lambda: len(arrivals) >= N_FORCE, 5.0), len(arrivals)
@@ -110,8 +135,10 @@ def test_play_timing_rate_remap_latched_and_clock(tmp_path: Path, ros_env: dict,
     want = [(b - a) * 1e-9 / RATE for a, b in itertools.pairwise(log_times)]
     have = [b - a for (a, _), (b, _) in itertools.pairwise(arrivals)]
     errors = [abs(h - w) for h, w in zip(have, want, strict=True)]
-    print(f"interval error median {statistics.median(errors) * 1e3:.2f} ms, "
-          f"max {max(errors) * 1e3:.2f} ms over {len(errors)} intervals")
+    print(
+        f"interval error median {statistics.median(errors) * 1e3:.2f} ms, "
+        f"max {max(errors) * 1e3:.2f} ms over {len(errors)} intervals"
+    )
     assert statistics.median(errors) < MEDIAN_TOL_S, errors
     assert max(errors) < MAX_TOL_S, errors
     span_want, span_have = sum(want), arrivals[-1][0] - arrivals[0][0]
@@ -126,10 +153,13 @@ def test_play_timing_rate_remap_latched_and_clock(tmp_path: Path, ros_env: dict,
 def test_play_rejects_unknown_topic_and_bad_remap(tmp_path: Path) -> None:
     bag = tmp_path / "small"
     make_bag(bag)
-    for extra, needle in ((["--topics", "/nope"], "no topic /nope"),
-                          (["--remap", "fsr/force"], "FROM:=TO")):
-        run = subprocess.run([GRASP_BAG, "play", str(bag), *extra], capture_output=True,
-                             text=True, timeout=60)
+    for extra, needle in (
+        (["--topics", "/nope"], "no topic /nope"),
+        (["--remap", "fsr/force"], "FROM:=TO"),
+    ):
+        run = subprocess.run(
+            [GRASP_BAG, "play", str(bag), *extra], capture_output=True, text=True, timeout=60
+        )
         assert run.returncode == 2, run.stderr
         assert needle in run.stderr and "Traceback" not in run.stderr, run.stderr
 
@@ -147,12 +177,17 @@ def test_player_start_offset_skips_the_beginning(tmp_path: Path, domain_id: int)
     log_times = make_bag(bag)
     offset_s = 0.3
     context = Context()
-    rclpy.init(args=[], context=context, domain_id=domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(
+        args=[],
+        context=context,
+        domain_id=domain_id,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
     node = rclpy.create_node("bag_offset_test", context=context)
     try:
-        player = Player(node, open_bag(bag), rate=20.0, start_offset_s=offset_s,
-                        topics=["fsr/force"])
+        player = Player(
+            node, open_bag(bag), rate=20.0, start_offset_s=offset_s, topics=["fsr/force"]
+        )
         stats = player.run()
     finally:
         node.destroy_node()

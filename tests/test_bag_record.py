@@ -70,8 +70,9 @@ def _check_sequences(decoded: dict[str, list], reader_name: str) -> None:
         name = "/" + topic.name.lstrip("/")
         msgs = decoded.get(name, [])
         if topic is contract.DIAGNOSTICS:  # the recorder's own statuses are recorded too
-            msgs = [m for m in msgs if m.status and m.status[0].name
-                    == bag_sequences.TEST_STATUS_NAME]
+            msgs = [
+                m for m in msgs if m.status and m.status[0].name == bag_sequences.TEST_STATUS_NAME
+            ]
         seqs = [bag_sequences.sequence_number(topic, m) for m in msgs]
         assert seqs == list(range(COUNT)), f"{reader_name}: {name} holds sequence {seqs}"
         for i, msg in enumerate(msgs):
@@ -87,24 +88,32 @@ def test_round_trip_every_contract_topic(tmp_path: Path, ros_env: dict, domain_i
     with rosgraph.RosClient(domain_id, "bag_roundtrip_watch") as client:
         diagnostics = client.subscribe("/diagnostics", DiagnosticArray)
         recorder = rosgraph.start_process(
-            [GRASP_BAG, "record", "-o", str(bag), "--zstd", "--chunk-size", "4096"], ros_env,
-            name="grasp_bag_record")
+            [GRASP_BAG, "record", "-o", str(bag), "--zstd", "--chunk-size", "4096"],
+            ros_env,
+            name="grasp_bag_record",
+        )
         publisher = None
         try:
-            assert diagnostics.wait_until(lambda m: _recorder_status(m) is not None, 20.0), \
+            assert diagnostics.wait_until(lambda m: _recorder_status(m) is not None, 20.0), (
                 f"recorder never reported on /diagnostics:\n{recorder.text()}"
+            )
             publisher = rosgraph.start_process(
-                [*PUBLISHER, "sequence", "--count", str(COUNT), "--rate", "400"], ros_env,
-                name="sequence_publisher")
+                [*PUBLISHER, "sequence", "--count", str(COUNT), "--rate", "400"],
+                ros_env,
+                name="sequence_publisher",
+            )
             assert publisher.wait_for_output("DONE", 60.0), publisher.text()
 
             def all_received(msgs: list) -> bool:
                 status = _recorder_status(msgs) or {}
-                return all(int(status.get(f"received /{t.name.lstrip('/')}", 0)) >= COUNT
-                           for t in contract.TOPICS)
+                return all(
+                    int(status.get(f"received /{t.name.lstrip('/')}", 0)) >= COUNT
+                    for t in contract.TOPICS
+                )
 
             assert diagnostics.wait_until(all_received, 20.0), _recorder_status(
-                diagnostics.messages)
+                diagnostics.messages
+            )
             recorder.send_signal(signal.SIGINT)
             assert recorder.wait(20.0) == 0, recorder.text()
         finally:
@@ -137,35 +146,40 @@ def test_round_trip_every_contract_topic(tmp_path: Path, ros_env: dict, domain_i
             assert entry["message_count"] == COUNT, (topic.name, entry["message_count"])
     assert meta["message_count"] == sum(t["message_count"] for t in by_name.values())
 
-    info = subprocess.run([GRASP_BAG, "info", str(bag), "--json"], capture_output=True,
-                          text=True, timeout=60)
+    info = subprocess.run(
+        [GRASP_BAG, "info", str(bag), "--json"], capture_output=True, text=True, timeout=60
+    )
     assert info.returncode == 0, info.stderr
     summary = json.loads(info.stdout)
     assert summary["compression"] == "zstd" and summary["chunk_count"] > 1
     assert {t["name"]: t["count"] for t in summary["topics"]} == {
-        n: t["message_count"] for n, t in by_name.items()}
+        n: t["message_count"] for n, t in by_name.items()
+    }
 
     png = tmp_path / "roundtrip.png"
-    plot = subprocess.run([GRASP_BAG, "plot", str(bag), "-o", str(png)], capture_output=True,
-                          text=True, timeout=120)
+    plot = subprocess.run(
+        [GRASP_BAG, "plot", str(bag), "-o", str(png)], capture_output=True, text=True, timeout=120
+    )
     assert plot.returncode == 0, plot.stderr
     assert png.stat().st_size > 20_000
 
 
 @pytest.mark.graph
-def test_all_picks_up_late_topics_and_sigterm_closes_the_bag(tmp_path: Path, ros_env: dict
-                                                             ) -> None:
+def test_all_picks_up_late_topics_and_sigterm_closes_the_bag(tmp_path: Path, ros_env: dict) -> None:
     """``grasp_bag record -o DIR --all`` (the graph runner's --record process)."""
     bag = tmp_path / "late"
-    recorder = rosgraph.start_process([GRASP_BAG, "record", "-o", str(bag), "--all"], ros_env,
-                                      name="grasp_bag_record")
+    recorder = rosgraph.start_process(
+        [GRASP_BAG, "record", "-o", str(bag), "--all"], ros_env, name="grasp_bag_record"
+    )
     late = None
     try:
-        assert rosgraph.wait_for(lambda: (bag / "late_0.mcap").is_file(), 20.0), \
-            recorder.text()
+        assert rosgraph.wait_for(lambda: (bag / "late_0.mcap").is_file(), 20.0), recorder.text()
         # the topic appears only now, after the recorder started
-        late = rosgraph.start_process([*PUBLISHER, "late", "--topic", "/bag_test/late",
-                                       "--count", "30"], ros_env, name="late_publisher")
+        late = rosgraph.start_process(
+            [*PUBLISHER, "late", "--topic", "/bag_test/late", "--count", "30"],
+            ros_env,
+            name="late_publisher",
+        )
         assert late.wait_for_output("DONE", 30.0), late.text()
         recorder.send_signal(signal.SIGTERM)
         assert recorder.wait(20.0) == 0, recorder.text()
@@ -176,8 +190,11 @@ def test_all_picks_up_late_topics_and_sigterm_closes_the_bag(tmp_path: Path, ros
     decoded = _decode_mcap(bag / "late_0.mcap")
     assert [m.data for m in decoded["/bag_test/late"]] == [f"late#{i}" for i in range(30)]
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    entry = next(t for t in meta["topics_with_message_count"]
-                 if t["topic_metadata"]["name"] == "/bag_test/late")
+    entry = next(
+        t
+        for t in meta["topics_with_message_count"]
+        if t["topic_metadata"]["name"] == "/bag_test/late"
+    )
     assert entry["message_count"] == 30
     assert entry["topic_metadata"]["type"] == "std_msgs/msg/String"
     assert entry["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "reliable"
@@ -197,8 +214,12 @@ def test_queue_overflow_is_counted_and_reported(tmp_path: Path, domain_id: int) 
     from grasp_bag.record import Recorder
 
     context = Context()
-    rclpy.init(args=[], context=context, domain_id=domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(
+        args=[],
+        context=context,
+        domain_id=domain_id,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
     node = rclpy.create_node("bag_drop_test", context=context)
     try:
         recorder = Recorder(node, tmp_path / "drops", ["grasp/state"], queue_size=5)
@@ -238,24 +259,37 @@ LATENCY_MARGIN_S = 0.5
 
 
 @pytest.mark.graph
-def test_sigkill_then_recover_keeps_all_but_the_last_chunk(tmp_path: Path, ros_env: dict
-                                                           ) -> None:
+def test_sigkill_then_recover_keeps_all_but_the_last_chunk(tmp_path: Path, ros_env: dict) -> None:
     shm_before = rosgraph.shm_snapshot()
     bag = tmp_path / "crashed"
     log = tmp_path / "sent.txt"
     recorder = rosgraph.start_process(
-        [GRASP_BAG, "record", "-o", str(bag), "gripper/command", "--chunk-size", "10000000",
-         "--chunk-duration", str(CHUNK_DURATION_S)], ros_env, name="grasp_bag_record")
+        [
+            GRASP_BAG,
+            "record",
+            "-o",
+            str(bag),
+            "gripper/command",
+            "--chunk-size",
+            "10000000",
+            "--chunk-duration",
+            str(CHUNK_DURATION_S),
+        ],
+        ros_env,
+        name="grasp_bag_record",
+    )
     publisher = rosgraph.start_process(
-        [*PUBLISHER, "stream", "--topic", "gripper/command", "--rate", "500", "--log",
-         str(log)], ros_env, name="stream_publisher")
+        [*PUBLISHER, "stream", "--topic", "gripper/command", "--rate", "500", "--log", str(log)],
+        ros_env,
+        name="stream_publisher",
+    )
     try:
         assert publisher.wait_for_output("READY", 30.0), publisher.text()
         mcap_path = bag / "crashed_0.mcap"
         # wait until about 4 s of messages are on disk (500 Hz x ~130 B per message)
-        assert rosgraph.wait_for(lambda: mcap_path.is_file()
-                                 and mcap_path.stat().st_size > 250_000, 60.0), \
-            recorder.text()
+        assert rosgraph.wait_for(
+            lambda: mcap_path.is_file() and mcap_path.stat().st_size > 250_000, 60.0
+        ), recorder.text()
         kill_ns = time.time_ns()
         os.kill(recorder.pid, signal.SIGKILL)
         assert recorder.wait(10.0) == -signal.SIGKILL
@@ -266,20 +300,24 @@ def test_sigkill_then_recover_keeps_all_but_the_last_chunk(tmp_path: Path, ros_e
         publisher.stop()
         rosgraph.cleanup_shm(shm_before)
 
-    before = subprocess.run([GRASP_BAG, "info", str(bag)], capture_output=True, text=True,
-                            timeout=60)
+    before = subprocess.run(
+        [GRASP_BAG, "info", str(bag)], capture_output=True, text=True, timeout=60
+    )
     assert before.returncode == 2 and "recover" in before.stderr, before.stderr
     assert "Traceback" not in before.stderr
 
-    rec = subprocess.run([GRASP_BAG, "recover", str(bag)], capture_output=True, text=True,
-                         timeout=120)
+    rec = subprocess.run(
+        [GRASP_BAG, "recover", str(bag)], capture_output=True, text=True, timeout=120
+    )
     assert rec.returncode == 0, rec.stderr
-    after = subprocess.run([GRASP_BAG, "info", str(bag), "--json"], capture_output=True,
-                           text=True, timeout=60)
+    after = subprocess.run(
+        [GRASP_BAG, "info", str(bag), "--json"], capture_output=True, text=True, timeout=60
+    )
     assert after.returncode == 0, after.stderr
 
-    sent = {int(i): int(t) for i, t in (line.split() for line in log.read_text().split("\n")
-                                        if line)}
+    sent = {
+        int(i): int(t) for i, t in (line.split() for line in log.read_text().split("\n") if line)
+    }
     decoded = _decode_mcap(bag / "crashed_0.mcap")["/gripper/command"]
     seqs = [int(m.header.frame_id) for m in decoded]
     assert len(seqs) == len(set(seqs)), "duplicated messages after recovery"
@@ -293,13 +331,17 @@ def test_sigkill_then_recover_keeps_all_but_the_last_chunk(tmp_path: Path, ros_e
     missing = sorted(must_have - set(seqs))
     assert not missing, f"{len(missing)} messages older than the bound were lost: {missing[:10]}"
     newest = max(sent[i] for i in seqs)
-    print(f"recovered {len(seqs)} of {len(sent)} sent; newest recovered message "
-          f"{(kill_ns - newest) * 1e-9:.3f} s before the kill")
+    print(
+        f"recovered {len(seqs)} of {len(sent)} sent; newest recovered message "
+        f"{(kill_ns - newest) * 1e-9:.3f} s before the kill"
+    )
     assert json.loads(after.stdout)["message_count"] == len(seqs)
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["message_count"] == len(seqs)
-    assert meta["topics_with_message_count"][0]["topic_metadata"]["type"] == \
-        "geometry_msgs/msg/TwistStamped"
+    assert (
+        meta["topics_with_message_count"][0]["topic_metadata"]["type"]
+        == "geometry_msgs/msg/TwistStamped"
+    )
     assert (bag / "crashed_0.mcap.orig").is_file()
 
 

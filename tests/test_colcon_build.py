@@ -44,12 +44,30 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
         pytest.fail(f"colcon is not installed in the venv ({COLCON})")
     base = tmp_path_factory.mktemp("colcon")
     before = {n for n in ("build", "install", "log") if (REPO / n).exists()}
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH")}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH")
+    }
     out = subprocess.run(
-        [str(COLCON), "--log-base", str(base / "log"), "build", "--base-paths", "src",
-         "--build-base", str(base / "build"), "--install-base", str(base / "install")],
-        cwd=REPO, env=env, capture_output=True, text=True, timeout=170)
+        [
+            str(COLCON),
+            "--log-base",
+            str(base / "log"),
+            "build",
+            "--base-paths",
+            "src",
+            "--build-base",
+            str(base / "build"),
+            "--install-base",
+            str(base / "install"),
+        ],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=170,
+    )
     assert out.returncode == 0, f"colcon build failed:\n{out.stdout[-4000:]}\n{out.stderr[-4000:]}"
     assert f"Summary: {len(PACKAGES)} packages finished" in out.stdout, out.stdout[-2000:]
     after = {n for n in ("build", "install", "log") if (REPO / n).exists()}
@@ -59,10 +77,18 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def sourced_env(install: Path) -> dict[str, str]:
     """The environment after ``source install/setup.bash``, plus the venv on the ament path."""
-    clean = {k: v for k, v in os.environ.items()
-             if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH")}
-    out = subprocess.run(["bash", "-c", f"source '{install}/setup.bash' && env -0"],
-                         env=clean, capture_output=True, check=True, timeout=30)
+    clean = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH")
+    }
+    out = subprocess.run(
+        ["bash", "-c", f"source '{install}/setup.bash' && env -0"],
+        env=clean,
+        capture_output=True,
+        check=True,
+        timeout=30,
+    )
     env = dict(item.split("=", 1) for item in out.stdout.decode().split("\0") if "=" in item)
     # the rclpy wheels live in the venv: keep it on AMENT_PREFIX_PATH after sourcing
     env["AMENT_PREFIX_PATH"] = env["AMENT_PREFIX_PATH"] + os.pathsep + sys.prefix
@@ -71,8 +97,15 @@ def sourced_env(install: Path) -> dict[str, str]:
 
 def test_workspace_has_the_expected_packages() -> None:
     names = {package_name(p) for p in PACKAGES}
-    assert {"grasp_common", "gripper_sim", "fsr_driver", "slip_sensor", "adaptive_grasp",
-            "hf_analysis", "grasp_bringup"} <= names
+    assert {
+        "grasp_common",
+        "gripper_sim",
+        "fsr_driver",
+        "slip_sensor",
+        "adaptive_grasp",
+        "hf_analysis",
+        "grasp_bringup",
+    } <= names
 
 
 def test_every_console_script_lands_in_lib_pkg_with_the_venv_python(install: Path) -> None:
@@ -101,18 +134,30 @@ def test_every_package_has_its_manifest_and_ament_marker(install: Path) -> None:
 def test_built_grasp_graph_starts_from_the_install_space(install: Path) -> None:
     env = sourced_env(install)
     exe = install / "grasp_bringup" / "lib" / "grasp_bringup" / "grasp_graph"
-    out = subprocess.run([str(exe), "--help"], env=env, capture_output=True, text=True,
-                         timeout=60, cwd=REPO)
+    out = subprocess.run(
+        [str(exe), "--help"], env=env, capture_output=True, text=True, timeout=60, cwd=REPO
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("usage: grasp_graph")
     # the code that runs is the installed copy, not the source tree
-    where = subprocess.run([sys.executable, "-c", "import grasp_bringup.graph_runner as m; "
-                            "print(m.__file__)"], env=env, capture_output=True, text=True,
-                           timeout=60, check=True).stdout.strip()
+    where = subprocess.run(
+        [sys.executable, "-c", "import grasp_bringup.graph_runner as m; print(m.__file__)"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    ).stdout.strip()
     assert Path(where).is_relative_to(install / "grasp_bringup"), where
     # and it resolves node executables from install/<pkg>/lib/<pkg>/ via AMENT_PREFIX_PATH
-    dry = subprocess.run([str(exe), "sim_grasp", "--dry-run"], env=env, capture_output=True,
-                         text=True, timeout=60, cwd=REPO)
+    dry = subprocess.run(
+        [str(exe), "sim_grasp", "--dry-run"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO,
+    )
     assert dry.returncode == 0, dry.stderr
     assert f"{install}/gripper_sim/lib/gripper_sim/gripper_sim --ros-args" in dry.stdout
     assert f"{install}/adaptive_grasp/lib/adaptive_grasp/grasp_supervisor" in dry.stdout

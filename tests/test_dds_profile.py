@@ -40,8 +40,13 @@ def announcements_per_s(env: dict[str, str], domain_id: int) -> float:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", metatraffic_port(domain_id, 3)))
     sock.settimeout(0.2)
-    proc = subprocess.Popen([sys.executable, "-c", PROBE], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", PROBE],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+    )
     try:
         assert proc.stdout.readline().strip() == "up"
         start = time.monotonic()
@@ -62,7 +67,8 @@ def announcements_per_s(env: dict[str, str], domain_id: int) -> float:
 
 
 def test_the_profile_makes_a_participant_announce_itself_every_second(
-        ros_env: dict[str, str], domain_id: int) -> None:
+    ros_env: dict[str, str], domain_id: int
+) -> None:
     env = {k: v for k, v in ros_env.items() if k != PROFILES_ENV}
     with_profile = announcements_per_s({**env, "GRASP_FASTDDS_PROFILE": "1"}, domain_id)
     without = announcements_per_s({**env, "GRASP_FASTDDS_PROFILE": "0"}, domain_id)
@@ -87,7 +93,8 @@ node.destroy_node(); rclpy.shutdown(); stop.restore()
 
 
 def test_a_graph_process_uses_no_shared_memory_and_reaches_a_plain_localhost_peer(
-        ros_env: dict[str, str], domain_id: int) -> None:
+    ros_env: dict[str, str], domain_id: int
+) -> None:
     """With LOCALHOST a graph process runs on the UDP-only localhost profile: it maps no
     Fast DDS shared-memory file, and a participant with rmw_fastrtps' own LOCALHOST set-up
     (this test's client: shared memory and UDP) still receives its messages."""
@@ -96,8 +103,13 @@ def test_a_graph_process_uses_no_shared_memory_and_reaches_a_plain_localhost_pee
 
     env = {k: v for k, v in ros_env.items() if k != PROFILES_ENV}
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
-    proc = subprocess.Popen([sys.executable, "-c", TALKER], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", TALKER],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+    )
     try:
         assert proc.stdout.readline().strip() == "up"
         with open(f"/proc/{proc.pid}/maps") as f:

@@ -35,14 +35,23 @@ def replay(res) -> Recording:
     # sim/slip: every 10th step, the value of largest magnitude of the 10 steps it covers
     for key, values in (("v_true", s.true_v[:, 0]), ("w_true", s.true_w[:, 0])):
         ks = list(range(TRUTH_EVERY - 1, len(t), TRUTH_EVERY))
-        peaks = [float(max(values[k + 1 - TRUTH_EVERY:k + 1], key=abs)) for k in ks]
+        peaks = [float(max(values[k + 1 - TRUTH_EVERY : k + 1], key=abs)) for k in ks]
         rec.series[key] = ([t[k] for k in ks], peaks)
     codes = s.state[:, 0].astype(int)
     change = np.flatnonzero(np.diff(codes, prepend=-1))
     rec.states = [(t[k], STATES[codes[k]].value) for k in change]
-    rec.truth = [(t[-1], {"crushed": m["crushed"], "lost": m["lost"],
-                          "lifted_off": m["lifted_off"], "on_base": m["on_base"],
-                          "slip_angle_rad": m["slip_angle_rad"]})]
+    rec.truth = [
+        (
+            t[-1],
+            {
+                "crushed": m["crushed"],
+                "lost": m["lost"],
+                "lifted_off": m["lifted_off"],
+                "on_base": m["on_base"],
+                "slip_angle_rad": m["slip_angle_rad"],
+            },
+        )
+    ]
     return rec
 
 
@@ -57,8 +66,7 @@ def test_an_adaptive_hold_is_summarised_as_grasp_eval_classifies_it(name):
     assert figures["supervisor_outcome"] == m["supervisor_outcome"]
     assert not figures["supervisor_disagrees"]
     assert figures["final_state"] == "hold"
-    assert figures["settling_supervisor_s"] == pytest.approx(m["settling_supervisor_s"],
-                                                             abs=2e-3)
+    assert figures["settling_supervisor_s"] == pytest.approx(m["settling_supervisor_s"], abs=2e-3)
     # 100 Hz samples of the true slip against the harness's 1 kHz steps
     assert figures["settling_s"] == pytest.approx(m["settling_s"], abs=0.02)
     assert figures["f_gt_final_n"] == pytest.approx(m["f_gt_final"])

@@ -37,8 +37,11 @@ def test_every_declared_node_parameter_is_in_its_node_section_of_parameters_md()
         if body is None:
             missing.append(heading)
             continue
-        missing += [f"{exe}.{spec.name}" for spec in docs_gen.node_params(module, cls)
-                    if f"| `{spec.name}` |" not in body]
+        missing += [
+            f"{exe}.{spec.name}"
+            for spec in docs_gen.node_params(module, cls)
+            if f"| `{spec.name}` |" not in body
+        ]
     assert not missing, f"missing from docs/parameters.md: {missing}"
 
 
@@ -60,8 +63,13 @@ def test_readme_starts_with_the_two_commands():
 def test_readme_is_the_short_front_page():
     size = len(README.encode())
     assert size <= 12 * 1024, f"README.md is {size} bytes; move detail into docs/"
-    for section in ("## The node graph", "## Packages", "## Documentation",
-                    "## Measured figures", "## Known limitations"):
+    for section in (
+        "## The node graph",
+        "## Packages",
+        "## Documentation",
+        "## Measured figures",
+        "## Known limitations",
+    ):
         assert f"\n{section}\n" in README, section
 
 
@@ -75,8 +83,16 @@ def test_readme_links_every_docs_page_and_every_package_readme():
 def test_readme_keeps_the_headline_measured_figures():
     figures = _sections(README)["## Measured figures"]
     assert "](docs/measured.md)" in figures
-    for key in ("lost", "p50", "p99", "of one core", "Monte Carlo", "held adaptively",
-                "msg/s", "0 drops"):
+    for key in (
+        "lost",
+        "p50",
+        "p99",
+        "of one core",
+        "Monte Carlo",
+        "held adaptively",
+        "msg/s",
+        "0 drops",
+    ):
         assert key in figures, key
 
 
@@ -129,8 +145,15 @@ def _anchors(path: Path) -> set[str]:
     return anchors
 
 
-MARKDOWN = sorted([ROOT / "README.md", *DOCS.glob("*.md"), *ROOT.glob("src/*/README.md"),
-                   ROOT / "bags" / "README.md", ROOT / "ros2_ws" / "README.md"])
+MARKDOWN = sorted(
+    [
+        ROOT / "README.md",
+        *DOCS.glob("*.md"),
+        *ROOT.glob("src/*/README.md"),
+        ROOT / "bags" / "README.md",
+        ROOT / "ros2_ws" / "README.md",
+    ]
+)
 
 
 @pytest.mark.parametrize("path", MARKDOWN, ids=lambda p: str(p.relative_to(ROOT)))
@@ -141,8 +164,9 @@ def test_relative_links_resolve(path):
             continue
         file, _, anchor = target.partition("#")
         dest = (path.parent / file).resolve() if file else path
-        missing_anchor = (dest.exists() and anchor and dest.suffix == ".md"
-                          and anchor not in _anchors(dest))
+        missing_anchor = (
+            dest.exists() and anchor and dest.suffix == ".md" and anchor not in _anchors(dest)
+        )
         if not dest.exists() or missing_anchor:
             broken.append(target)
     assert not broken, f"{path.relative_to(ROOT)}: broken links {broken}"

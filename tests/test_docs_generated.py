@@ -18,8 +18,10 @@ REGENERATE = f".venv/bin/{docs_gen.COMMAND} (from the repository root)"
 
 def test_generated_docs_match_the_code():
     stale = docs_gen.outdated(ROOT)
-    assert not stale, (f"{', '.join(stale)}: the generated tables differ from the code; "
-                       f"regenerate them with '{REGENERATE}'")
+    assert not stale, (
+        f"{', '.join(stale)}: the generated tables differ from the code; "
+        f"regenerate them with '{REGENERATE}'"
+    )
 
 
 def _copy_docs(tmp_path: Path) -> Path:
@@ -53,8 +55,9 @@ def test_check_fails_when_a_file_lost_its_markers(tmp_path, capsys):
 
 
 def test_prose_around_the_markers_is_kept():
-    text = ("before\n<!-- generated: parameters slip_filter -->\nold\n"
-            "<!-- end generated -->\nafter\n")
+    text = (
+        "before\n<!-- generated: parameters slip_filter -->\nold\n<!-- end generated -->\nafter\n"
+    )
     out = docs_gen.render(text)
     assert out.startswith("before\n<!-- generated: parameters slip_filter -->\n| parameter |")
     assert out.endswith("<!-- end generated -->\nafter\n") and "old" not in out
@@ -72,7 +75,8 @@ def _classes_declaring_params() -> set[tuple[str, str]]:
             if isinstance(node, ast.ClassDef):
                 for stmt in node.body:
                     target = getattr(stmt, "target", None) or (
-                        stmt.targets[0] if isinstance(stmt, ast.Assign) else None)
+                        stmt.targets[0] if isinstance(stmt, ast.Assign) else None
+                    )
                     if isinstance(target, ast.Name) and target.id == "PARAMS":
                         found.add((module, node.name))
     return found
@@ -82,8 +86,10 @@ def test_every_node_class_declaring_params_is_rendered():
     listed = {(module, cls) for _, module, cls in docs_gen.NODES}
     declared = _classes_declaring_params()
     assert declared, "no class with PARAMS found under src/"
-    assert declared == listed, (f"declared but not in docs_gen.NODES: {declared - listed}; "
-                                f"listed but not declared: {listed - declared}")
+    assert declared == listed, (
+        f"declared but not in docs_gen.NODES: {declared - listed}; "
+        f"listed but not declared: {listed - declared}"
+    )
 
 
 def test_the_contract_table_names_every_topic_and_service():

@@ -64,11 +64,13 @@ def _fault_stamp_ns(diags, after_ns: int) -> int | None:
     return None
 
 
-def _assert_faulted_naming_the_controller(states: Timed, events: Timed, diags,
-                                          t_signal_ns: int, what: str) -> float:
+def _assert_faulted_naming_the_controller(
+    states: Timed, events: Timed, diags, t_signal_ns: int, what: str
+) -> float:
     """FAULT within the limit of ``t_signal_ns`` with the controller named; the reaction."""
     assert wait_for(lambda: states.snapshot()[-1][1].data == "fault", 5), [
-        m.data for _, m in events.snapshot()]
+        m.data for _, m in events.snapshot()
+    ]
     assert wait_for(lambda: _fault_stamp_ns(diags, t_signal_ns) is not None, 3)
     reaction_s = (_fault_stamp_ns(diags, t_signal_ns) - t_signal_ns) * 1e-9
     print(f"\n{what}: supervisor in FAULT {reaction_s * 1e3:.1f} ms after the signal")
@@ -90,8 +92,9 @@ def _to_regrasp(client: RosClient, states: Timed, events: Timed, attempts: int =
             assert wait_for(lambda: states.snapshot()[-1][1].data == "idle", 10)
             resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
             assert resp.success, resp.message
-            assert wait_for(lambda: states.snapshot()[-1][1].data in (
-                "regrasp", "hold", "fault", "timeout"), 30)
+            assert wait_for(
+                lambda: states.snapshot()[-1][1].data in ("regrasp", "hold", "fault", "timeout"), 30
+            )
         else:
             _grasp_until(client, states, ("regrasp", "hold", "fault", "timeout"))
         if states.snapshot()[-1][1].data == "regrasp":
@@ -114,8 +117,7 @@ def test_killed_controller_faults_the_regrasp_within_200_ms(domain_id: int) -> N
             _to_regrasp(client, states, events)
             t_kill_ns = time.time_ns()  # the graph runs in real time: stamps are system time
             graphs[1].processes[0].send_signal(signal.SIGKILL)
-            _assert_faulted_naming_the_controller(states, events, diags, t_kill_ns,
-                                                  "SIGKILL")
+            _assert_faulted_naming_the_controller(states, events, diags, t_kill_ns, "SIGKILL")
             values = _diag_values(diags, "grasp_supervisor")[-1]
             assert float(values["controller_age_s"]) > 0.1, values
     finally:
@@ -123,21 +125,26 @@ def test_killed_controller_faults_the_regrasp_within_200_ms(domain_id: int) -> N
 
 
 def test_stopped_controller_faults_and_the_fingers_stay_stopped_after_sigcont(
-        domain_id: int) -> None:
+    domain_id: int,
+) -> None:
     graphs = _start(domain_id, victim="grasp_controller")
     victim = None
     try:
         with RosClient(domain_id) as client:
             states, events, diags = _subscribe_supervisor(client)
             force = client.subscribe("sim/contact_force", WrenchStamped, SENSOR_DATA)
-            commands = client.subscribe("gripper/command", TwistStamped, QoSProfile(
-                depth=5000, reliability=ReliabilityPolicy.RELIABLE))
+            commands = client.subscribe(
+                "gripper/command",
+                TwistStamped,
+                QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE),
+            )
             _to_regrasp(client, states, events)
             victim = graphs[1].processes[0]
             t_stop_ns = time.time_ns()
             victim.send_signal(signal.SIGSTOP)
-            reaction_s = _assert_faulted_naming_the_controller(states, events, diags,
-                                                               t_stop_ns, "SIGSTOP")
+            reaction_s = _assert_faulted_naming_the_controller(
+                states, events, diags, t_stop_ns, "SIGSTOP"
+            )
             # Short: the controller's socket and reader history hold a fraction of a second
             # of its input; beyond that samples into it are dropped (the FAULT among them:
             # the supervisor re-announces it when the controller answers again).
@@ -147,12 +154,14 @@ def test_stopped_controller_faults_and_the_fingers_stay_stopped_after_sigcont(
             victim.send_signal(signal.SIGCONT)
 
             def controller_took_the_fault() -> bool:
-                return any(v.get("state") == "fault"
-                           for v in _diag_values(diags, "grasp_controller")[-2:])
+                return any(
+                    v.get("state") == "fault" for v in _diag_values(diags, "grasp_controller")[-2:]
+                )
 
             # The resumed controller takes the FAULT (mode stop: v_g = 0) ...
-            assert wait_for(controller_took_the_fault, 5), _diag_values(
-                diags, "grasp_controller")[-2:]
+            assert wait_for(controller_took_the_fault, 5), _diag_values(diags, "grasp_controller")[
+                -2:
+            ]
             time.sleep(1.0)
 
             def stamp_ns(m) -> int:
@@ -160,16 +169,18 @@ def test_stopped_controller_faults_and_the_fingers_stay_stopped_after_sigcont(
 
             # ... at once: what it computes from slip samples taken 0.1 s after SIGCONT or
             # later is 0 (a FAULT sent while it was stopped is re-announced when it answers).
-            late = [m.twist.linear.x for m in commands.messages
-                    if stamp_ns(m) > t_cont_ns + 100_000_000]
-            moving = [m for m in commands.messages if stamp_ns(m) > t_cont_ns
-                      and m.twist.linear.x != 0.0]
-            last_moving_s = max(((stamp_ns(m) - t_cont_ns) * 1e-9 for m in moving),
-                                default=0.0)
-            print(f"commands from slip samples after SIGCONT: {len(moving)} non-zero, the "
-                  f"last from {last_moving_s * 1e3:.0f} ms after SIGCONT")
-            assert len(late) > 50 and all(v == 0.0 for v in late), (
-                len(late), last_moving_s)
+            late = [
+                m.twist.linear.x for m in commands.messages if stamp_ns(m) > t_cont_ns + 100_000_000
+            ]
+            moving = [
+                m for m in commands.messages if stamp_ns(m) > t_cont_ns and m.twist.linear.x != 0.0
+            ]
+            last_moving_s = max(((stamp_ns(m) - t_cont_ns) * 1e-9 for m in moving), default=0.0)
+            print(
+                f"commands from slip samples after SIGCONT: {len(moving)} non-zero, the "
+                f"last from {last_moving_s * 1e3:.0f} ms after SIGCONT"
+            )
+            assert len(late) > 50 and all(v == 0.0 for v in late), (len(late), last_moving_s)
             # ... and the supervisor stays in FAULT: no transition after SIGCONT.
             assert states.snapshot()[-1][1].data == "fault"
             assert len(events.snapshot()) == n_events, [m.data for _, m in events.snapshot()]
@@ -178,12 +189,15 @@ def test_stopped_controller_faults_and_the_fingers_stay_stopped_after_sigcont(
             # FAULT on to the end, after SIGCONT included, the plant's true force is
             # constant: no command, closing or opening, reached the plant.
             t_still_ns = t_stop_ns + int(max(reaction_s, 0.1) * 1e9)
-            still = [m.wrench.force.z for m in force.messages
-                     if t_still_ns < stamp_ns(m) <= t_cont_ns]
+            still = [
+                m.wrench.force.z for m in force.messages if t_still_ns < stamp_ns(m) <= t_cont_ns
+            ]
             resumed = [m.wrench.force.z for m in force.messages if stamp_ns(m) > t_cont_ns]
             assert len(still) > 50 and len(resumed) > 300, (len(still), len(resumed))
-            print(f"force while stopped {min(still):.3f}..{max(still):.3f} N, after SIGCONT "
-                  f"{min(resumed):.3f}..{max(resumed):.3f} N")
+            print(
+                f"force while stopped {min(still):.3f}..{max(still):.3f} N, after SIGCONT "
+                f"{min(resumed):.3f}..{max(resumed):.3f} N"
+            )
             after = still + resumed
             spread = max(after) - min(after)
             moved = spread > 0.01
@@ -201,17 +215,20 @@ PLANT_SIDE = ["gripper_sim", "gripper_driver", "fsr_driver"]
 
 
 @pytest.mark.parametrize("name", ["box1", "sand_bottle_113"])  # sand_bottle_113: stiffest
-def test_rogue_full_speed_commands_never_exceed_the_force_limit(name: str,
-                                                                domain_id: int) -> None:
+def test_rogue_full_speed_commands_never_exceed_the_force_limit(name: str, domain_id: int) -> None:
     env = ros_env(domain_id, {"GRASP_EXECUTOR": "events"})
-    graph = start_graph("sim_grasp", composed=True, env=env, overrides={
-        "sets": [("gripper_sim", "object", name)], "only": PLANT_SIDE})
+    graph = start_graph(
+        "sim_grasp",
+        composed=True,
+        env=env,
+        overrides={"sets": [("gripper_sim", "object", name)], "only": PLANT_SIDE},
+    )
     try:
         with RosClient(domain_id) as client:
             force = client.subscribe("sim/contact_force", WrenchStamped, SENSOR_DATA)
             rogue = client.node.create_publisher(
-                TwistStamped, contract.GRIPPER_COMMAND.name,
-                for_topic(contract.GRIPPER_COMMAND))
+                TwistStamped, contract.GRIPPER_COMMAND.name, for_topic(contract.GRIPPER_COMMAND)
+            )
             assert force.wait_for_count(200, 30), "no sim/contact_force"
             assert wait_for(lambda: rogue.get_subscription_count() > 0, 10)
             msg = TwistStamped()
@@ -221,7 +238,8 @@ def test_rogue_full_speed_commands_never_exceed_the_force_limit(name: str,
                 end = time.monotonic() + seconds
                 while time.monotonic() < end:
                     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
-                        time.time_ns(), 1_000_000_000)
+                        time.time_ns(), 1_000_000_000
+                    )
                     msg.twist.linear.x = v
                     rogue.publish(msg)
                     time.sleep(period_s)
@@ -231,9 +249,10 @@ def test_rogue_full_speed_commands_never_exceed_the_force_limit(name: str,
 
             phases = []
             for label, plan in (
-                    ("full rate", [(1.0, 0.5, 0.001)]),
-                    ("sparse, held by the driver", [(1.0, 0.5, 0.04)]),  # < watchdog
-                    ("chatter", [(v, 0.01, 0.001) for v in (1.0, 0.0, 1.0, -0.002) * 10])):
+                ("full rate", [(1.0, 0.5, 0.001)]),
+                ("sparse, held by the driver", [(1.0, 0.5, 0.04)]),  # < watchdog
+                ("chatter", [(v, 0.01, 0.001) for v in (1.0, 0.0, 1.0, -0.002) * 10]),
+            ):
                 send(-1.0, 0.4)  # open: the force falls to 0, the fingers part
                 n = len(force)
                 # the plan over and over until the limit is pressed, and once more
@@ -247,9 +266,10 @@ def test_rogue_full_speed_commands_never_exceed_the_force_limit(name: str,
                 phases.append(f"{label} {pressed_since(n):.2f} N")
                 assert pressed, (label, pressed_since(n))  # the limit was approached
             peak = max(m.wrench.force.z for m in force.messages)
-            print(f"\n{name}: peak sim/contact_force {peak:.3f} N (limit "
-                  f"{DRIVER_MAX_FORCE_N:g} N) over {len(force)} samples; "
-                  + ", ".join(phases))
+            print(
+                f"\n{name}: peak sim/contact_force {peak:.3f} N (limit "
+                f"{DRIVER_MAX_FORCE_N:g} N) over {len(force)} samples; " + ", ".join(phases)
+            )
             assert peak <= DRIVER_MAX_FORCE_N, peak
     finally:
         codes = graph.stop()

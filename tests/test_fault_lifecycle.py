@@ -41,10 +41,10 @@ from grasp_common.qos import SENSOR_DATA
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
-LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-BOX1 = {"sets": [("gripper_sim", "object", "box1"),
-                 ("grasp_supervisor", "contact_force_n", "1.7")]}
+LATCHED = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+BOX1 = {"sets": [("gripper_sim", "object", "box1"), ("grasp_supervisor", "contact_force_n", "1.7")]}
 ENV = {"GRASP_EXECUTOR": "events"}
 
 
@@ -56,9 +56,11 @@ def _states(collector: Collector) -> list[str]:
     return [m.data for m in collector.messages]
 
 
-def _wait_state(collector: Collector, names: tuple[str, ...], timeout: float,
-                after: int = 0) -> str:
+def _wait_state(
+    collector: Collector, names: tuple[str, ...], timeout: float, after: int = 0
+) -> str:
     """The first state in ``names`` published after the first ``after`` states."""
+
     def reached(msgs: list) -> bool:
         return any(m.data in names for m in msgs[after:])
 
@@ -85,28 +87,32 @@ def test_second_grasp_without_reset_lifts_the_object_again(domain_id: int) -> No
                 n = len(state)
                 resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
                 assert resp.success, resp.message
-                assert _wait_state(state, ("hold", "fault", "timeout"), 30, n) == "hold", \
-                    "; ".join(m.data for m in events.messages[-4:])
+                assert _wait_state(state, ("hold", "fault", "timeout"), 30, n) == "hold", "; ".join(
+                    m.data for m in events.messages[-4:]
+                )
                 # held while the arm goes on lifting: the object rises off its base
                 assert truth.wait_until(lambda m: _height_mm(m) > 10.0, 6), (
-                    _height_mm(truth.messages), [m.data for m in events.messages])
+                    _height_mm(truth.messages),
+                    [m.data for m in events.messages],
+                )
 
             grasp()
             n = len(state)
             assert client.call(Trigger, "grasp/release", timeout=5).success
             _wait_state(state, ("idle",), 10, n)
-            assert truth.wait_until(lambda m: abs(m[-1].twist.linear.z) < 1e-6, 5), \
+            assert truth.wait_until(lambda m: abs(m[-1].twist.linear.z) < 1e-6, 5), (
                 "the released object did not land on its base"
+            )
             grasp()  # the object as it is: on its base again, the arm still up
     finally:
         graph.stop()
 
 
-def test_second_grasp_after_the_base_was_removed_faults_with_the_reason(
-        domain_id: int) -> None:
+def test_second_grasp_after_the_base_was_removed_faults_with_the_reason(domain_id: int) -> None:
     overrides = {"sets": [*BOX1["sets"], ("gripper_sim", "lift_mode", "remove_base")]}
-    graph = start_graph("sim_grasp", composed=True, env=ros_env(domain_id, ENV),
-                        overrides=overrides)
+    graph = start_graph(
+        "sim_grasp", composed=True, env=ros_env(domain_id, ENV), overrides=overrides
+    )
     try:
         with RosClient(domain_id) as client:
             state = client.subscribe("grasp/state", String, LATCHED)
@@ -123,7 +129,8 @@ def test_second_grasp_after_the_base_was_removed_faults_with_the_reason(
             assert _wait_state(state, ("hold", "fault", "timeout"), 20, n) == "fault"
             # from lifting, or from the regrasp when slip came before the lift's answer
             assert events.wait_until(lambda m: "-> fault" in m[-1].data, 5), [
-                m.data for m in events.messages]
+                m.data for m in events.messages
+            ]
             text = events.messages[-1].data
             # With the base gone the first release dropped the box, and the plant keeps a
             # lost object sliding under the mice (a known limitation): the mice may see it
@@ -155,8 +162,10 @@ def test_fifty_concurrent_starts_are_all_answered(domain_id: int) -> None:
             fsr = client.subscribe("fsr/force", WrenchStamped, SENSOR_DATA)
             slow = client.subscribe("slip/velocity_slow", TwistStamped, SENSOR_DATA)
             assert fsr.wait_for_count(20, 10) and slow.wait_for_count(20, 10), "no streams"
-            clients = [client.node.create_client(Trigger, "grasp/start", qos_profile=CALLER)
-                       for _ in range(CONCURRENT)]
+            clients = [
+                client.node.create_client(Trigger, "grasp/start", qos_profile=CALLER)
+                for _ in range(CONCURRENT)
+            ]
             assert all(c.wait_for_service(timeout_sec=10) for c in clients)
             done = threading.Semaphore(0)
             go = threading.Barrier(CONCURRENT)
@@ -175,7 +184,8 @@ def test_fifty_concurrent_starts_are_all_answered(domain_id: int) -> None:
             deadline = time.monotonic() + 15
             answered = 0
             while answered < CONCURRENT and done.acquire(
-                    timeout=max(0.0, deadline - time.monotonic())):
+                timeout=max(0.0, deadline - time.monotonic())
+            ):
                 answered += 1
             responses = [f.result() for f in futures if f.done() and f.result() is not None]
             assert len(responses) == CONCURRENT, f"{len(responses)} of {CONCURRENT} answered"
@@ -191,25 +201,40 @@ def test_fifty_concurrent_starts_are_all_answered(domain_id: int) -> None:
 
 # --------------------------------------------------------------------------- clean shutdown
 GRAPH_CLI = str(Path(sys.executable).parent / "grasp_graph")
-NODES = ("gripper_sim", "gripper_driver", "fsr_driver", "slip_sensor", "slip_filter",
-         "grasp_controller", "grasp_supervisor")
+NODES = (
+    "gripper_sim",
+    "gripper_driver",
+    "fsr_driver",
+    "slip_sensor",
+    "slip_filter",
+    "grasp_controller",
+    "grasp_supervisor",
+)
 # The nodes that take 1 kHz streams over DDS when each runs in its own process (where
 # rclpy's KeyboardInterrupt used to land in a subscription callback), and their source.
 STREAM_NODES = ("gripper_sim", "slip_sensor", "slip_filter", "grasp_controller")
 # (mode, grasp first, nodes) of each run: 20 SIGINTs, as soon as the graph is up and during
 # a grasp; composed in lockstep too (a graph whose executor is never idle).
-SIGINT_RUNS = ([("composed", False, NODES)] * 12 + [("lockstep", False, NODES)] * 2
-               + [("composed", True, NODES)] + [("processes", False, STREAM_NODES)] * 4
-               + [("processes", True, NODES)])
+SIGINT_RUNS = (
+    [("composed", False, NODES)] * 12
+    + [("lockstep", False, NODES)] * 2
+    + [("composed", True, NODES)]
+    + [("processes", False, STREAM_NODES)] * 4
+    + [("processes", True, NODES)]
+)
 BAD_OUTPUT = ("Traceback", "FATAL", "Exception", "Error occurred", "context is invalid")
 
 
-def _sigint_run(client: RosClient, mode: str, grasp: bool, nodes: tuple[str, ...]
-                ) -> tuple[int | None, str]:
+def _sigint_run(
+    client: RosClient, mode: str, grasp: bool, nodes: tuple[str, ...]
+) -> tuple[int | None, str]:
     """Start the graph (``nodes`` of it) with the CLI, SIGINT it once it is up (or in a
     grasp); the exit code and output."""
-    sets = [("gripper_sim", "object", "box1"), ("grasp_supervisor", "contact_force_n", "1.7"),
-            *(LOCKSTEP_SETS if mode == "lockstep" else [])]
+    sets = [
+        ("gripper_sim", "object", "box1"),
+        ("grasp_supervisor", "contact_force_n", "1.7"),
+        *(LOCKSTEP_SETS if mode == "lockstep" else []),
+    ]
     cmd = [GRAPH_CLI, "sim_grasp", *(["--composed"] if mode != "processes" else [])]
     if nodes != NODES:
         cmd += ["--only", *nodes]
@@ -221,8 +246,13 @@ def _sigint_run(client: RosClient, mode: str, grasp: bool, nodes: tuple[str, ...
     sub_events = client.node.create_subscription(String, "grasp/event", events, LATCHED)
     proc = start_process(cmd, ros_env(client.domain_id, ENV), name="grasp_graph")
     try:
-        up = wait_for(lambda: set(nodes) <= set(client.node.get_node_names())
-                      and ("grasp_supervisor" not in nodes or len(state) > 0), 40)
+        up = wait_for(
+            lambda: (
+                set(nodes) <= set(client.node.get_node_names())
+                and ("grasp_supervisor" not in nodes or len(state) > 0)
+            ),
+            40,
+        )
         assert up, proc.text()[-3000:]
         if grasp:
             # SIGINT while a grasp runs (the 1 kHz streams and the lift in flight): once the
@@ -233,8 +263,7 @@ def _sigint_run(client: RosClient, mode: str, grasp: bool, nodes: tuple[str, ...
             assert resp.success, resp.message
             _wait_state(state, ("closing",), 5)
             if not state.wait_until(lambda m: m[-1].data in ("lifting", "regrasp"), 5):
-                print(f"grasp not in lift or regrasp at the SIGINT ({mode}): "
-                      f"{_states(events)}")
+                print(f"grasp not in lift or regrasp at the SIGINT ({mode}): {_states(events)}")
         proc.send_signal(signal.SIGINT)
         code = proc.wait(20)
         if code is not None:  # the next run starts once this graph has left the domain
@@ -255,14 +284,23 @@ def test_sigint_stops_the_graph_cleanly_every_time(domain_id: int) -> None:
             code, text = _sigint_run(client, mode, grasp, nodes)
             stopped = [line for line in text.splitlines() if "] stopped (" in line]
             bad = [line for line in text.splitlines() if any(b in line for b in BAD_OUTPUT)]
-            if code != 0 or bad or not stopped or "signal" in stopped[-1] or any(
-                    f"code {c}" in stopped[-1] for c in range(1, 256)):
+            if (
+                code != 0
+                or bad
+                or not stopped
+                or "signal" in stopped[-1]
+                or any(f"code {c}" in stopped[-1] for c in range(1, 256))
+            ):
                 lines = text.splitlines()
-                first = next((n for n, line in enumerate(lines)
-                              if any(b in line for b in BAD_OUTPUT)), len(lines))
-                failures.append(f"run {i} ({mode}{', in a grasp' if grasp else ''}): exit "
-                                f"{code}; {stopped[-1:]}; {bad[:6]}\n"
-                                + "\n".join(lines[max(0, first - 3):first + 40]))
+                first = next(
+                    (n for n, line in enumerate(lines) if any(b in line for b in BAD_OUTPUT)),
+                    len(lines),
+                )
+                failures.append(
+                    f"run {i} ({mode}{', in a grasp' if grasp else ''}): exit "
+                    f"{code}; {stopped[-1:]}; {bad[:6]}\n"
+                    + "\n".join(lines[max(0, first - 3) : first + 40])
+                )
     elapsed = time.monotonic() - t0
     assert not failures, "\n".join(failures)
     print(f"{len(SIGINT_RUNS)} SIGINTs in {elapsed:.0f} s")
@@ -276,10 +314,11 @@ def _shm_mapped_by(pid: int) -> set[str]:
         for line in f:
             at = line.find(f"{SHM_DIR}/")
             if at >= 0:
-                names.add(line[at + len(str(SHM_DIR)) + 1:].strip())
+                names.add(line[at + len(str(SHM_DIR)) + 1 :].strip())
     names = {n for n in names if is_fastdds_name(n)}
-    return names | {f"{n}{s}" for n in names for s in ("_el", "_sl")
-                    if (SHM_DIR / f"{n}{s}").exists()}
+    return names | {
+        f"{n}{s}" for n in names for s in ("_el", "_sl") if (SHM_DIR / f"{n}{s}").exists()
+    }
 
 
 def test_runner_removes_the_shared_memory_files_of_a_killed_node(domain_id: int) -> None:
@@ -288,8 +327,9 @@ def test_runner_removes_the_shared_memory_files_of_a_killed_node(domain_id: int)
     and the runner removes them."""
     cmd = [GRAPH_CLI, "sim_grasp", "--only", "gripper_sim", "slip_sensor"]
     before = fastdds_files()  # a node may reuse stale port files older than the graph
-    proc = start_process(cmd, ros_env(domain_id, {**ENV, "GRASP_FASTDDS_PROFILE": "0"}),
-                         name="grasp_graph")
+    proc = start_process(
+        cmd, ros_env(domain_id, {**ENV, "GRASP_FASTDDS_PROFILE": "0"}), name="grasp_graph"
+    )
     try:
         line = proc.wait_for_output(re.compile(r"^\s+slip_sensor\s+\d+\s"), 30)  # PID table
         assert line, proc.text()
@@ -305,11 +345,17 @@ def test_runner_removes_the_shared_memory_files_of_a_killed_node(domain_id: int)
         text = proc.text()
         assert "exited with signal SIGKILL" in text and re.search(
             r"removed \d+ Fast DDS shared-memory file\(s\) in /dev/shm left by 'slip_sensor' "
-            r"\(signal SIGKILL\)", text), text[-2000:]
+            r"\(signal SIGKILL\)",
+            text,
+        ), text[-2000:]
         # every file the killed node made is gone, except those a live process still holds
-        left = [n for n in files if (SHM_DIR / n).exists()
-                and not (n.endswith(("_el", "_sl")) and is_locked(SHM_DIR / n))
-                and not any(is_locked(SHM_DIR / f"{n}{s}") for s in ("_el", "_sl"))]
+        left = [
+            n
+            for n in files
+            if (SHM_DIR / n).exists()
+            and not (n.endswith(("_el", "_sl")) and is_locked(SHM_DIR / n))
+            and not any(is_locked(SHM_DIR / f"{n}{s}") for s in ("_el", "_sl"))
+        ]
         assert not left, (left, sorted(files))
         assert not any((SHM_DIR / n).exists() for n in own), own
     finally:
@@ -322,8 +368,7 @@ GRASP_BAG = str(Path(sys.executable).parent / "grasp_bag")
 FLIPS = 400
 
 
-def test_recorder_under_load_keeps_every_state_transition(domain_id: int, tmp_path: Path
-                                                          ) -> None:
+def test_recorder_under_load_keeps_every_state_transition(domain_id: int, tmp_path: Path) -> None:
     """grasp/state flipped at 1 kHz by the supervisor node's own publisher while the
     recorder is stalled (SIGSTOP, as a recorder starved of CPU) and a 2 kHz stream fills its
     queue: the bag holds every state, in order."""
@@ -332,13 +377,38 @@ def test_recorder_under_load_keeps_every_state_transition(domain_id: int, tmp_pa
 
     env = ros_env(domain_id)
     bag = tmp_path / "states"
-    recorder = start_process([GRASP_BAG, "record", "-o", str(bag), "grasp/state",
-                              "gripper/command"], env, name="recorder")
-    stream = start_process([sys.executable, str(BAG_NODES / "sequence_publisher.py"), "stream",
-                            "--topic", "gripper/command", "--rate", "2000", "--log",
-                            str(tmp_path / "stream.txt")], env, name="stream")
-    flipper = start_process([sys.executable, str(BAG_NODES / "state_flipper.py"), "--count",
-                             str(FLIPS), "--rate", "1000"], env, name="flipper")
+    recorder = start_process(
+        [GRASP_BAG, "record", "-o", str(bag), "grasp/state", "gripper/command"],
+        env,
+        name="recorder",
+    )
+    stream = start_process(
+        [
+            sys.executable,
+            str(BAG_NODES / "sequence_publisher.py"),
+            "stream",
+            "--topic",
+            "gripper/command",
+            "--rate",
+            "2000",
+            "--log",
+            str(tmp_path / "stream.txt"),
+        ],
+        env,
+        name="stream",
+    )
+    flipper = start_process(
+        [
+            sys.executable,
+            str(BAG_NODES / "state_flipper.py"),
+            "--count",
+            str(FLIPS),
+            "--rate",
+            "1000",
+        ],
+        env,
+        name="flipper",
+    )
     try:
         assert stream.wait_for_output("READY", 30), stream.text()
         assert flipper.wait_for_output("READY", 30), flipper.text()
@@ -357,6 +427,5 @@ def test_recorder_under_load_keeps_every_state_transition(domain_id: int, tmp_pa
     recorded = [m.data for _, _, m in open_bag(bag).messages(["/grasp/state"])]
     states = [s.value for s in State]
     sent = ["idle"] + [states[i % len(states)] for i in range(FLIPS)]
-    first = next((i for i, (a, b) in enumerate(zip(recorded, sent, strict=False)) if a != b),
-                 None)
+    first = next((i for i, (a, b) in enumerate(zip(recorded, sent, strict=False)) if a != b), None)
     assert recorded == sent, f"{len(recorded)} of {len(sent)} states recorded, first gap at {first}"

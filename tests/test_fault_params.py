@@ -35,20 +35,28 @@ pytestmark = [pytest.mark.graph]
 
 BIN = Path(sys.executable).parent
 PARAMS = Path(__file__).resolve().parents[1] / "ros2_ws" / "params"
-FILES = {"gripper_sim": "sim.yaml", "gripper_driver": "driver.yaml",
-         "grasp_controller": "controller.yaml", "grasp_supervisor": "supervisor.yaml"}
+FILES = {
+    "gripper_sim": "sim.yaml",
+    "gripper_driver": "driver.yaml",
+    "grasp_controller": "controller.yaml",
+    "grasp_supervisor": "supervisor.yaml",
+}
 DIAGNOSTICS_WAIT_S = 3.0  # diagnostics come at 2 Hz
 
 
 def start_node(exe: str, domain_id: int, *ros_args: str) -> Proc:
     """``exe`` of the venv with its parameter file of ros2_ws/params."""
-    return start_process([BIN / exe, "--ros-args", "--params-file", PARAMS / FILES[exe],
-                          *ros_args], env=ros_env(domain_id), name=exe)
+    return start_process(
+        [BIN / exe, "--ros-args", "--params-file", PARAMS / FILES[exe], *ros_args],
+        env=ros_env(domain_id),
+        name=exe,
+    )
 
 
 def _double(name: str, value: float) -> Parameter:
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                     double_value=value))
+    return Parameter(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    )
 
 
 class NodeParams:
@@ -59,8 +67,7 @@ class NodeParams:
         self.node = node
         self._lock = threading.Lock()
         self._reports: list[dict[str, str]] = []
-        client.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
-                                        10)
+        client.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -70,17 +77,23 @@ class NodeParams:
 
     def set(self, name: str, value: float, timeout: float = 20.0):
         request = SetParameters.Request(parameters=[_double(name, value)])
-        return self.client.call(SetParameters, f"/{self.node}/set_parameters", request,
-                                timeout=timeout).results[0]
+        return self.client.call(
+            SetParameters, f"/{self.node}/set_parameters", request, timeout=timeout
+        ).results[0]
 
     def get(self, *names: str) -> list[float]:
-        response = self.client.call(GetParameters, f"/{self.node}/get_parameters",
-                                    GetParameters.Request(names=list(names)), timeout=10)
+        response = self.client.call(
+            GetParameters,
+            f"/{self.node}/get_parameters",
+            GetParameters.Request(names=list(names)),
+            timeout=10,
+        )
         return [v.double_value for v in response.values]
 
     def report_after(self, count: int, timeout: float = DIAGNOSTICS_WAIT_S) -> dict[str, str]:
         """A /diagnostics report published after the first ``count`` ones arrived: the
         second to arrive after them (the first may have been on its way already)."""
+
         def newer():
             with self._lock:
                 return self._reports[count + 1] if len(self._reports) > count + 1 else None
@@ -93,8 +106,9 @@ class NodeParams:
         with self._lock:
             return len(self._reports)
 
-    def reject_then_accept(self, bad: tuple[str, float], good: tuple[str, float],
-                           watched: dict[str, str]) -> tuple[str, dict[str, str]]:
+    def reject_then_accept(
+        self, bad: tuple[str, float], good: tuple[str, float], watched: dict[str, str]
+    ) -> tuple[str, dict[str, str]]:
         """Set ``bad`` (must be rejected, changing nothing), then ``good`` (must apply).
 
         ``watched`` maps parameters to their /diagnostics keys. Returns the rejection's
@@ -108,8 +122,7 @@ class NodeParams:
         assert rejected.reason, "a rejection without a reason"
         assert self.get(*names) == before_params
         after = self.report_after(self.reports())
-        assert {k: after[k] for k in watched.values()} == {k: before[k]
-                                                           for k in watched.values()}
+        assert {k: after[k] for k in watched.values()} == {k: before[k] for k in watched.values()}
         accepted = self.set(*good)
         assert accepted.successful, accepted.reason
         assert self.get(good[0]) == [good[1]]
@@ -124,11 +137,14 @@ def test_driver_rejects_min_gap_above_max_gap_then_applies_max_force(domain_id: 
     with running(sim, driver), RosClient(domain_id) as client:
         params = NodeParams(client, "gripper_driver")
         efforts: list[float] = []
-        client.node.create_subscription(JointState, "gripper/joint_states",
-                                        lambda m: efforts.append(m.effort[0]), SENSOR_DATA)
+        client.node.create_subscription(
+            JointState, "gripper/joint_states", lambda m: efforts.append(m.effort[0]), SENSOR_DATA
+        )
         reason, report = params.reject_then_accept(
-            ("min_gap", 0.1), ("max_force", 4.0),
-            {"min_gap": "min_gap_m", "max_force": "max_force_n"})
+            ("min_gap", 0.1),
+            ("max_force", 4.0),
+            {"min_gap": "min_gap_m", "max_force": "max_force_n"},
+        )
         assert "min_gap" in reason and "max_gap" in reason, reason
         assert float(report["max_force_n"]) == 4.0 and float(report["min_gap_m"]) == 0.0
 
@@ -159,8 +175,9 @@ def test_controller_rejects_hardware_force_above_max_force(domain_id: int) -> No
     with running(proc), RosClient(domain_id) as client:
         params = NodeParams(client, "grasp_controller")
         watched = {"hardware_force": "hardware_force_n", "max_force": "max_force_n"}
-        reason, report = params.reject_then_accept(("hardware_force", 30.0),
-                                                   ("max_force", 30.0), watched)
+        reason, report = params.reject_then_accept(
+            ("hardware_force", 30.0), ("max_force", 30.0), watched
+        )
         assert "hardware_force" in reason and "max_force" in reason, reason
         assert float(report["max_force_n"]) == 30.0
         # the same change is valid now that the limit is higher
@@ -175,8 +192,9 @@ def test_supervisor_rejects_release_min_above_release_max(domain_id: int) -> Non
     with running(proc), RosClient(domain_id) as client:
         params = NodeParams(client, "grasp_supervisor")
         watched = {"release_min_s": "release_min_s", "release_max_s": "release_max_s"}
-        reason, report = params.reject_then_accept(("release_min_s", 5.0),
-                                                   ("release_max_s", 10.0), watched)
+        reason, report = params.reject_then_accept(
+            ("release_min_s", 5.0), ("release_max_s", 10.0), watched
+        )
         assert "release_min_s (5 s) must not exceed release_max_s (3 s)" in reason, reason
         assert float(report["release_max_s"]) == 10.0
         count = params.reports()
@@ -195,30 +213,47 @@ def _exits_with_one_line(proc: Proc) -> str:
     return text
 
 
-@pytest.mark.parametrize(("content", "reason"), [
-    ("/**:\n  ros__parameters:\n    max_force: [4.0\n", "invalid YAML at line 4"),
-    ('"max_force: 4.0"\n', "expected a mapping of node names to 'ros__parameters'"),
-])
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        ("/**:\n  ros__parameters:\n    max_force: [4.0\n", "invalid YAML at line 4"),
+        ('"max_force: 4.0"\n', "expected a mapping of node names to 'ros__parameters'"),
+    ],
+)
 def test_malformed_params_file_exits_2_with_one_line_naming_it(
-        tmp_path: Path, content: str, reason: str, domain_id: int) -> None:
+    tmp_path: Path, content: str, reason: str, domain_id: int
+) -> None:
     path = tmp_path / "driver.yaml"
     path.write_text(content)
-    proc = start_process([BIN / "gripper_driver", "--ros-args", "--params-file", path],
-                         env=ros_env(domain_id), name="gripper_driver")
+    proc = start_process(
+        [BIN / "gripper_driver", "--ros-args", "--params-file", path],
+        env=ros_env(domain_id),
+        name="gripper_driver",
+    )
     text = _exits_with_one_line(proc)
     assert text.startswith(f"gripper_driver: params file '{path}': "), text
     assert reason in text, text
 
 
 def test_malformed_params_file_of_a_composed_node_exits_2_with_one_line(
-        tmp_path: Path, domain_id: int) -> None:
+    tmp_path: Path, domain_id: int
+) -> None:
     path = tmp_path / "driver.yaml"
     path.write_text('"max_force: 4.0"\n')
-    spec = {"nodes": [{"name": "gripper_driver",
-                       "plugin": "gripper_sim.driver_node:GripperDriverNode",
-                       "cli_args": ["--ros-args", "--params-file", str(path)]}]}
-    proc = start_process([sys.executable, "-m", "grasp_bringup.composed", json.dumps(spec)],
-                         env=ros_env(domain_id), name="composed")
+    spec = {
+        "nodes": [
+            {
+                "name": "gripper_driver",
+                "plugin": "gripper_sim.driver_node:GripperDriverNode",
+                "cli_args": ["--ros-args", "--params-file", str(path)],
+            }
+        ]
+    }
+    proc = start_process(
+        [sys.executable, "-m", "grasp_bringup.composed", json.dumps(spec)],
+        env=ros_env(domain_id),
+        name="composed",
+    )
     text = _exits_with_one_line(proc)
     assert text.startswith(f"composed: node 'gripper_driver': params file '{path}': "), text
 

@@ -52,12 +52,19 @@ from gripper_sim.driver_node import SIM_VELOCITY_COMMAND
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
-LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-BOX1 = {"sets": [("gripper_sim", "object", "box1"),
-                 ("grasp_supervisor", "contact_force_n", "1.7")]}
-NODES = ("gripper_sim", "gripper_driver", "fsr_driver", "slip_sensor", "slip_filter",
-         "grasp_controller", "grasp_supervisor")
+LATCHED = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+BOX1 = {"sets": [("gripper_sim", "object", "box1"), ("grasp_supervisor", "contact_force_n", "1.7")]}
+NODES = (
+    "gripper_sim",
+    "gripper_driver",
+    "fsr_driver",
+    "slip_sensor",
+    "slip_filter",
+    "grasp_controller",
+    "grasp_supervisor",
+)
 DRIVER_MAX_FORCE_N = 30.0
 SPEED_CAP_M_S = 0.05
 DAY_NS = 86_400 * 10**9
@@ -89,13 +96,17 @@ class Timed:
 
     def stamped(self, t_from: int, t_to: int | None = None) -> list:
         """Messages stamped in ``[t_from, t_to)``."""
-        return [m for _, m in self.snapshot()
-                if stamp_ns(m) >= t_from and (t_to is None or stamp_ns(m) < t_to)]
+        return [
+            m
+            for _, m in self.snapshot()
+            if stamp_ns(m) >= t_from and (t_to is None or stamp_ns(m) < t_to)
+        ]
 
     def wait_stamped(self, t_ns: int, timeout: float = 5.0) -> bool:
         """Whether a message stamped at or after ``t_ns`` arrived within ``timeout``."""
-        return bool(wait_for(lambda: any(stamp_ns(m) >= t_ns for _, m in
-                                         self.snapshot()[-50:]), timeout))
+        return bool(
+            wait_for(lambda: any(stamp_ns(m) >= t_ns for _, m in self.snapshot()[-50:]), timeout)
+        )
 
     def last(self):
         items = self.snapshot()
@@ -120,18 +131,27 @@ class Run:
     disturb; tests/test_graph_faults.py measures the default's reaction.
     """
 
-    def __init__(self, domain_id: int, separate: tuple[str, ...] = (),
-                 without: tuple[str, ...] = (), stale_s: float | None = STALE_S) -> None:
+    def __init__(
+        self,
+        domain_id: int,
+        separate: tuple[str, ...] = (),
+        without: tuple[str, ...] = (),
+        stale_s: float | None = STALE_S,
+    ) -> None:
         env = ros_env(domain_id, {"GRASP_EXECUTOR": "events"})
         rest = [n for n in NODES if n not in separate and n not in without]
         sets = list(BOX1["sets"])
         if stale_s is not None:
             sets.append(("grasp_supervisor", "stale_s", repr(float(stale_s))))
-        self.graphs = [start_graph("sim_grasp", composed=True, env=env,
-                                   overrides={"sets": sets, "only": rest})]
+        self.graphs = [
+            start_graph("sim_grasp", composed=True, env=env, overrides={"sets": sets, "only": rest})
+        ]
         for name in separate:
-            self.graphs.append(start_graph("sim_grasp", composed=False, env=env,
-                                           overrides={"sets": sets, "only": [name]}))
+            self.graphs.append(
+                start_graph(
+                    "sim_grasp", composed=False, env=env, overrides={"sets": sets, "only": [name]}
+                )
+            )
         self.client = RosClient(domain_id)
         node = self.client.node
         self.states = Timed()
@@ -139,13 +159,21 @@ class Run:
         self.events = Timed()
         node.create_subscription(String, "grasp/event", self.events, LATCHED)
         self.diags = Timed()
-        node.create_subscription(DiagnosticArray, "/diagnostics", self.diags,
-                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(
+            DiagnosticArray,
+            "/diagnostics",
+            self.diags,
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+        )
         self.force = Timed()
         node.create_subscription(WrenchStamped, "sim/contact_force", self.force, _deep())
         self.commands = Timed()
-        node.create_subscription(TwistStamped, "gripper/command", self.commands,
-                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(
+            TwistStamped,
+            "gripper/command",
+            self.commands,
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+        )
 
     def publisher(self, topic: contract.Topic, msg_type: type):
         return self.client.node.create_publisher(msg_type, topic.name, for_topic(topic))
@@ -167,14 +195,20 @@ class Run:
     def grasp_until(self, names: tuple[str, ...]) -> None:
         assert wait_for(lambda: self.state() == "idle", 40), self.state_names()
         if len(self.graphs) > 1:  # the separate process must be matched before the click
-            assert wait_for(lambda: self.client.publishers("slip/velocity")
-                            and self.client.publishers("fsr/force")
-                            and self.client.publishers("gripper/command"), 30)
+            assert wait_for(
+                lambda: (
+                    self.client.publishers("slip/velocity")
+                    and self.client.publishers("fsr/force")
+                    and self.client.publishers("gripper/command")
+                ),
+                30,
+            )
             time.sleep(1.0)
         resp = start_when_ready(lambda: self.client.call(Trigger, "grasp/start", timeout=10))
         assert resp.success, resp.message
-        assert wait_for(lambda: self.state() in (*names, "fault", "timeout"), 30), \
+        assert wait_for(lambda: self.state() in (*names, "fault", "timeout"), 30), (
             self.state_names()
+        )
         assert self.state() in names, self.event_texts()
 
     def hold(self) -> None:
@@ -245,8 +279,9 @@ def test_future_stamped_mouse_pair_does_not_latch_the_filter(domain_id: int) -> 
     with Run(domain_id) as run:
         seen1, seen2 = _with_mice(run)
         slip = Timed()
-        run.client.node.create_subscription(TwistStamped, contract.SLIP_VELOCITY.name, slip,
-                                            _deep())
+        run.client.node.create_subscription(
+            TwistStamped, contract.SLIP_VELOCITY.name, slip, _deep()
+        )
         run.hold()
         assert wait_for(lambda: seen1.last() is not None and seen2.last() is not None, 5)
         y1, y2 = seen1.last().point.y, seen2.last().point.y
@@ -263,17 +298,23 @@ def test_future_stamped_mouse_pair_does_not_latch_the_filter(domain_id: int) -> 
         recovery_s = (after[0] - t_inject) * 1e-9
         # the filter's own rate (pairs per 0.5 s diagnostics window) once the injection is
         # half a second old: the client may lose samples of a 1 kHz stream, the filter not
-        rates = [float(kv["rate_hz"]) for _, _, kv in
-                 run.diag("slip_filter", t_inject + 5 * 10**8)]
-        print(f"\nfuture/1970 mouse pair: first slip/velocity sample {recovery_s * 1e3:.1f} ms "
-              f"after the injection; filter rate afterwards {rates} Hz")
+        rates = [float(kv["rate_hz"]) for _, _, kv in run.diag("slip_filter", t_inject + 5 * 10**8)]
+        print(
+            f"\nfuture/1970 mouse pair: first slip/velocity sample {recovery_s * 1e3:.1f} ms "
+            f"after the injection; filter rate afterwards {rates} Hz"
+        )
         assert recovery_s < 0.05, recovery_s
         assert rates and min(rates) >= 500.0, rates
         assert not set(run.state_names(n_states)) & set(FALLBACKS), run.event_texts()
         assert run.state() == "hold"
-        assert wait_for(lambda: run.counter("slip_filter", "mouse1_future_dropped") >= 1
-                        and run.counter("slip_filter", "mouse2_future_dropped") >= 1
-                        and run.counter("slip_filter", "mouse1_stale_dropped") >= 1, 3)
+        assert wait_for(
+            lambda: (
+                run.counter("slip_filter", "mouse1_future_dropped") >= 1
+                and run.counter("slip_filter", "mouse2_future_dropped") >= 1
+                and run.counter("slip_filter", "mouse1_stale_dropped") >= 1
+            ),
+            3,
+        )
         run.check_safe()
 
 
@@ -289,23 +330,30 @@ def test_one_metre_jump_on_sensor1_keeps_the_grasp_force(domain_id: int) -> None
         # next 40 ms are late and this one is taken; again (up to three times) if a busy
         # machine delivered it after them.
         for _ in range(3):
-            _mouse_pair(run, time.time_ns() + 4 * 10**7, seen1.last().point.y + 1.0,
-                        seen2.last().point.y)
+            _mouse_pair(
+                run, time.time_ns() + 4 * 10**7, seen1.last().point.y + 1.0, seen2.last().point.y
+            )
             if wait_for(lambda: run.counter("slip_filter", "jump_pairs_dropped") >= 1, 1.5):
                 break
         t_last = time.time_ns()
         time.sleep(3.0)
         assert run.force.wait_stamped(t_last + 3 * 10**9)
-        f_hold = max(m.wrench.force.z for m in run.force.stamped(t_inject - 5 * 10**8,
-                                                                  t_inject))
+        f_hold = max(m.wrench.force.z for m in run.force.stamped(t_inject - 5 * 10**8, t_inject))
         peak = max(m.wrench.force.z for m in run.force.stamped(t_inject, t_last + 3 * 10**9))
-        print(f"\n1 m jump on sensor1: hold force {f_hold:.2f} N, peak in the 3 s after "
-              f"{peak:.2f} N, states after: {run.state_names(n_states)}")
+        print(
+            f"\n1 m jump on sensor1: hold force {f_hold:.2f} N, peak in the 3 s after "
+            f"{peak:.2f} N, states after: {run.state_names(n_states)}"
+        )
         assert f_hold > 1.0, f_hold
         assert peak <= f_hold + 1.0, (f_hold, peak)
         assert not set(run.state_names(n_states)) & set(FALLBACKS), run.event_texts()
-        assert wait_for(lambda: run.counter("slip_filter", "jump_pairs_dropped") >= 1
-                        and run.counter("slip_filter", "mouse1_jumps") >= 1, 3)
+        assert wait_for(
+            lambda: (
+                run.counter("slip_filter", "jump_pairs_dropped") >= 1
+                and run.counter("slip_filter", "mouse1_jumps") >= 1
+            ),
+            3,
+        )
         run.check_safe()
 
 
@@ -333,25 +381,33 @@ def test_stale_and_future_fsr_samples_are_dropped_and_counted(domain_id: int) ->
         t_end = time.time_ns()
         assert run.commands.wait_stamped(t_end)
         opening = min(m.twist.linear.x for m in run.commands.stamped(t_inject, t_end))
-        print(f"\n20 N fsr/force stamped 1970 / a day ahead: fastest opening command "
-              f"{-opening * 1e3:.2f} mm/s")
+        print(
+            f"\n20 N fsr/force stamped 1970 / a day ahead: fastest opening command "
+            f"{-opening * 1e3:.2f} mm/s"
+        )
         assert opening > -0.01, opening
         assert run.state() == "hold", run.event_texts()
         assert not set(run.state_names(n_states)) & set(FALLBACKS), run.event_texts()
         # fsr/force is best effort with a depth of 5: a busy reader may lose some
         for node in ("grasp_controller", "gripper_driver", "grasp_supervisor"):
-            assert wait_for(lambda node=node: run.counter(node, "fsr_stale_dropped") >= n // 4
-                            and run.counter(node, "fsr_future_dropped") >= n // 4, 3), node
-            assert any(level == 1 and "fsr/force samples dropped" in text
-                       for level, text, _ in run.diag(node, t_inject)), node
+            assert wait_for(
+                lambda node=node: (
+                    run.counter(node, "fsr_stale_dropped") >= n // 4
+                    and run.counter(node, "fsr_future_dropped") >= n // 4
+                ),
+                3,
+            ), node
+            assert any(
+                level == 1 and "fsr/force samples dropped" in text
+                for level, text, _ in run.diag(node, t_inject)
+            ), node
         run.check_safe()
 
 
 def test_fsr_loss_stops_the_fingers_within_a_few_fsr_periods(domain_id: int) -> None:
     with Run(domain_id, separate=("fsr_driver",), stale_s=STALE_S) as run:
         fsr = Timed()
-        run.client.node.create_subscription(WrenchStamped, contract.FSR_FORCE.name, fsr,
-                                            _deep())
+        run.client.node.create_subscription(WrenchStamped, contract.FSR_FORCE.name, fsr, _deep())
         run.hold()
         victim = run.graphs[1].processes[0]
         victim.send_signal(signal.SIGSTOP)
@@ -366,13 +422,22 @@ def test_fsr_loss_stops_the_fingers_within_a_few_fsr_periods(domain_id: int) -> 
             # command is stamped at most 50 ms after the last FSR stamp (70 ms: the client
             # may have missed the last FSR sample)
             reaction_s = (max(t for t, v in cmds if v != 0.0) - t_last) * 1e-9
-            assert wait_for(lambda: [kv for _, _, kv in run.diag("grasp_supervisor", t_stop)
-                                     if kv["state"] == "fault"], 3)
-            faults = [kv for _, _, kv in run.diag("grasp_supervisor", t_stop)
-                      if kv["state"] == "fault"]
+            assert wait_for(
+                lambda: [
+                    kv
+                    for _, _, kv in run.diag("grasp_supervisor", t_stop)
+                    if kv["state"] == "fault"
+                ],
+                3,
+            )
+            faults = [
+                kv for _, _, kv in run.diag("grasp_supervisor", t_stop) if kv["state"] == "fault"
+            ]
             fault_s = (int(faults[0]["last_transition_ns"]) - t_last) * 1e-9
-            print(f"\nFSR loss: last moving command stamped {reaction_s * 1e3:.1f} ms after the "
-                  f"last FSR stamp, supervisor fault after {fault_s * 1e3:.1f} ms")
+            print(
+                f"\nFSR loss: last moving command stamped {reaction_s * 1e3:.1f} ms after the "
+                f"last FSR stamp, supervisor fault after {fault_s * 1e3:.1f} ms"
+            )
             assert reaction_s < 0.07, reaction_s
             assert fault_s < STALE_S + 0.1, fault_s
         finally:
@@ -395,13 +460,17 @@ def test_supervisor_drops_nan_fsr_consistently(domain_id: int) -> None:
             time.sleep(0.5)
             assert run.state() == "hold", (burst, run.event_texts())
         assert not set(run.state_names(n_states)) & set(FALLBACKS), run.event_texts()
-        assert wait_for(lambda: run.counter("grasp_supervisor", "fsr_nonfinite_dropped")
-                        >= sent // 4, 3), run.counter("grasp_supervisor",
-                                                      "fsr_nonfinite_dropped")
-        assert any(level == 1 and "fsr/force samples dropped" in text
-                   for level, text, _ in run.diag("grasp_supervisor", t_inject))
-        print(f"\nNaN fsr/force: {run.counter('grasp_supervisor', 'fsr_nonfinite_dropped')} "
-              f"of {sent} counted by the supervisor, state hold throughout")
+        assert wait_for(
+            lambda: run.counter("grasp_supervisor", "fsr_nonfinite_dropped") >= sent // 4, 3
+        ), run.counter("grasp_supervisor", "fsr_nonfinite_dropped")
+        assert any(
+            level == 1 and "fsr/force samples dropped" in text
+            for level, text, _ in run.diag("grasp_supervisor", t_inject)
+        )
+        print(
+            f"\nNaN fsr/force: {run.counter('grasp_supervisor', 'fsr_nonfinite_dropped')} "
+            f"of {sent} counted by the supervisor, state hold throughout"
+        )
         run.check_safe()
 
 
@@ -409,15 +478,19 @@ def test_driver_executes_no_stale_future_or_invalid_command(domain_id: int) -> N
     with Run(domain_id, without=("grasp_controller",)) as run:
         node = run.client.node
         joints = Timed()
-        node.create_subscription(JointState, contract.GRIPPER_JOINT_STATES.name, joints,
-                                 _deep())
+        node.create_subscription(JointState, contract.GRIPPER_JOINT_STATES.name, joints, _deep())
         executed = Timed()
         node.create_subscription(TwistStamped, SIM_VELOCITY_COMMAND, executed, _deep())
         pub = run.publisher(contract.GRIPPER_COMMAND, TwistStamped)
         fsr = run.publisher(contract.FSR_FORCE, WrenchStamped)
         assert wait_for(lambda: run.state() == "idle", 40)
-        assert wait_for(lambda: node.count_subscribers(contract.GRIPPER_COMMAND.name) >= 2
-                        and joints.last() is not None, 20)
+        assert wait_for(
+            lambda: (
+                node.count_subscribers(contract.GRIPPER_COMMAND.name) >= 2
+                and joints.last() is not None
+            ),
+            20,
+        )
 
         def send(value: float, stamp_of, seconds: float) -> int:
             sent = 0
@@ -433,11 +506,12 @@ def test_driver_executes_no_stale_future_or_invalid_command(domain_id: int) -> N
 
         gap0 = joints.last().position[0]
         t0 = time.time_ns()
-        sent = {"stale": send(0.02, lambda: time.time_ns() - 2 * 10**8, 0.4),  # 0.2 s ago
-                "future": send(0.02, lambda: time.time_ns() + DAY_NS, 0.3),  # a day ahead
-                "nonfinite": send(math.nan, time.time_ns, 0.1) + send(math.inf, time.time_ns,
-                                                                     0.1),
-                "range": send(500.0, time.time_ns, 0.1) + send(-500.0, time.time_ns, 0.1)}
+        sent = {
+            "stale": send(0.02, lambda: time.time_ns() - 2 * 10**8, 0.4),  # 0.2 s ago
+            "future": send(0.02, lambda: time.time_ns() + DAY_NS, 0.3),  # a day ahead
+            "nonfinite": send(math.nan, time.time_ns, 0.1) + send(math.inf, time.time_ns, 0.1),
+            "range": send(500.0, time.time_ns, 0.1) + send(-500.0, time.time_ns, 0.1),
+        }
         _fsr(run, fsr, 500.0, time.time_ns())
         time.sleep(0.2)
         gap1 = joints.last().position[0]
@@ -446,8 +520,10 @@ def test_driver_executes_no_stale_future_or_invalid_command(domain_id: int) -> N
         while joints.last().position[0] > gap1 - 0.003 and time.monotonic() < end:
             send(0.02, time.time_ns, 0.05)
         gap2 = joints.last().position[0]
-        print(f"\nstale/future/invalid commands: gap {gap0 * 1e3:.2f} -> {gap1 * 1e3:.2f} mm; "
-              f"fresh ones: -> {gap2 * 1e3:.2f} mm")
+        print(
+            f"\nstale/future/invalid commands: gap {gap0 * 1e3:.2f} -> {gap1 * 1e3:.2f} mm; "
+            f"fresh ones: -> {gap2 * 1e3:.2f} mm"
+        )
         assert abs(gap1 - gap0) < 1e-4, (gap0, gap1)
         assert gap1 - gap2 > 0.003, (gap1, gap2)
         moved = [m.twist.linear.x for _, m in executed.snapshot()]
@@ -458,19 +534,20 @@ def test_driver_executes_no_stale_future_or_invalid_command(domain_id: int) -> N
         # gripper/command is reliable with a depth of 10: nearly all arrive and are counted
         wants = [(f"command_{reason}_dropped", max(1, n // 2)) for reason, n in sent.items()]
         for key, least in [*wants, ("fsr_range_dropped", 1)]:
-            assert wait_for(lambda key=key, least=least:
-                            run.counter("gripper_driver", key) >= least, 3), (
-                key, run.counter("gripper_driver", key))
-        assert any(level >= 1 and "gripper/command samples dropped" in text
-                   for level, text, _ in run.diag("gripper_driver", t0))
+            assert wait_for(
+                lambda key=key, least=least: run.counter("gripper_driver", key) >= least, 3
+            ), (key, run.counter("gripper_driver", key))
+        assert any(
+            level >= 1 and "gripper/command samples dropped" in text
+            for level, text, _ in run.diag("gripper_driver", t0)
+        )
         run.check_safe(commands=False)  # the commands were the test's own
 
 
 def test_resumed_controller_sends_no_executed_stale_command(domain_id: int) -> None:
     with Run(domain_id, separate=("grasp_controller",)) as run:
         executed, sent = Timed(), Timed()
-        run.client.node.create_subscription(TwistStamped, SIM_VELOCITY_COMMAND, executed,
-                                            _deep())
+        run.client.node.create_subscription(TwistStamped, SIM_VELOCITY_COMMAND, executed, _deep())
         run.client.node.create_subscription(TwistStamped, "gripper/command", sent, _deep())
         run.hold()
         victim = run.graphs[1].processes[0]
@@ -487,21 +564,29 @@ def test_resumed_controller_sends_no_executed_stale_command(domain_id: int) -> N
         # more than 60 ms before the resume, it was older than the 50 ms watchdog when it
         # reached the driver. The backend's commands carry the stamp of what they execute.
         done = [(stamp_ns(m), m.twist.linear.x) for _, m in executed.snapshot()]
-        stale = [(t, v) for t, v in done
-                 if v != 0.0 and t_stop + 5 * 10**6 < t < t_cont - 6 * 10**7]
+        stale = [
+            (t, v) for t, v in done if v != 0.0 and t_stop + 5 * 10**6 < t < t_cont - 6 * 10**7
+        ]
         fresh = [t for t, v in done if v != 0.0 and t >= t_cont]
-        print(f"\nresumed controller: {len(stale)} stale commands executed; first fresh one "
-              f"{(min(fresh) - t_cont) * 1e-6:.1f} ms after SIGCONT" if fresh else
-              f"\nresumed controller: {len(stale)} stale commands executed")
+        print(
+            f"\nresumed controller: {len(stale)} stale commands executed; first fresh one "
+            f"{(min(fresh) - t_cont) * 1e-6:.1f} ms after SIGCONT"
+            if fresh
+            else f"\nresumed controller: {len(stale)} stale commands executed"
+        )
         assert not stale, stale[:5]
         # The commands the resumed controller computed from its backlog (stamped while it
         # was stopped, older than the watchdog) reached the driver and were dropped there.
         # How much backlog survives a 0.5 s stop depends on the transport's buffers; with
         # none (this client saw no such command) there was nothing to drop.
-        backlog = [stamp_ns(m) for _, m in sent.snapshot()
-                   if t_stop + 5 * 10**6 < stamp_ns(m) < t_cont - 6 * 10**7]
+        backlog = [
+            stamp_ns(m)
+            for _, m in sent.snapshot()
+            if t_stop + 5 * 10**6 < stamp_ns(m) < t_cont - 6 * 10**7
+        ]
         print(f"backlog commands seen on gripper/command: {len(backlog)}")
         if backlog:
-            assert wait_for(lambda: run.counter("gripper_driver", "command_stale_dropped")
-                            >= 1, 3), len(backlog)
+            assert wait_for(
+                lambda: run.counter("gripper_driver", "command_stale_dropped") >= 1, 3
+            ), len(backlog)
         run.check_safe()

@@ -56,8 +56,9 @@ SAMPLE_BAG = ROOT / "bags" / "box1"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 READER_NODE = "foxglove_bridge_reader"
 EMPTY_TRIGGER_REQUEST = b"\x00\x01\x00\x00\x00"  # CDR little endian, the placeholder byte
-LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 CONTRACT_NAMES = {("/" + t.name).replace("//", "/"): t for t in contract.TOPICS}
 SERVICES = ("/" + contract.GRASP_START, "/" + contract.GRASP_RELEASE)
 
@@ -143,7 +144,7 @@ class FoxgloveClient:
             self.times.append(struct.unpack_from("<Q", frame, 1)[0])
         elif opcode == 3:  # service call response
             _, call_id, n = struct.unpack_from("<III", frame, 1)
-            self._answers[call_id] = (True, bytes(frame[13 + n:]))
+            self._answers[call_id] = (True, bytes(frame[13 + n :]))
 
     async def subscribe(self, topics: list[str]) -> list[int]:
         by_topic = {c["topic"]: cid for cid, c in self.channels.items()}
@@ -161,8 +162,14 @@ class FoxgloveClient:
         for sub_id in ids:
             self._subscriptions.pop(sub_id, None)
 
-    async def call(self, service: str, payload: bytes, timeout: float = 10.0,
-                   encoding: str = "cdr", service_id: int | None = None) -> bytes:
+    async def call(
+        self,
+        service: str,
+        payload: bytes,
+        timeout: float = 10.0,
+        encoding: str = "cdr",
+        service_id: int | None = None,
+    ) -> bytes:
         """Call ``service`` and return the response payload (ServiceCallError if refused)."""
         call_id = self._next_id
         self._next_id += 1
@@ -180,8 +187,13 @@ class FoxgloveClient:
 @contextlib.asynccontextmanager
 async def connected(port: int, timeout: float = 20.0):
     """A connected client that has the server info and the first advertisements."""
-    async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL],
-                                  max_size=None, open_timeout=timeout, close_timeout=1) as ws:
+    async with websockets.connect(
+        f"ws://127.0.0.1:{port}",
+        subprotocols=[SUBPROTOCOL],
+        max_size=None,
+        open_timeout=timeout,
+        close_timeout=1,
+    ) as ws:
         assert ws.subprotocol == SUBPROTOCOL
         client = FoxgloveClient(ws)
         assert await client.pump(lambda: client.server_info, timeout)
@@ -212,28 +224,39 @@ def graph():
     """The composed sim_grasp graph (lockstep, box1) with the bridge on a free port."""
     port = free_port()
     sets, _ = experiment_overrides(get_object("box1"))
-    handle = start_graph("sim_grasp", composed=True, env=ros_env(GRAPH_DOMAIN),
-                         overrides={"sets": sets},
-                         extra_processes=[foxglove_process(port=port)])
+    handle = start_graph(
+        "sim_grasp",
+        composed=True,
+        env=ros_env(GRAPH_DOMAIN),
+        overrides={"sets": sets},
+        extra_processes=[foxglove_process(port=port)],
+    )
     try:
         line = handle.output_lines[FOXGLOVE].wait_for("Foxglove WebSocket server on", 30)
         assert line is not None, handle.output(FOXGLOVE)[-20:]
         assert f"ws://127.0.0.1:{port}" in line
         with RosClient(GRAPH_DOMAIN, name="foxglove_test") as ros:
             state = ros.subscribe(contract.GRASP_STATE.name, String, LATCHED)
-            assert state.wait_until(lambda m: m and m[-1].data == "idle", 30), \
-                handle.output("composed")[-20:]
+            assert state.wait_until(lambda m: m and m[-1].data == "idle", 30), handle.output(
+                "composed"
+            )[-20:]
             yield handle, port, ros
     finally:
         codes = handle.stop()
-    assert codes == {"composed": 0, FOXGLOVE: 0}, (codes, handle.output("composed")[-20:],
-                                                   handle.output(FOXGLOVE)[-20:])
+    assert codes == {"composed": 0, FOXGLOVE: 0}, (
+        codes,
+        handle.output("composed")[-20:],
+        handle.output(FOXGLOVE)[-20:],
+    )
 
 
 def bridge_readers(ros: RosClient, topic: str) -> int:
     """How many subscriptions the bridge's reader node has on ``topic``."""
-    return sum(1 for info in ros.node.get_subscriptions_info_by_topic(topic)
-               if info.node_name == READER_NODE)
+    return sum(
+        1
+        for info in ros.node.get_subscriptions_info_by_topic(topic)
+        if info.node_name == READER_NODE
+    )
 
 
 # --------------------------------------------------------------------------- tests
@@ -243,8 +266,9 @@ def test_every_contract_topic_is_advertised_with_the_bags_definition(graph) -> N
 
     async def scenario() -> FoxgloveClient:
         async with connected(port) as client:
-            await client.pump(lambda: set(CONTRACT_NAMES) <= set(client.topics())
-                              and client.services, 15)
+            await client.pump(
+                lambda: set(CONTRACT_NAMES) <= set(client.topics()) and client.services, 15
+            )
             return client
 
     client = asyncio.run(scenario())
@@ -257,8 +281,10 @@ def test_every_contract_topic_is_advertised_with_the_bags_definition(graph) -> N
         assert channel["encoding"] == "cdr", channel
         assert channel["schemaEncoding"] == "ros2msg", channel
         assert channel["schemaName"] == topic.type, channel
-        expected = schemas.get(topic.type) or TYPESTORE.generate_msgdef(
-            topic.type, ros_version=2)[0].encode()
+        expected = (
+            schemas.get(topic.type)
+            or TYPESTORE.generate_msgdef(topic.type, ros_version=2)[0].encode()
+        )
         assert channel["schema"].encode() == expected, name
     for name in SERVICES:
         service = client.services[name]
@@ -269,10 +295,16 @@ def test_every_contract_topic_is_advertised_with_the_bags_definition(graph) -> N
 
 def test_subscribed_messages_decode_to_what_the_graph_published(graph) -> None:
     _, port, ros = graph
-    fsr = ros.subscribe(contract.FSR_FORCE.name, WrenchStamped,
-                        QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
-    slip = ros.subscribe(contract.SLIP_VELOCITY.name, TwistStamped,
-                         QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    fsr = ros.subscribe(
+        contract.FSR_FORCE.name,
+        WrenchStamped,
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT),
+    )
+    slip = ros.subscribe(
+        contract.SLIP_VELOCITY.name,
+        TwistStamped,
+        QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT),
+    )
     periodic = [n for n, t in CONTRACT_NAMES.items() if t.rate_hz is not None]
     latched = [n for n, t in CONTRACT_NAMES.items() if t.qos == "transient_local"]
     # the test's own subscribers are matched and receiving before the client subscribes
@@ -282,8 +314,13 @@ def test_subscribed_messages_decode_to_what_the_graph_published(graph) -> None:
         async with connected(port) as client:
             await client.pump(lambda: set(CONTRACT_NAMES) <= set(client.topics()), 15)
             await client.subscribe(sorted(CONTRACT_NAMES))
-            await client.pump(lambda: all(len(client.messages[n]) >= 5 for n in periodic)
-                              and len(client.messages["/slip/velocity"]) >= 500, 20)
+            await client.pump(
+                lambda: (
+                    all(len(client.messages[n]) >= 5 for n in periodic)
+                    and len(client.messages["/slip/velocity"]) >= 500
+                ),
+                20,
+            )
             return client
 
     client = asyncio.run(scenario())
@@ -298,19 +335,24 @@ def test_subscribed_messages_decode_to_what_the_graph_published(graph) -> None:
     # the values are the graph's: matched by header stamp with the test's own subscriber
     published = {stamp_ns(m): m.wrench.force.z for m in fsr.messages}
     forwarded = [decode(contract.FSR_FORCE, d) for _, d in client.messages["/fsr/force"]]
-    pairs = [(published[stamp_ns(m)], m.wrench.force.z) for m in forwarded
-             if stamp_ns(m) in published]
+    pairs = [
+        (published[stamp_ns(m)], m.wrench.force.z) for m in forwarded if stamp_ns(m) in published
+    ]
     assert len(pairs) >= 5, (len(published), len(forwarded))
     assert all(a == b for a, b in pairs)
     twists = {stamp_ns(m): (m.twist.linear.y, m.twist.angular.z) for m in slip.messages}
-    pairs = [(twists[stamp_ns(m)], (m.twist.linear.y, m.twist.angular.z))
-             for m in (decode(contract.SLIP_VELOCITY, d)
-                       for _, d in client.messages["/slip/velocity"]) if stamp_ns(m) in twists]
+    pairs = [
+        (twists[stamp_ns(m)], (m.twist.linear.y, m.twist.angular.z))
+        for m in (decode(contract.SLIP_VELOCITY, d) for _, d in client.messages["/slip/velocity"])
+        if stamp_ns(m) in twists
+    ]
     assert len(pairs) >= 100, len(pairs)
     assert all(a == b for a, b in pairs)
     # log times are reception times on the graph's (simulated) clock, like the recorder's
-    lags = [(log - stamp_ns(decode(contract.FSR_FORCE, d))) * 1e-9
-            for log, d in client.messages["/fsr/force"]]
+    lags = [
+        (log - stamp_ns(decode(contract.FSR_FORCE, d))) * 1e-9
+        for log, d in client.messages["/fsr/force"]
+    ]
     assert all(-0.05 < lag < 1.0 for lag in lags), (min(lags), max(lags))
     # and the server's time (Foxglove's time capability) is that clock too
     last_log = client.messages["/fsr/force"][-1][0]
@@ -345,12 +387,15 @@ def test_topics_that_appear_later_are_advertised(graph) -> None:
             assert name not in client.topics()
             pub = ros.node.create_publisher(String, name, 10)
             try:
-                assert await client.pump(lambda: name in client.topics(), 5), \
-                    sorted(client.topics())
+                assert await client.pump(lambda: name in client.topics(), 5), sorted(
+                    client.topics()
+                )
                 channel = client.topics()[name]
                 assert channel["schemaName"] == "std_msgs/msg/String"
-                assert channel["schema"] == TYPESTORE.generate_msgdef(
-                    "std_msgs/msg/String", ros_version=2)[0]
+                assert (
+                    channel["schema"]
+                    == TYPESTORE.generate_msgdef("std_msgs/msg/String", ros_version=2)[0]
+                )
                 await client.subscribe([name])
                 for i in range(50):
                     pub.publish(String(data=f"hello {i}"))
@@ -358,8 +403,10 @@ def test_topics_that_appear_later_are_advertised(graph) -> None:
                         break
             finally:
                 ros.node.destroy_publisher(pub)
-            return [TYPESTORE.deserialize_cdr(d, "std_msgs/msg/String").data
-                    for _, d in client.messages[name]]
+            return [
+                TYPESTORE.deserialize_cdr(d, "std_msgs/msg/String").data
+                for _, d in client.messages[name]
+            ]
 
     received = asyncio.run(scenario())
     assert received and all(r.startswith("hello ") for r in received), received
@@ -372,25 +419,35 @@ def test_bad_client_input_is_refused_and_the_graph_runs_on(graph) -> None:
     async def scenario() -> FoxgloveClient:
         async with connected(port) as client:
             await client.pump(lambda: client.services, 10)
-            await client.ws.send(json.dumps({"op": "subscribe",
-                                             "subscriptions": [{"id": 1, "channelId": 999999}]}))
+            await client.ws.send(
+                json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 999999}]})
+            )
             await client.ws.send("{not json")
             await client.ws.send(json.dumps({"op": "noSuchOperation"}))
             await client.ws.send(b"\x7f\x00\x01")  # unknown binary opcode
-            await client.ws.send(json.dumps({  # publishing is not a capability of the server
-                "op": "advertise", "channels": [{"id": 5, "topic": "/gripper/command",
-                                                 "encoding": "cdr",
-                                                 "schemaName": "geometry_msgs/msg/TwistStamped"}]}))
+            await client.ws.send(
+                json.dumps(
+                    {  # publishing is not a capability of the server
+                        "op": "advertise",
+                        "channels": [
+                            {
+                                "id": 5,
+                                "topic": "/gripper/command",
+                                "encoding": "cdr",
+                                "schemaName": "geometry_msgs/msg/TwistStamped",
+                            }
+                        ],
+                    }
+                )
+            )
             await client.ws.send(struct.pack("<BI", 1, 5) + b"\x00\x01\x00\x00")
             assert await client.pump(lambda: len(client.statuses) >= 6, 5), client.statuses
             with pytest.raises(ServiceCallError, match="CDR"):  # malformed request: not sent
                 await client.call(SERVICES[0], b"\xff\xfe", timeout=5)
             with pytest.raises(ServiceCallError, match="encoding"):
-                await client.call(SERVICES[0], EMPTY_TRIGGER_REQUEST, encoding="json",
-                                  timeout=5)
+                await client.call(SERVICES[0], EMPTY_TRIGGER_REQUEST, encoding="json", timeout=5)
             with pytest.raises(ServiceCallError, match="Unknown service"):
-                await client.call(SERVICES[0], EMPTY_TRIGGER_REQUEST, service_id=999999,
-                                  timeout=5)
+                await client.call(SERVICES[0], EMPTY_TRIGGER_REQUEST, service_id=999999, timeout=5)
             # the connection still works: subscribe and receive
             await client.subscribe(["/" + contract.FSR_FORCE.name])
             assert await client.pump(lambda: client.messages["/fsr/force"], 5)
@@ -399,9 +456,14 @@ def test_bad_client_input_is_refused_and_the_graph_runs_on(graph) -> None:
     client = asyncio.run(scenario())
     refusals = [s["message"] for s in client.statuses]
     assert all(s["level"] == 2 for s in client.statuses), client.statuses  # errors
-    for reason in ("Unknown channel ID: 999999", "Invalid message: key must be a string",
-                   "unknown variant `noSuchOperation`", "Unknown binary opcode 127",
-                   "clientPublish", "Unknown channel ID: 5"):
+    for reason in (
+        "Unknown channel ID: 999999",
+        "Invalid message: key must be a string",
+        "unknown variant `noSuchOperation`",
+        "Unknown binary opcode 127",
+        "clientPublish",
+        "Unknown channel ID: 5",
+    ):
         assert any(reason in r for r in refusals), (reason, refusals)
     assert handle.alive(), handle.output(FOXGLOVE)[-20:]
     assert state.wait_for_count(1, 10), "no grasp/state"
@@ -415,12 +477,14 @@ def test_a_grasp_started_from_the_client_reaches_hold_and_releases(graph) -> Non
 
     async def scenario() -> tuple[list[str], list[str]]:
         async with connected(port) as client:
-            await client.pump(lambda: len(client.services) >= 2 and state_topic in
-                              client.topics(), 10)
+            await client.pump(
+                lambda: len(client.services) >= 2 and state_topic in client.topics(), 10
+            )
             service = client.services[SERVICES[0]]
             store = get_typestore(Stores.EMPTY)  # decode with the advertised definitions
-            types = get_types_from_msg(service["response"]["schema"],
-                                       service["response"]["schemaName"])
+            types = get_types_from_msg(
+                service["response"]["schema"], service["response"]["schemaName"]
+            )
             store.register(types)
             (response_type,) = types
 
@@ -430,16 +494,20 @@ def test_a_grasp_started_from_the_client_reaches_hold_and_releases(graph) -> Non
             await client.subscribe([state_topic])
 
             def states() -> list[str]:
-                return [decode(contract.GRASP_STATE, d).data
-                        for _, d in client.messages[state_topic]]
+                return [
+                    decode(contract.GRASP_STATE, d).data for _, d in client.messages[state_topic]
+                ]
 
             answers = []
             deadline = time.monotonic() + 15
             while True:  # the supervisor refuses while its input streams start
                 answer = response(await client.call(SERVICES[0], EMPTY_TRIGGER_REQUEST))
                 answers.append(answer.message)
-                if answer.success or not answer.message.startswith(NOT_READY) or \
-                        time.monotonic() > deadline:
+                if (
+                    answer.success
+                    or not answer.message.startswith(NOT_READY)
+                    or time.monotonic() > deadline
+                ):
                     break
                 await asyncio.sleep(0.2)
             assert answer.success, answers
@@ -447,28 +515,34 @@ def test_a_grasp_started_from_the_client_reaches_hold_and_releases(graph) -> Non
             before = states()
             answer = response(await client.call(SERVICES[1], EMPTY_TRIGGER_REQUEST))
             assert answer.success, answer.message
-            await client.pump(lambda: states()[len(before):][-1:] == ["idle"], 15)
+            await client.pump(lambda: states()[len(before) :][-1:] == ["idle"], 15)
             return before, states()
 
     before, after = asyncio.run(scenario())
     assert "closing" in before and before[-1] == "hold", before
-    assert after[len(before):][-1] == "idle", after
+    assert after[len(before) :][-1] == "idle", after
 
 
 # --------------------------------------------------------------------------- no graph
 def test_grasp_graph_runs_the_bridge_with_foxglove(capsys) -> None:
     port = free_port()
     # one process per node: the bridge is a process of its own, at niceness 10
-    assert graph_runner.main(["sim_grasp", "--foxglove", "--foxglove-port",
-                              str(port), "--dry-run"]) == 0
+    assert (
+        graph_runner.main(["sim_grasp", "--foxglove", "--foxglove-port", str(port), "--dry-run"])
+        == 0
+    )
     out = capsys.readouterr().out
     bridge = [line for line in out.splitlines() if "foxglove_bridge --ros-args" in line]
     assert len(bridge) == 1, out
     assert f"-p port:={port}" in bridge[0] and "-p nice:=10" in bridge[0]
     assert "# foxglove_bridge (not required)" in out
     # composed: the bridge is one more node of the composed process, not required, nice 0
-    assert graph_runner.main(["sim_grasp", "--composed", "--foxglove", "--foxglove-port",
-                              str(port), "--dry-run"]) == 0
+    assert (
+        graph_runner.main(
+            ["sim_grasp", "--composed", "--foxglove", "--foxglove-port", str(port), "--dry-run"]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "foxglove_bridge --ros-args" not in out and "# foxglove_bridge" not in out
     spec = json.loads(shlex.split(out.splitlines()[1])[-1])
@@ -476,7 +550,8 @@ def test_grasp_graph_runs_the_bridge_with_foxglove(capsys) -> None:
     assert node["required"] is False
     assert node["plugin"] == "grasp_bringup.foxglove_bridge:FoxgloveBridgeNode"
     assert f"port:={port}" in node["cli_args"] and not any(
-        a.startswith("nice:=") for a in node["cli_args"])
+        a.startswith("nice:=") for a in node["cli_args"]
+    )
     assert all(n.get("required", True) for n in spec["nodes"] if n["name"] != FOXGLOVE)
     assert graph_runner.main(["sim_grasp", "--dry-run"]) == 0
     assert "foxglove_bridge" not in capsys.readouterr().out
@@ -501,12 +576,18 @@ def test_bad_parameters_and_a_taken_port_exit_2_with_a_reason() -> None:
 
 def test_the_bridge_composes_as_a_plugin() -> None:
     port = free_port()
-    spec = {"nodes": [{"name": "viewer", "plugin": "grasp_bringup.foxglove_bridge:"
-                       "FoxgloveBridgeNode",
-                       "cli_args": ["--ros-args", "-r", "__node:=viewer", "-p",
-                                    f"port:={port}"]}]}
-    proc = start_process([sys.executable, "-m", "grasp_bringup.composed", json.dumps(spec)],
-                         ros_env(NODE_DOMAIN))
+    spec = {
+        "nodes": [
+            {
+                "name": "viewer",
+                "plugin": "grasp_bringup.foxglove_bridge:FoxgloveBridgeNode",
+                "cli_args": ["--ros-args", "-r", "__node:=viewer", "-p", f"port:={port}"],
+            }
+        ]
+    }
+    proc = start_process(
+        [sys.executable, "-m", "grasp_bringup.composed", json.dumps(spec)], ros_env(NODE_DOMAIN)
+    )
     try:
         assert proc.wait_for_output("Foxglove WebSocket server on", 20), proc.text()
 
@@ -532,8 +613,13 @@ def test_graph_time_dates_a_message_by_the_last_clock_sample_before_it() -> None
     graph_time = GraphTime()
     assert not graph_time and graph_time.at(5) == 0
     graph_time.update([(100, 7_000), (200, 8_000)])  # (arrival, graph time)
-    assert [graph_time.at(t) for t in (50, 100, 150, 200, 250)] == [7_000, 7_000, 7_000,
-                                                                    8_000, 8_000]
+    assert [graph_time.at(t) for t in (50, 100, 150, 200, 250)] == [
+        7_000,
+        7_000,
+        7_000,
+        8_000,
+        8_000,
+    ]
     graph_time.update([(300, 9_000)])  # the newest older sample still dates earlier arrivals
     assert (graph_time.at(250), graph_time.at(300), graph_time.latest) == (8_000, 9_000, 9_000)
 
@@ -546,8 +632,9 @@ def test_requests_must_be_cdr_and_readers_match_their_publishers() -> None:
     assert not valid_cdr_request(b"{}\x00\x00\x00")
 
     def publisher(reliability, durability):
-        return SimpleNamespace(qos_profile=SimpleNamespace(reliability=reliability,
-                                                           durability=durability))
+        return SimpleNamespace(
+            qos_profile=SimpleNamespace(reliability=reliability, durability=durability)
+        )
 
     state = publisher(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL)
     stream = publisher(ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE)
@@ -562,8 +649,7 @@ def test_every_bridge_parameter_is_documented() -> None:
     from grasp_bringup.foxglove_bridge import FoxgloveBridgeNode
 
     doc = (ROOT / "docs" / "foxglove.md").read_text()
-    rows = {line.split("|")[1].strip(): line for line in doc.splitlines()
-            if line.startswith("| `")}
+    rows = {line.split("|")[1].strip(): line for line in doc.splitlines() if line.startswith("| `")}
     for spec in FoxgloveBridgeNode.PARAMS:
         row = rows.get(f"`{spec.name}`")
         assert row is not None, f"{spec.name} is not in docs/foxglove.md"

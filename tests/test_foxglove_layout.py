@@ -79,12 +79,13 @@ def field_type(msgtype: str, fields: list[str]) -> str:
 
 def check_path(path: str) -> contract.Topic:
     """The contract topic a message path reads (KeyError if it or its fields do not exist)."""
-    topic_name = max((t for t in CONTRACT if path == t or path.startswith(t + ".")),
-                     key=len, default=None)
+    topic_name = max(
+        (t for t in CONTRACT if path == t or path.startswith(t + ".")), key=len, default=None
+    )
     if topic_name is None:
         raise KeyError(f"{path}: no contract topic")
     topic = CONTRACT[topic_name]
-    rest = path[len(topic_name) + 1:]
+    rest = path[len(topic_name) + 1 :]
     if rest:
         field_type(topic.type, rest.split("."))
     return topic
@@ -113,13 +114,16 @@ def test_every_message_path_exists_in_the_contract() -> None:
     assert not bad, bad
 
 
-@pytest.mark.parametrize("path", [
-    "/fsr/force.wrench.force.q",           # no such field
-    "/fsr/force.wrench.force",             # a message, not a value
-    "/fsr/forces.wrench.force.z",          # no such topic
-    "/slip/velocity.twist.linear.y[0]",    # not an array
-    "/gripper/joint_states.position[0].x",  # a float has no fields
-])
+@pytest.mark.parametrize(
+    "path",
+    [
+        "/fsr/force.wrench.force.q",  # no such field
+        "/fsr/force.wrench.force",  # a message, not a value
+        "/fsr/forces.wrench.force.z",  # no such topic
+        "/slip/velocity.twist.linear.y[0]",  # not an array
+        "/gripper/joint_states.position[0].x",  # a float has no fields
+    ],
+)
 def test_the_path_check_rejects_what_does_not_exist(path: str) -> None:
     with pytest.raises(KeyError):
         check_path(path)
@@ -131,8 +135,12 @@ def test_array_elements_are_valid_paths() -> None:
 
 def test_the_panels_show_the_thesis_signals_the_state_and_the_diagnostics() -> None:
     layout = load_layout()
-    plotted = {p["value"] for pid, cfg in layout["configById"].items()
-               if pid.startswith("Plot!") for p in cfg["paths"]}
+    plotted = {
+        p["value"]
+        for pid, cfg in layout["configById"].items()
+        if pid.startswith("Plot!")
+        for p in cfg["paths"]
+    }
 
     def path(topic: contract.Topic, field: str) -> str:
         return f"/{topic.name}.{field}"
@@ -148,19 +156,29 @@ def test_the_panels_show_the_thesis_signals_the_state_and_the_diagnostics() -> N
     missing = {k: v for k, v in thesis.items() if v not in plotted}
     assert not missing, missing
     kinds = {pid.split("!")[0]: cfg for pid, cfg in layout["configById"].items()}
-    states = [p["value"] for pid, cfg in layout["configById"].items()
-              if pid.startswith("StateTransitions!") for p in cfg["paths"]]
+    states = [
+        p["value"]
+        for pid, cfg in layout["configById"].items()
+        if pid.startswith("StateTransitions!")
+        for p in cfg["paths"]
+    ]
     assert path(contract.GRASP_STATE, "data") in states
-    diagnostics = [cfg["topicToRender"] for pid, cfg in layout["configById"].items()
-                   if pid.startswith(("DiagnosticSummary!", "DiagnosticStatusPanel!"))]
+    diagnostics = [
+        cfg["topicToRender"]
+        for pid, cfg in layout["configById"].items()
+        if pid.startswith(("DiagnosticSummary!", "DiagnosticStatusPanel!"))
+    ]
     assert diagnostics and set(diagnostics) == {contract.DIAGNOSTICS.name}
     assert "DiagnosticSummary" in kinds
 
 
 def test_the_buttons_call_the_contract_services() -> None:
     layout = load_layout()
-    called = {cfg["serviceName"] for pid, cfg in layout["configById"].items()
-              if pid.startswith("ServiceCall!")}
+    called = {
+        cfg["serviceName"]
+        for pid, cfg in layout["configById"].items()
+        if pid.startswith("ServiceCall!")
+    }
     assert called == SERVICES
     for pid, cfg in layout["configById"].items():
         if pid.startswith("ServiceCall!"):

@@ -35,12 +35,24 @@ def test_cli_reads_a_calibration_bag(tmp_path, capsys):
     writer.close()
     steps = tmp_path / "steps.csv"
     # skip 0.2 s after each change of mass (settling), as one would on the real rig
-    steps.write_text("start_s,end_s,mass_g\n" + "".join(
-        f"{i * step_s + 0.2:.3f},{(i + 1) * step_s - 0.02:.3f},{m:g}\n"
-        for i, m in enumerate(masses)))
+    steps.write_text(
+        "start_s,end_s,mass_g\n"
+        + "".join(
+            f"{i * step_s + 0.2:.3f},{(i + 1) * step_s - 0.02:.3f},{m:g}\n"
+            for i, m in enumerate(masses)
+        )
+    )
     out_yaml = tmp_path / "bag_cal.yaml"
-    code, _out, err = run_cli(capsys, "--bag", str(tmp_path / "calib_bag"), "--steps",
-                             str(steps), "-o", str(out_yaml), "--no-plot")
+    code, _out, err = run_cli(
+        capsys,
+        "--bag",
+        str(tmp_path / "calib_bag"),
+        "--steps",
+        str(steps),
+        "-o",
+        str(out_yaml),
+        "--no-plot",
+    )
     assert code == 0, err
     cal = Calibration.load(out_yaml)
     assert cal.fit_stats["n_points"] == masses.size
@@ -49,6 +61,7 @@ def test_cli_reads_a_calibration_bag(tmp_path, capsys):
     assert np.max(np.abs(cal.to_force(v) - voltage_to_force(v))) < float(force_resolution(1.0))
     bad_steps = tmp_path / "bad_steps.csv"
     bad_steps.write_text("start_s,end_s,mass_g\n50,51,100\n")
-    code, _, err = run_cli(capsys, "--bag", str(tmp_path / "calib_bag"), "--steps",
-                           str(bad_steps), "-o", str(out_yaml))
+    code, _, err = run_cli(
+        capsys, "--bag", str(tmp_path / "calib_bag"), "--steps", str(bad_steps), "-o", str(out_yaml)
+    )
     assert code == 2 and "holds no fsr/raw message" in err

@@ -87,7 +87,8 @@ def _values(status) -> dict[str, str]:
 
 @pytest.mark.parametrize("calibration", ["nominal", "file"])
 def test_serial_readings_reach_fsr_force_calibrated(
-        calibration: str, pty_pair: tuple[int, str], tmp_path: Path, domain_id: int) -> None:
+    calibration: str, pty_pair: tuple[int, str], tmp_path: Path, domain_id: int
+) -> None:
     master, port = pty_pair
     args = ["-p", "source:=serial", "-p", f"serial_port:={port}", "-p", "reconnect_s:=0.2"]
     expected_of = nominal_force
@@ -96,17 +97,29 @@ def test_serial_readings_reach_fsr_force_calibrated(
         cal.write_text(LINEAR_YAML)
         args += ["-p", f"calibration_file:={cal}"]
         expected_of = linear_force
-    proc = start_process([BIN / "fsr_driver", "--ros-args", *args], env=ros_env(domain_id),
-                         name="fsr_driver")
+    proc = start_process(
+        [BIN / "fsr_driver", "--ros-args", *args], env=ros_env(domain_id), name="fsr_driver"
+    )
     with running(proc), RosClient(domain_id) as client:
         force = client.subscribe("fsr/force", WrenchStamped, SENSOR_DATA)
         diag = client.subscribe("/diagnostics", DiagnosticArray, RELIABLE)
         opened = diag.wait_until(
-            lambda m: _values(_status(m, "fsr/serial")).get("port_state") == "connected", 20)
+            lambda m: _values(_status(m, "fsr/serial")).get("port_state") == "connected", 20
+        )
         assert opened, proc.text()
         assert wait_for(lambda: client.publishers("fsr/force") >= 1, 10)
-        lines = [GOOD[0], BAD[0], GOOD[1], BAD[1], GOOD[2], GOOD[3], BAD[2], GOOD[4],
-                 BAD[3], GOOD[5]]
+        lines = [
+            GOOD[0],
+            BAD[0],
+            GOOD[1],
+            BAD[1],
+            GOOD[2],
+            GOOD[3],
+            BAD[2],
+            GOOD[4],
+            BAD[3],
+            GOOD[5],
+        ]
         # one line per write, as an ADC prints them; the subscriber is matched by now
         for line in lines:
             os.write(master, (line + "\r\n").encode())
@@ -118,7 +131,8 @@ def test_serial_readings_reach_fsr_force_calibrated(
             assert abs(g - e) <= TOL_N, (got, expected)
         assert all(m.header.frame_id == "fsr_finger" for m in force.messages)
         counted = diag.wait_until(
-            lambda m: _values(_status(m, "fsr/serial")).get("malformed_lines") == "4", 5)
+            lambda m: _values(_status(m, "fsr/serial")).get("malformed_lines") == "4", 5
+        )
         status = _status(diag.messages, "fsr/serial")
         assert counted, _values(status)
         values = _values(status)
@@ -127,7 +141,8 @@ def test_serial_readings_reach_fsr_force_calibrated(
         # the adapter is unplugged: ERROR on /diagnostics and no more fsr/force
         os.close(master)
         lost = diag.wait_until(
-            lambda m: (s := _status(m, "fsr/serial")) is not None and s.level == b"\x02", 10)
+            lambda m: (s := _status(m, "fsr/serial")) is not None and s.level == b"\x02", 10
+        )
         status = _status(diag.messages, "fsr/serial")
         assert lost, (status, proc.text())
         assert port in status.message and "retrying" in status.message, status.message
@@ -137,21 +152,37 @@ def test_serial_readings_reach_fsr_force_calibrated(
     assert proc.returncode == 0, proc.text()
 
 
-@pytest.mark.parametrize(("args", "param"), [
-    (["-p", "source:=serial"], "serial_port"),
-    (["-p", "source:=serial", "-p", "serial_port:=/dev/null",
-      "-p", "calibration_file:=/no/such/calibration.yaml"], "calibration_file"),
-    (["-p", "source:=serial", "-p", "serial_port:=/dev/null",
-      "-p", "reading_kind:=amps"], "reading_kind"),
-    (["-p", "source:=phidget", "-p", "calibration_file:=BAD_YAML"], "calibration_file"),
-])
+@pytest.mark.parametrize(
+    ("args", "param"),
+    [
+        (["-p", "source:=serial"], "serial_port"),
+        (
+            [
+                "-p",
+                "source:=serial",
+                "-p",
+                "serial_port:=/dev/null",
+                "-p",
+                "calibration_file:=/no/such/calibration.yaml",
+            ],
+            "calibration_file",
+        ),
+        (
+            ["-p", "source:=serial", "-p", "serial_port:=/dev/null", "-p", "reading_kind:=amps"],
+            "reading_kind",
+        ),
+        (["-p", "source:=phidget", "-p", "calibration_file:=BAD_YAML"], "calibration_file"),
+    ],
+)
 def test_hardware_start_up_error_exits_2_naming_the_parameter(
-        args: list[str], param: str, tmp_path: Path, domain_id: int) -> None:
+    args: list[str], param: str, tmp_path: Path, domain_id: int
+) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("format: fsr_calibration/1\nmodel: power\nparameters: [1.0]\n")
     args = [a.replace("BAD_YAML", str(bad)) for a in args]
-    proc = start_process([BIN / "fsr_driver", "--ros-args", *args], env=ros_env(domain_id),
-                         name="fsr_driver")
+    proc = start_process(
+        [BIN / "fsr_driver", "--ros-args", *args], env=ros_env(domain_id), name="fsr_driver"
+    )
     with running(proc):
         code = proc.wait(timeout=30)
     assert code == 2, proc.text()
@@ -159,16 +190,29 @@ def test_hardware_start_up_error_exits_2_naming_the_parameter(
     assert "Traceback" not in proc.text(), proc.text()
 
 
-@pytest.mark.parametrize(("exe", "args", "hardware_id", "topic", "words"), [
-    ("fsr_driver", ["-p", "source:=phidget"], "fsr/phidget", "fsr/force",
-     "not attached"),
-    ("slip_sensor", ["-p", "source:=evdev", "-p", "mouse1_device:=uniq:no-such-mouse-1",
-                     "-p", "mouse2_device:=uniq:no-such-mouse-2"], "mice/evdev",
-     "slip_sensor/sensor1/position", "not found"),
-])
+@pytest.mark.parametrize(
+    ("exe", "args", "hardware_id", "topic", "words"),
+    [
+        ("fsr_driver", ["-p", "source:=phidget"], "fsr/phidget", "fsr/force", "not attached"),
+        (
+            "slip_sensor",
+            [
+                "-p",
+                "source:=evdev",
+                "-p",
+                "mouse1_device:=uniq:no-such-mouse-1",
+                "-p",
+                "mouse2_device:=uniq:no-such-mouse-2",
+            ],
+            "mice/evdev",
+            "slip_sensor/sensor1/position",
+            "not found",
+        ),
+    ],
+)
 def test_missing_device_is_an_error_on_diagnostics_and_nothing_is_published(
-        exe: str, args: list[str], hardware_id: str, topic: str, words: str,
-        domain_id: int) -> None:
+    exe: str, args: list[str], hardware_id: str, topic: str, words: str, domain_id: int
+) -> None:
     """No Phidget and no mice on this machine: the drivers run, report ERROR, stay quiet."""
     from geometry_msgs.msg import PointStamped
 
@@ -177,9 +221,9 @@ def test_missing_device_is_an_error_on_diagnostics_and_nothing_is_published(
     with running(proc), RosClient(domain_id) as client:
         stream = client.subscribe(topic, msg_type, SENSOR_DATA)
         diag = client.subscribe("/diagnostics", DiagnosticArray, RELIABLE)
-        assert diag.wait_until(lambda m: len([1 for x in m for s in x.status
-                                               if s.hardware_id == hardware_id]) >= 3, 20), \
-            proc.text()
+        assert diag.wait_until(
+            lambda m: len([1 for x in m for s in x.status if s.hardware_id == hardware_id]) >= 3, 20
+        ), proc.text()
         status = _status(diag.messages, hardware_id)
         assert status.level == b"\x02" and words in status.message, status
         assert len(stream) == 0

@@ -42,8 +42,15 @@ from gripper_sim.objects import get_object
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 OBJECT = "box1"
-NODES = ("gripper_sim", "gripper_driver", "fsr_driver", "slip_sensor", "slip_filter",
-         "grasp_controller", "grasp_supervisor")
+NODES = (
+    "gripper_sim",
+    "gripper_driver",
+    "fsr_driver",
+    "slip_sensor",
+    "slip_filter",
+    "grasp_controller",
+    "grasp_supervisor",
+)
 WINDOW_S = 2.0  # rate window
 WINDOW_START_S = 0.5  # ... starting this long after grasp/start: closing, lift, regrasp
 RATE_TOL = 0.25  # +-25 % of the contract's nominal rate
@@ -78,8 +85,12 @@ def contract_qos(topic: contract.Topic, depth: int = DEPTH) -> QoSProfile:
     """The QoS the graph's own readers use for ``topic`` (best effort for the streams), with
     a deeper history."""
     base = reader_for(topic)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=base.reliability, durability=base.durability)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=base.reliability,
+        durability=base.durability,
+    )
 
 
 def stamp_s(msg: Any) -> float:
@@ -92,8 +103,7 @@ def stamp_ns(msg: Any) -> int:
 
 def _domain_id(request: pytest.FixtureRequest) -> int:
     """A fresh domain id of this session's sequence (tests/conftest.py next_domain_id)."""
-    conftest = request.config.pluginmanager.get_plugin(
-        str(Path(__file__).with_name("conftest.py")))
+    conftest = request.config.pluginmanager.get_plugin(str(Path(__file__).with_name("conftest.py")))
     return conftest.next_domain_id()
 
 
@@ -125,8 +135,10 @@ class _Drain:
 
     def __init__(self, client: RosClient) -> None:
         self.lock = threading.Lock()
-        self.samples = {t.name: LatestSample(client.node, message_class(t.type), t.name,
-                                             contract_qos(t)) for t in contract.TOPICS}
+        self.samples = {
+            t.name: LatestSample(client.node, message_class(t.type), t.name, contract_qos(t))
+            for t in contract.TOPICS
+        }
         self.messages: dict[str, list[Any]] = {t.name: [] for t in contract.TOPICS}
         self.closed = False
         self._node = client.node
@@ -164,8 +176,10 @@ class _Drain:
         return predicate()
 
 
-GROUPS = (("gripper_sim", "gripper_driver", "fsr_driver"),
-          ("slip_sensor", "slip_filter", "grasp_controller", "grasp_supervisor"))
+GROUPS = (
+    ("gripper_sim", "gripper_driver", "fsr_driver"),
+    ("slip_sensor", "slip_filter", "grasp_controller", "grasp_supervisor"),
+)
 
 
 @pytest.fixture(scope="module")
@@ -177,8 +191,12 @@ def live(request: pytest.FixtureRequest) -> Live:
     # side, one per core:
     # one process for all seven is close to saturating a core at 1 kHz (README), and then
     # best-effort streams lose samples; the contract is checked across a process boundary.
-    graphs = [start_graph("sim_grasp", composed=True, env=env,
-                          overrides={"sets": sets, "only": list(group)}) for group in GROUPS]
+    graphs = [
+        start_graph(
+            "sim_grasp", composed=True, env=env, overrides={"sets": sets, "only": list(group)}
+        )
+        for group in GROUPS
+    ]
     graph = graphs[1]
     try:
         with RosClient(domain, "contract_client") as client:
@@ -188,42 +206,64 @@ def live(request: pytest.FixtureRequest) -> Live:
                 last = rx.last(contract.GRASP_STATE.name)
                 return last.data if last is not None else None
 
-            up = rx.wait(lambda: state() == "idle"
-                         and rx.count(contract.SLIP_VELOCITY.name) >= 200
-                         and rx.count(contract.FSR_FORCE.name) >= 10, 30.0)
+            up = rx.wait(
+                lambda: (
+                    state() == "idle"
+                    and rx.count(contract.SLIP_VELOCITY.name) >= 200
+                    and rx.count(contract.FSR_FORCE.name) >= 10
+                ),
+                30.0,
+            )
             assert up, ("the graph did not come up", state(), graph.output("composed")[-20:])
             t_click = time.time()
             start = start_when_ready(
-                lambda: client.call(Trigger, contract.GRASP_START, timeout=10.0))
+                lambda: client.call(Trigger, contract.GRASP_START, timeout=10.0)
+            )
             second = client.call(Trigger, contract.GRASP_START, timeout=10.0)
             t_window_end = t_click + WINDOW_START_S + WINDOW_S + 0.3
-            done = rx.wait(lambda: state() in ("hold", "fault", "timeout")
-                           and time.time() > t_window_end, 30.0)
+            done = rx.wait(
+                lambda: state() in ("hold", "fault", "timeout") and time.time() > t_window_end, 30.0
+            )
             assert done, ("no hold", state())
             names = dict(client.node.get_topic_names_and_types())
             resolved = {t.name: client.node.resolve_topic_name(t.name) for t in contract.TOPICS}
             types = {t.name: names.get(resolved[t.name], []) for t in contract.TOPICS}
-            offered = {t.name: client.node.get_publishers_info_by_topic(resolved[t.name])
-                       for t in contract.TOPICS}
+            offered = {
+                t.name: client.node.get_publishers_info_by_topic(resolved[t.name])
+                for t in contract.TOPICS
+            }
             # late joiners: transient-local readers created now get the current value
             late = {}
             for t in (contract.GRASP_STATE, contract.SIM_OBJECT):
                 t_sub = time.monotonic()
                 got = client.subscribe(t.name, message_class(t.type), for_topic(t))
                 got.wait_for_count(1, 5.0)
-                late[t.name] = (time.monotonic() - t_sub, got.messages[0] if len(got) else None,
-                                rx.last(t.name))
+                late[t.name] = (
+                    time.monotonic() - t_sub,
+                    got.messages[0] if len(got) else None,
+                    rx.last(t.name),
+                )
             states_before = [m.data for m in rx.messages[contract.GRASP_STATE.name]]
             release = client.call(Trigger, contract.GRASP_RELEASE, timeout=10.0)
             rx.wait(lambda: state() == "idle", 10.0)
             rx.close()
-            after = [m.data for m in rx.messages[contract.GRASP_STATE.name]][len(states_before):]
+            after = [m.data for m in rx.messages[contract.GRASP_STATE.name]][len(states_before) :]
     finally:
         codes = {f"group{i}": g.stop()["composed"] for i, g in enumerate(graphs)}
-    return Live(messages=rx.messages, types=types, offered=offered, t_click=t_click,
-                start=start, second_start=second, release=release, states=states_before,
-                states_after_release=after, late=late, exit_codes=codes,
-                output=graph.output("composed"))
+    return Live(
+        messages=rx.messages,
+        types=types,
+        offered=offered,
+        t_click=t_click,
+        start=start,
+        second_start=second,
+        release=release,
+        states=states_before,
+        states_after_release=after,
+        late=late,
+        exit_codes=codes,
+        output=graph.output("composed"),
+    )
 
 
 # --------------------------------------------------------------------------- types and QoS
@@ -253,8 +293,13 @@ def _all_within(values, lo: float, hi: float) -> bool:
     return all(math.isfinite(v) and lo <= v <= hi for v in values)
 
 
-FORCES = (contract.FSR_FORCE, contract.SIM_CONTACT_FORCE, contract.DESIRED_FORCE,
-          contract.DESIRED_FORCE_V, contract.DESIRED_FORCE_W)
+FORCES = (
+    contract.FSR_FORCE,
+    contract.SIM_CONTACT_FORCE,
+    contract.DESIRED_FORCE,
+    contract.DESIRED_FORCE_V,
+    contract.DESIRED_FORCE_W,
+)
 
 
 @pytest.mark.parametrize("topic", FORCES, ids=lambda t: t.name)
@@ -294,8 +339,9 @@ def test_positions_are_metres(live: Live) -> None:
 
 def test_joint_states_are_opening_velocity_and_force(live: Live) -> None:
     msgs = live.messages[contract.GRIPPER_JOINT_STATES.name]
-    assert all(len(m.name) == len(m.position) == len(m.velocity) == len(m.effort) >= 1
-               for m in msgs)
+    assert all(
+        len(m.name) == len(m.position) == len(m.velocity) == len(m.effort) >= 1 for m in msgs
+    )
     assert _all_within([m.position[0] for m in msgs], 0.0, TRAVEL_M)
     assert _all_within([m.effort[0] for m in msgs], 0.0, FULL_SCALE_N)
     assert _all_within([m.velocity[0] for m in msgs], -1.0, 1.0)
@@ -345,8 +391,7 @@ def test_rate_over_a_2s_window(live: Live, topic) -> None:
     if topic is contract.GRIPPER_JOINT_STATES:
         assert JOINT_STATES_MIN_HZ <= rate <= topic.rate_hz * (1 + RATE_TOL), (rate, load)
     else:
-        assert abs(rate - topic.rate_hz) <= RATE_TOL * topic.rate_hz, (rate, topic.rate_hz,
-                                                                        load)
+        assert abs(rate - topic.rate_hz) <= RATE_TOL * topic.rate_hz, (rate, topic.rate_hz, load)
 
 
 def test_diagnostics_rate_per_node(live: Live) -> None:
@@ -381,7 +426,8 @@ def test_command_carries_the_stamp_of_its_slip_sample(live: Live) -> None:
     for s in unmatched:
         i = bisect.bisect(slip, s)
         assert 0 < i < len(slip) and slip[i] - slip[i - 1] > 1.5 * period_ns, (
-            f"command stamp {s} is not the stamp of any slip sample")
+            f"command stamp {s} is not the stamp of any slip sample"
+        )
     assert len(unmatched) <= 0.01 * len(commands), (len(unmatched), len(commands))
 
 
@@ -407,4 +453,3 @@ def test_services_start_busy_release(live: Live) -> None:
 
 def test_graph_stopped_cleanly(live: Live) -> None:
     assert live.exit_codes == {"group0": 0, "group1": 0}, "\n".join(live.output[-40:])
-

@@ -34,8 +34,15 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 NAMESPACE = "left"
 PREFIX = "left/"
-NODES = ("gripper_sim", "gripper_driver", "fsr_driver", "slip_sensor", "slip_filter",
-         "grasp_controller", "grasp_supervisor")
+NODES = (
+    "gripper_sim",
+    "gripper_driver",
+    "fsr_driver",
+    "slip_sensor",
+    "slip_filter",
+    "grasp_controller",
+    "grasp_supervisor",
+)
 TOPICS = (*contract.TOPICS, contract.SIM_GRIPPER_STATE, contract.SIM_VELOCITY_COMMAND)
 DEFAULT_QOS = QoSProfile(depth=10)
 OBJECT_OVERRIDE = f"qos_overrides./{NAMESPACE}/{contract.SIM_OBJECT.name}.publisher.durability"
@@ -52,25 +59,31 @@ def resolved(name: str) -> str:
 
 
 def _domain_id(request: pytest.FixtureRequest) -> int:
-    conftest = request.config.pluginmanager.get_plugin(
-        str(Path(__file__).with_name("conftest.py")))
+    conftest = request.config.pluginmanager.get_plugin(str(Path(__file__).with_name("conftest.py")))
     return conftest.next_domain_id()
 
 
-def test_a_default_qos_reader_receives_every_contract_topic(
-        request: pytest.FixtureRequest) -> None:
+def test_a_default_qos_reader_receives_every_contract_topic(request: pytest.FixtureRequest) -> None:
     assert DEFAULT_QOS.reliability == ReliabilityPolicy.RELIABLE
     assert DEFAULT_QOS.durability == DurabilityPolicy.VOLATILE
     domain = _domain_id(request)
     sets = [("*", "frame_prefix", PREFIX), ("gripper_sim", OBJECT_OVERRIDE, "volatile")]
-    graph = start_graph("sim_grasp", composed=True, env=ros_env(domain),
-                        overrides={"namespace": NAMESPACE, "sets": sets})
+    graph = start_graph(
+        "sim_grasp",
+        composed=True,
+        env=ros_env(domain),
+        overrides={"namespace": NAMESPACE, "sets": sets},
+    )
     first: dict[str, object] = {}
     try:
         with RosClient(domain, "default_qos_client") as client:
             node = client.node
-            readers = {t.name: LatestSample(node, message_class(t.type), resolved(t.name),
-                                            DEFAULT_QOS, overrides=False) for t in TOPICS}
+            readers = {
+                t.name: LatestSample(
+                    node, message_class(t.type), resolved(t.name), DEFAULT_QOS, overrides=False
+                )
+                for t in TOPICS
+            }
 
             def poll() -> None:
                 for name, reader in readers.items():
@@ -90,25 +103,29 @@ def test_a_default_qos_reader_receives_every_contract_topic(
 
             streams = [t.name for t in TOPICS if t.rate_hz is not None]
             up = wait(lambda: all(n in first for n in streams), TIMEOUT_S)
-            assert up, ("streams missing", sorted(set(streams) - set(first)),
-                        graph.output("composed")[-20:])
+            assert up, (
+                "streams missing",
+                sorted(set(streams) - set(first)),
+                graph.output("composed")[-20:],
+            )
             reset = client.call(Trigger, resolved(contract.SIM_RESET), timeout=10.0)
             assert reset.success, reset.message
             start = start_when_ready(
-                lambda: client.call(Trigger, resolved(contract.GRASP_START), timeout=10.0))
+                lambda: client.call(Trigger, resolved(contract.GRASP_START), timeout=10.0)
+            )
             assert start.success, start.message
             got_all = wait(lambda: len(first) == len(TOPICS), 10.0)
             names = sorted(node.get_node_names())
-            offered_object = node.get_publishers_info_by_topic(
-                resolved(contract.SIM_OBJECT.name))
-            offered = {t.name: node.get_publishers_info_by_topic(resolved(t.name))
-                       for t in TOPICS}
+            offered_object = node.get_publishers_info_by_topic(resolved(contract.SIM_OBJECT.name))
+            offered = {t.name: node.get_publishers_info_by_topic(resolved(t.name)) for t in TOPICS}
             client.call(Trigger, resolved(contract.GRASP_RELEASE), timeout=10.0)
             LatestSample.close(node)
     finally:
         codes = graph.stop()
-    assert got_all, ("nothing received by a default reader on",
-                     sorted({t.name for t in TOPICS} - set(first)))
+    assert got_all, (
+        "nothing received by a default reader on",
+        sorted({t.name for t in TOPICS} - set(first)),
+    )
     # no helper node: the graph's seven and the client
     assert names == sorted((*NODES, "default_qos_client")), names
     for name, infos in offered.items():
@@ -116,8 +133,11 @@ def test_a_default_qos_reader_receives_every_contract_topic(
         assert all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos), name
     # the override given as a parameter is what the publisher offers
     assert [i.qos_profile.durability for i in offered_object] == [DurabilityPolicy.VOLATILE]
-    frames = {name: msg.header.frame_id for name, msg in first.items()
-              if hasattr(msg, "header") and name != contract.DIAGNOSTICS.name}
+    frames = {
+        name: msg.header.frame_id
+        for name, msg in first.items()
+        if hasattr(msg, "header") and name != contract.DIAGNOSTICS.name
+    }
     assert len(frames) >= 17, frames
     assert all(f.startswith(PREFIX) and len(f) > len(PREFIX) for f in frames.values()), frames
     assert codes == {"composed": 0}, codes

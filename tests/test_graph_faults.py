@@ -33,10 +33,10 @@ from grasp_common.qos import SENSOR_DATA
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
-LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-BOX1 = {"sets": [("gripper_sim", "object", "box1"),
-                 ("grasp_supervisor", "contact_force_n", "1.7")]}
+LATCHED = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+BOX1 = {"sets": [("gripper_sim", "object", "box1"), ("grasp_supervisor", "contact_force_n", "1.7")]}
 
 
 class Timed:
@@ -55,8 +55,15 @@ class Timed:
             return list(self.items)
 
 
-NODES = ("gripper_sim", "gripper_driver", "fsr_driver", "slip_sensor", "slip_filter",
-         "grasp_controller", "grasp_supervisor")
+NODES = (
+    "gripper_sim",
+    "gripper_driver",
+    "fsr_driver",
+    "slip_sensor",
+    "slip_filter",
+    "grasp_controller",
+    "grasp_supervisor",
+)
 
 
 def _start(domain_id: int, victim: str | None = None) -> list:
@@ -67,11 +74,11 @@ def _start(domain_id: int, victim: str | None = None) -> list:
     """
     env = ros_env(domain_id, {"GRASP_EXECUTOR": "events"})
     rest = [n for n in NODES if n != victim]
-    graphs = [start_graph("sim_grasp", composed=True, env=env,
-                          overrides={**BOX1, "only": rest})]
+    graphs = [start_graph("sim_grasp", composed=True, env=env, overrides={**BOX1, "only": rest})]
     if victim is not None:
-        graphs.append(start_graph("sim_grasp", composed=False, env=env,
-                                  overrides={**BOX1, "only": [victim]}))
+        graphs.append(
+            start_graph("sim_grasp", composed=False, env=env, overrides={**BOX1, "only": [victim]})
+        )
     return graphs
 
 
@@ -83,13 +90,15 @@ def _stop(graphs: list) -> None:
 def _grasp_until(client: RosClient, states: Timed, names: tuple[str, ...]) -> None:
     assert wait_for(lambda: states.snapshot() and states.snapshot()[-1][1].data == "idle", 40)
     # the separately started node must be up and matched before the click
-    assert wait_for(lambda: client.publishers("slip/velocity") and
-                    client.publishers("gripper/command"), 30)
+    assert wait_for(
+        lambda: client.publishers("slip/velocity") and client.publishers("gripper/command"), 30
+    )
     time.sleep(1.0)  # discovery between the two processes completes after the match
     resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
     assert resp.success, resp.message
     assert wait_for(lambda: states.snapshot()[-1][1].data in names, 30), [
-        m.data for _, m in states.snapshot()]
+        m.data for _, m in states.snapshot()
+    ]
 
 
 def test_dead_slip_filter_faults_the_regrasp_within_200_ms(domain_id: int) -> None:
@@ -101,7 +110,8 @@ def test_dead_slip_filter_faults_the_regrasp_within_200_ms(domain_id: int) -> No
             client.node.create_subscription(String, "grasp/event", events, LATCHED)
             _grasp_until(client, states, ("regrasp", "hold", "fault"))
             assert states.snapshot()[-1][1].data == "regrasp", [
-                m.data for _, m in events.snapshot()]
+                m.data for _, m in events.snapshot()
+            ]
             diags = client.subscribe("/diagnostics", DiagnosticArray)
             t_kill_ns = time.time_ns()  # the graph runs in real time: stamps are system time
             graphs[1].processes[0].send_signal(signal.SIGKILL)
@@ -157,8 +167,11 @@ def test_dead_controller_trips_the_driver_watchdog(domain_id: int) -> None:
             def tripped() -> bool:
                 for arr in diags.messages:
                     for s in arr.status:
-                        if s.name.endswith("gripper_driver") and s.level[0] >= 1 \
-                                and "watchdog" in s.message:
+                        if (
+                            s.name.endswith("gripper_driver")
+                            and s.level[0] >= 1
+                            and "watchdog" in s.message
+                        ):
                             return True
                 return False
 

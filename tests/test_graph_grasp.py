@@ -37,8 +37,9 @@ from gripper_sim.objects import get_object
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
-LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 DRIVER_MAX_FORCE_N = 30.0  # gripper_driver's max_force default (ros2_ws/params/driver.yaml)
 F_DEV_TOL = 0.10
 
@@ -46,10 +47,14 @@ F_DEV_TOL = 0.10
 def grasp_overrides(name: str, lockstep: bool = True) -> dict:
     """The parameters the protocol sets per object: roll from the arm, initial grasp force."""
     obj = get_object(name)
-    return {"sets": [*(LOCKSTEP_SETS if lockstep else []), ("gripper_sim", "object", name),
-                     ("grasp_controller", "roll", repr(float(obj.roll_rad))),
-                     ("grasp_supervisor", "contact_force_n",
-                      repr(float(max(1.5, obj.initial_force_n))))]}
+    return {
+        "sets": [
+            *(LOCKSTEP_SETS if lockstep else []),
+            ("gripper_sim", "object", name),
+            ("grasp_controller", "roll", repr(float(obj.roll_rad))),
+            ("grasp_supervisor", "contact_force_n", repr(float(max(1.5, obj.initial_force_n)))),
+        ]
+    }
 
 
 def states_of(collector) -> list[str]:
@@ -58,8 +63,9 @@ def states_of(collector) -> list[str]:
 
 @pytest.mark.parametrize("name", ["box1", "box2", "box3_rolled30"])
 @pytest.mark.parametrize("lockstep", [True, False], ids=["lockstep", "real_time"])
-def test_one_click_grasp_holds_with_near_minimal_force(name: str, lockstep: bool,
-                                                      domain_id: int) -> None:
+def test_one_click_grasp_holds_with_near_minimal_force(
+    name: str, lockstep: bool, domain_id: int
+) -> None:
     one_click_grasp(name, domain_id, lockstep)
 
 
@@ -67,8 +73,9 @@ def one_click_grasp(name: str, domain_id: int, lockstep: bool) -> float:
     """Grasp, hold, check, release; returns the final true force of the hold, N."""
     obj = get_object(name)
     env = ros_env(domain_id, {"GRASP_EXECUTOR": "events"})
-    graph = start_graph("sim_grasp", composed=True, env=env,
-                        overrides=grasp_overrides(name, lockstep))
+    graph = start_graph(
+        "sim_grasp", composed=True, env=env, overrides=grasp_overrides(name, lockstep)
+    )
     try:
         with RosClient(domain_id) as client:
             state = client.subscribe("grasp/state", String, LATCHED)
@@ -76,12 +83,12 @@ def one_click_grasp(name: str, domain_id: int, lockstep: bool) -> float:
             truth = client.subscribe("sim/slip", TwistStamped, SENSOR_DATA)
             joints = client.subscribe("gripper/joint_states", JointState, SENSOR_DATA)
             assert state.wait_until(lambda m: m and m[-1].data == "idle", 30), graph.output(
-                "composed")[-20:]
+                "composed"
+            )[-20:]
             assert force.wait_for_count(200, 10), "no sim/contact_force"
             resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
             assert resp.success, resp.message
-            done = state.wait_until(
-                lambda m: m[-1].data in ("hold", "fault", "timeout"), 30)
+            done = state.wait_until(lambda m: m[-1].data in ("hold", "fault", "timeout"), 30)
             assert done and states_of(state)[-1] == "hold", states_of(state)
             assert {"closing", "regrasp"} <= set(states_of(state)), states_of(state)
             n = len(force)

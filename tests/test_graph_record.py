@@ -30,10 +30,12 @@ DURATION_S = 3.0
 HEARD = re.compile(r"^\[listener\] .*heard: \S+ (\d+)$", re.M)
 
 
-def run_cli(*args: str, env: dict[str, str] | None = None,
-            timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*RUNNER, *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=REPO, env=env)
+def run_cli(
+    *args: str, env: dict[str, str] | None = None, timeout: float = 60.0
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [*RUNNER, *args], capture_output=True, text=True, timeout=timeout, cwd=REPO, env=env
+    )
 
 
 def sequence(texts: list[str]) -> list[int]:
@@ -43,23 +45,33 @@ def sequence(texts: list[str]) -> list[int]:
 
 def test_dry_run_puts_the_recorder_first_in_the_graph_namespace(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
-    out = run_cli(str(CHATTER), "--record", str(bag), "--record-zstd", "--namespace", "robot1",
-                  "--dry-run")
+    out = run_cli(
+        str(CHATTER), "--record", str(bag), "--record-zstd", "--namespace", "robot1", "--dry-run"
+    )
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     assert lines[0] == "# recorder (not required)"
     cmd = lines[1]
-    assert re.search(r"grasp_bag record -o \S+/bag --all --compression zstd "
-                     r"--ros-args -r __ns:=/robot1$", cmd), cmd
+    assert re.search(
+        r"grasp_bag record -o \S+/bag --all --compression zstd "
+        r"--ros-args -r __ns:=/robot1$",
+        cmd,
+    ), cmd
     assert [line for line in lines if line.startswith("#")] == [
-        "# recorder (not required)", "# talker", "# listener"]
+        "# recorder (not required)",
+        "# talker",
+        "# listener",
+    ]
     assert not bag.exists()  # a dry run creates nothing
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--record-zstd"], "--record-zstd needs --record DIR"),
-    (["--record", "{existing}"], "exists and is not an empty directory"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--record-zstd"], "--record-zstd needs --record DIR"),
+        (["--record", "{existing}"], "exists and is not an empty directory"),
+    ],
+)
 def test_bad_record_options_give_exit_2(tmp_path: Path, args: list[str], message: str) -> None:
     existing = tmp_path / "full"
     existing.mkdir()
@@ -75,8 +87,17 @@ def test_bad_record_options_give_exit_2(tmp_path: Path, args: list[str], message
 @pytest.mark.timeout(90)
 def test_record_a_run_for_its_duration(tmp_path: Path, ros_env: dict[str, str]) -> None:
     bag = tmp_path / "chatter_bag"
-    out = run_cli(str(CHATTER), "--record", str(bag), "--record-zstd", "--namespace", "robot1",
-                  "--duration", str(DURATION_S), env=ros_env)
+    out = run_cli(
+        str(CHATTER),
+        "--record",
+        str(bag),
+        "--record-zstd",
+        "--namespace",
+        "robot1",
+        "--duration",
+        str(DURATION_S),
+        env=ros_env,
+    )
     text = out.stdout
     assert out.returncode == 0, text[-3000:] + out.stderr
     # the recorder was started first and stopped last, cleanly (SIGINT -> bag closed)
@@ -109,7 +130,11 @@ def test_record_a_run_for_its_duration(tmp_path: Path, ros_env: dict[str, str]) 
     files = sorted(bag.glob("*.mcap"))
     assert len(files) == 1
     with files[0].open("rb") as f:
-        decoded = [(c.topic, s.name, m.data) for s, c, _, m in make_reader(
-            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[TOPIC])]
+        decoded = [
+            (c.topic, s.name, m.data)
+            for s, c, _, m in make_reader(
+                f, decoder_factories=[DecoderFactory()]
+            ).iter_decoded_messages(topics=[TOPIC])
+        ]
     assert {(t, n) for t, n, _ in decoded} == {(TOPIC, "std_msgs/msg/String")}
     assert sequence([d for _, _, d in decoded]) == ours

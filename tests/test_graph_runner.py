@@ -29,8 +29,9 @@ PID_ROW = re.compile(r"^\s+(\w+)\s+(\d+)\s+\S")
 
 
 def run_cli(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*RUNNER, *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=REPO)
+    return subprocess.run(
+        [*RUNNER, *args], capture_output=True, text=True, timeout=timeout, cwd=REPO
+    )
 
 
 def pid_table(text: str) -> dict[str, int]:
@@ -38,7 +39,7 @@ def pid_table(text: str) -> dict[str, int]:
     rows: dict[str, int] = {}
     lines = text.splitlines()
     start = next(i for i, line in enumerate(lines) if "NAME" in line and "PID" in line)
-    for line in lines[start + 1:]:
+    for line in lines[start + 1 :]:
         m = PID_ROW.match(line)
         if not m:
             break
@@ -48,16 +49,26 @@ def pid_table(text: str) -> dict[str, int]:
 
 # --------------------------------------------------------------------------- no processes
 def test_dry_run_prints_the_exact_commands() -> None:
-    out = run_cli(str(CHATTER), "--dry-run", "--set", "talker.rate_hz=50.0",
-                  "--namespace", "robot1")
+    out = run_cli(
+        str(CHATTER), "--dry-run", "--set", "talker.rate_hz=50.0", "--namespace", "robot1"
+    )
     assert out.returncode == 0, out.stderr
-    cmds = {name: line for name, line in
-            zip(out.stdout.splitlines()[::2], out.stdout.splitlines()[1::2], strict=True)}
+    cmds = {
+        name: line
+        for name, line in zip(
+            out.stdout.splitlines()[::2], out.stdout.splitlines()[1::2], strict=True
+        )
+    }
     talker = cmds["# talker"]
     assert talker.startswith(f"{sys.executable} {REPO}/tests/nodes/talker.py --ros-args")
-    for part in ("-r __node:=talker", "-r __ns:=/robot1",
-                 f"--params-file {REPO}/tests/graphs/talker_params.yaml",
-                 "-p rate_hz:=20.0", "-p rate_hz:=50.0", "-r chatter:=/remapped/chatter"):
+    for part in (
+        "-r __node:=talker",
+        "-r __ns:=/robot1",
+        f"--params-file {REPO}/tests/graphs/talker_params.yaml",
+        "-p rate_hz:=20.0",
+        "-p rate_hz:=50.0",
+        "-r chatter:=/remapped/chatter",
+    ):
         assert part in talker
     # the command-line value comes after the description's, so it wins
     assert talker.index("rate_hz:=50.0") > talker.index("rate_hz:=20.0")
@@ -83,21 +94,30 @@ def test_list_shows_nodes_and_known_graphs() -> None:
 
 
 BAD_DESCRIPTIONS = {
-    "unknown node key": ("nodes:\n  - {name: a, executable: x, colour: red}\n",
-                         "unknown key(s) colour"),
+    "unknown node key": (
+        "nodes:\n  - {name: a, executable: x, colour: red}\n",
+        "unknown key(s) colour",
+    ),
     "unknown top key": ("nodez: []\n", "unknown key(s) nodez"),
     "missing executable": ("nodes:\n  - {name: a}\n", "node 'a': missing 'executable'"),
-    "executable not found": ("nodes:\n  - {name: a, executable: no_such_exe_4711}\n",
-                             "executable 'no_such_exe_4711' not found"),
-    "params file not found": ("nodes:\n  - {name: a, executable: python3, "
-                              "parameters: [nope.yaml]}\n",
-                              "parameter file 'nope.yaml' not found"),
+    "executable not found": (
+        "nodes:\n  - {name: a, executable: no_such_exe_4711}\n",
+        "executable 'no_such_exe_4711' not found",
+    ),
+    "params file not found": (
+        "nodes:\n  - {name: a, executable: python3, parameters: [nope.yaml]}\n",
+        "parameter file 'nope.yaml' not found",
+    ),
     "not yaml": ("nodes: [\n", "is not valid YAML"),
     "bad node name": ("nodes:\n  - {name: 'a-b', executable: x}\n", "must be a ROS node name"),
-    "duplicate names": ("nodes:\n  - {name: a, executable: x}\n  - {name: a, executable: y}\n",
-                        "repeated: a"),
-    "required not bool": ("nodes:\n  - {name: a, executable: x, required: maybe}\n",
-                          "'required' must be true or false"),
+    "duplicate names": (
+        "nodes:\n  - {name: a, executable: x}\n  - {name: a, executable: y}\n",
+        "repeated: a",
+    ),
+    "required not bool": (
+        "nodes:\n  - {name: a, executable: x, required: maybe}\n",
+        "'required' must be true or false",
+    ),
 }
 
 
@@ -112,13 +132,16 @@ def test_bad_description_gives_a_clear_error_and_exit_2(tmp_path: Path, case: st
     assert "Traceback" not in out.stderr + out.stdout
 
 
-@pytest.mark.parametrize("args, message", [
-    (["no_such_graph_4711"], "graph 'no_such_graph_4711' not found"),
-    ([str(CHATTER), "--set", "talker.rate_hz"], "expected NODE.PARAM=VALUE"),
-    ([str(CHATTER), "--set", "nobody.x=1"], "has no node 'nobody'"),
-    ([str(CHATTER), "--only", "nobody"], "has no node 'nobody'"),
-    ([str(CHATTER), "--param-file", "talker=missing.yaml"], "'missing.yaml' not found"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["no_such_graph_4711"], "graph 'no_such_graph_4711' not found"),
+        ([str(CHATTER), "--set", "talker.rate_hz"], "expected NODE.PARAM=VALUE"),
+        ([str(CHATTER), "--set", "nobody.x=1"], "has no node 'nobody'"),
+        ([str(CHATTER), "--only", "nobody"], "has no node 'nobody'"),
+        ([str(CHATTER), "--param-file", "talker=missing.yaml"], "'missing.yaml' not found"),
+    ],
+)
 def test_bad_command_line_gives_exit_2(args: list[str], message: str) -> None:
     out = run_cli(*args, "--dry-run")
     assert out.returncode == 2
@@ -127,18 +150,32 @@ def test_bad_command_line_gives_exit_2(args: list[str], message: str) -> None:
 
 def test_parameter_sources_apply_in_precedence_order(tmp_path: Path) -> None:
     (tmp_path / "node.yaml").write_text("/**:\n  ros__parameters: {x: 1}\n")
-    (tmp_path / "g.yaml").write_text(textwrap.dedent("""\
+    (tmp_path / "g.yaml").write_text(
+        textwrap.dedent("""\
         parameters: [{x: 0, use_sim_time: true}]
         nodes:
           - {name: a, executable: x, parameters: [node.yaml, {y: '1.0'}]}
-        """))
-    graph = Graph.load(tmp_path / "g.yaml").with_overrides(sets=[("a", "x", "2")],
-                                                           namespace="/r")
+        """)
+    )
+    graph = Graph.load(tmp_path / "g.yaml").with_overrides(sets=[("a", "x", "2")], namespace="/r")
     args = graph.nodes[0].ros_args(graph.namespace)
-    assert args == ["--ros-args", "-r", "__node:=a", "-r", "__ns:=/r",
-                    "-p", "x:=0", "-p", "use_sim_time:=true",
-                    "--params-file", str(tmp_path / "node.yaml"),
-                    "-p", "y:='1.0'", "-p", "x:=2"]
+    assert args == [
+        "--ros-args",
+        "-r",
+        "__node:=a",
+        "-r",
+        "__ns:=/r",
+        "-p",
+        "x:=0",
+        "-p",
+        "use_sim_time:=true",
+        "--params-file",
+        str(tmp_path / "node.yaml"),
+        "-p",
+        "y:='1.0'",
+        "-p",
+        "x:=2",
+    ]
     assert graph.nodes[0].param_values == {"x": 2, "use_sim_time": True, "y": "1.0"}
 
 
@@ -155,17 +192,32 @@ def test_sim_grasp_description_names_every_node_and_parameter_file() -> None:
     graph = Graph.load("sim_grasp")
     expected = {
         "gripper_sim": ("gripper_sim", "gripper_sim.sim_node:GripperSimNode", "sim.yaml"),
-        "gripper_driver": ("gripper_sim", "gripper_sim.driver_node:GripperDriverNode",
-                           "driver.yaml"),
+        "gripper_driver": (
+            "gripper_sim",
+            "gripper_sim.driver_node:GripperDriverNode",
+            "driver.yaml",
+        ),
         "fsr_driver": ("fsr_driver", "fsr_driver.driver_node:FsrDriverNode", "fsr.yaml"),
-        "slip_sensor": ("slip_sensor", "slip_sensor.sensor_node:SlipSensorNode",
-                        "slip_sensor.yaml"),
-        "slip_filter": ("slip_sensor", "slip_sensor.filter_node:SlipFilterNode",
-                        "slip_filter.yaml"),
-        "grasp_controller": ("adaptive_grasp", "adaptive_grasp.controller_node:"
-                             "GraspControllerNode", "controller.yaml"),
-        "grasp_supervisor": ("adaptive_grasp", "adaptive_grasp.supervisor_node:"
-                             "GraspSupervisorNode", "supervisor.yaml"),
+        "slip_sensor": (
+            "slip_sensor",
+            "slip_sensor.sensor_node:SlipSensorNode",
+            "slip_sensor.yaml",
+        ),
+        "slip_filter": (
+            "slip_sensor",
+            "slip_sensor.filter_node:SlipFilterNode",
+            "slip_filter.yaml",
+        ),
+        "grasp_controller": (
+            "adaptive_grasp",
+            "adaptive_grasp.controller_node:GraspControllerNode",
+            "controller.yaml",
+        ),
+        "grasp_supervisor": (
+            "adaptive_grasp",
+            "adaptive_grasp.supervisor_node:GraspSupervisorNode",
+            "supervisor.yaml",
+        ),
     }
     assert [n.name for n in graph.nodes] == list(expected)
     for node in graph.nodes:
@@ -184,15 +236,23 @@ def test_unknown_override_node_raises_graph_error() -> None:
 # --------------------------------------------------------------------------- plain processes
 def _python_node(name: str, code: str, required: bool = True) -> dict:
     """A graph node that is a plain Python snippet (the runner runs any executable)."""
-    return {"name": name, "executable": Path(sys.executable).name, "args": ["-c", code],
-            "required": required}
+    return {
+        "name": name,
+        "executable": Path(sys.executable).name,
+        "args": ["-c", code],
+        "required": required,
+    }
 
 
-STUBBORN = ("import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); "
-            "signal.signal(signal.SIGTERM, signal.SIG_IGN); print('ready', flush=True); "
-            "time.sleep(120)")
-POLITE = ("import signal, sys, time; signal.signal(signal.SIGINT, lambda *a: sys.exit(0)); "
-          "print('up', flush=True); time.sleep(120)")
+STUBBORN = (
+    "import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+    "signal.signal(signal.SIGTERM, signal.SIG_IGN); print('ready', flush=True); "
+    "time.sleep(120)"
+)
+POLITE = (
+    "import signal, sys, time; signal.signal(signal.SIGINT, lambda *a: sys.exit(0)); "
+    "print('up', flush=True); time.sleep(120)"
+)
 
 
 @pytest.mark.graph
@@ -215,9 +275,15 @@ def test_stop_escalates_to_sigkill_for_a_node_that_ignores_sigint_and_sigterm() 
 @pytest.mark.timeout(60)
 def test_a_node_that_is_not_required_may_exit_without_stopping_the_graph() -> None:
     said: list[str] = []
-    graph = Graph.from_dict({"nodes": [
-        _python_node("quitter", "import sys; sys.exit(4)", required=False),
-        _python_node("worker", POLITE)]}, name="t")
+    graph = Graph.from_dict(
+        {
+            "nodes": [
+                _python_node("quitter", "import sys; sys.exit(4)", required=False),
+                _python_node("worker", POLITE),
+            ]
+        },
+        name="t",
+    )
     handle = start_graph(graph, sink=lambda name, line: said.append(f"[{name}] {line}"))
     with handle:
         assert handle.output_lines["worker"].wait_for("up", 20.0)
@@ -225,28 +291,35 @@ def test_a_node_that_is_not_required_may_exit_without_stopping_the_graph() -> No
         assert handle.wait(timeout=0.5) is None  # the graph is still running
         assert handle.alive("worker") and not handle.alive()
     assert handle.exit_codes == {"quitter": 4, "worker": 0}
-    assert ("[grasp_graph] node 'quitter' exited with code 4 (not required; the graph keeps "
-            "running)") in said
+    assert (
+        "[grasp_graph] node 'quitter' exited with code 4 (not required; the graph keeps running)"
+    ) in said
 
 
 # --------------------------------------------------------------------------- real runs
 @pytest.mark.graph
 @pytest.mark.timeout(90)
 def test_runner_runs_the_graph_and_sigint_stops_everything(
-        ros_env: dict[str, str], domain_id: int) -> None:
+    ros_env: dict[str, str], domain_id: int
+) -> None:
     from std_msgs.msg import String
 
-    runner = start_process([*RUNNER, str(CHATTER), "--set", "talker.rate_hz=50.0"],
-                           ros_env, name="grasp_graph", cwd=str(REPO))
+    runner = start_process(
+        [*RUNNER, str(CHATTER), "--set", "talker.rate_hz=50.0"],
+        ros_env,
+        name="grasp_graph",
+        cwd=str(REPO),
+    )
     with RosClient(domain_id) as client, running(runner):
         remapped = client.subscribe("/remapped/chatter", String)
         # output is prefixed with node names; the params file and --set reached the talker
         assert runner.wait_for_output(
-            re.compile(r"^\[talker\] .*params: message='from_file' rate_hz=50.0"), 30.0), \
-            runner.text()
+            re.compile(r"^\[talker\] .*params: message='from_file' rate_hz=50.0"), 30.0
+        ), runner.text()
         # the listener, remapped like the talker, hears it
-        assert runner.wait_for_output(
-            re.compile(r"^\[listener\] .*heard: from_file \d+$"), 30.0), runner.text()
+        assert runner.wait_for_output(re.compile(r"^\[listener\] .*heard: from_file \d+$"), 30.0), (
+            runner.text()
+        )
         # the remapped topic carries the messages; nothing is left on the original name
         assert remapped.wait_for_count(5, 30.0)
         assert client.publishers("/chatter") == 0
@@ -265,9 +338,13 @@ def test_runner_runs_the_graph_and_sigint_stops_everything(
 @pytest.mark.graph
 @pytest.mark.timeout(90)
 def test_required_node_exit_code_3_stops_the_graph_and_fails_the_runner(
-        ros_env: dict[str, str]) -> None:
-    runner = start_process([*RUNNER, str(CHATTER), "--set", "talker.count=5",
-                            "--set", "talker.exit_code=3"], ros_env, cwd=str(REPO))
+    ros_env: dict[str, str],
+) -> None:
+    runner = start_process(
+        [*RUNNER, str(CHATTER), "--set", "talker.count=5", "--set", "talker.exit_code=3"],
+        ros_env,
+        cwd=str(REPO),
+    )
     with running(runner):
         code = runner.wait(60.0)
     text = runner.text()
@@ -279,16 +356,15 @@ def test_required_node_exit_code_3_stops_the_graph_and_fails_the_runner(
 
 @pytest.mark.graph
 @pytest.mark.timeout(90)
-def test_composed_runs_both_nodes_in_one_process(
-        ros_env: dict[str, str], domain_id: int) -> None:
+def test_composed_runs_both_nodes_in_one_process(ros_env: dict[str, str], domain_id: int) -> None:
     from std_msgs.msg import String
 
     runner = start_process([*RUNNER, str(CHATTER), "--composed"], ros_env, cwd=str(REPO))
     with RosClient(domain_id) as client, running(runner):
         remapped = client.subscribe("/remapped/chatter", String)
         assert runner.wait_for_output(
-            re.compile(r"^\[composed\] .*\[listener\]: heard: from_file \d+$"), 30.0), \
-            runner.text()
+            re.compile(r"^\[composed\] .*\[listener\]: heard: from_file \d+$"), 30.0
+        ), runner.text()
         assert remapped.wait_for_count(5, 30.0)
         table = pid_table(runner.text())
         assert list(table) == ["composed"]
@@ -303,22 +379,26 @@ def test_composed_runs_both_nodes_in_one_process(
 
 @pytest.mark.graph
 @pytest.mark.timeout(90)
-def test_python_api_start_graph_output_and_stop(
-        ros_env: dict[str, str], domain_id: int) -> None:
+def test_python_api_start_graph_output_and_stop(ros_env: dict[str, str], domain_id: int) -> None:
     from rcl_interfaces.srv import GetParameters
 
     graph = Graph.load(CHATTER)
     handle = start_graph(graph, env=ros_env, overrides={"sets": [("listener", "tag", "got")]})
     with handle:
         assert set(handle.pids) == {"talker", "listener"}
-        assert handle.output_lines["listener"].wait_for("got: from_file", 30.0), \
-            handle.output("listener")
+        assert handle.output_lines["listener"].wait_for("got: from_file", 30.0), handle.output(
+            "listener"
+        )
         assert handle.alive()
         assert handle.poll() is None
         # the talker's own parameter service reports the values the runner passed
         with RosClient(domain_id) as client:
-            reply = client.call(GetParameters, "/talker/get_parameters",
-                                GetParameters.Request(names=["message", "rate_hz"]), 20.0)
+            reply = client.call(
+                GetParameters,
+                "/talker/get_parameters",
+                GetParameters.Request(names=["message", "rate_hz"]),
+                20.0,
+            )
             assert [v.string_value for v in reply.values][:1] == ["from_file"]
             assert reply.values[1].double_value == 20.0
             with pytest.raises(TimeoutError, match="not available"):
@@ -334,8 +414,14 @@ def test_python_api_start_graph_output_and_stop(
 def test_duration_stops_the_graph_cleanly_with_exit_0(ros_env: dict[str, str]) -> None:
     # 3 s: both nodes have finished starting (importing rclpy can take over a second on a
     # busy machine) when the stop comes, so each exits through its own SIGINT handling.
-    out = subprocess.run([*RUNNER, str(CHATTER), "--duration", "3"], env=ros_env,
-                         capture_output=True, text=True, timeout=45, cwd=REPO)
+    out = subprocess.run(
+        [*RUNNER, str(CHATTER), "--duration", "3"],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=45,
+        cwd=REPO,
+    )
     assert out.returncode == 0, out.stdout + out.stderr
     assert "[grasp_graph] --duration 3 s elapsed; stopping" in out.stdout
     assert "[grasp_graph] stopped (talker code 0, listener code 0)" in out.stdout
@@ -351,7 +437,7 @@ def _children(pid: int) -> list[int]:
                 stat = (entry / "stat").read_text()
             except OSError:
                 continue
-            fields = stat[stat.rfind(")") + 2:].split()
+            fields = stat[stat.rfind(")") + 2 :].split()
             if int(fields[1]) == pid and fields[0] != "Z":
                 out.append(int(entry.name))
     return sorted(out)

@@ -24,15 +24,23 @@ ALLOWED = {
     "slip_sensor": {"grasp_common", "grasp_bag"},
     "adaptive_grasp": {"grasp_common"},
     "hf_analysis": {"grasp_common"},
-    "grasp_eval": {"grasp_common", "adaptive_grasp", "gripper_sim", "fsr_driver",
-                   "slip_sensor"},
-    "grasp_bringup": {"grasp_common", "grasp_bag", "grasp_eval", "adaptive_grasp",
-                      "gripper_sim", "fsr_driver", "slip_sensor", "hf_analysis"},
+    "grasp_eval": {"grasp_common", "adaptive_grasp", "gripper_sim", "fsr_driver", "slip_sensor"},
+    "grasp_bringup": {
+        "grasp_common",
+        "grasp_bag",
+        "grasp_eval",
+        "adaptive_grasp",
+        "gripper_sim",
+        "fsr_driver",
+        "slip_sensor",
+        "hf_analysis",
+    },
 }
 
 
-def sibling_imports(package: str, src: Path = SRC,
-                    packages: list[str] = PACKAGES) -> dict[str, list[str]]:
+def sibling_imports(
+    package: str, src: Path = SRC, packages: list[str] = PACKAGES
+) -> dict[str, list[str]]:
     """Sibling package -> the modules of ``package`` that import it (lazy imports too)."""
     found: dict[str, list[str]] = {}
     root = src / package / package
@@ -57,8 +65,9 @@ def test_every_package_has_a_rule() -> None:
 
 @pytest.mark.parametrize("package", PACKAGES)
 def test_a_package_imports_only_the_siblings_it_may(package: str) -> None:
-    wrong = {k: v for k, v in sibling_imports(package).items()
-             if k not in ALLOWED.get(package, set())}
+    wrong = {
+        k: v for k, v in sibling_imports(package).items() if k not in ALLOWED.get(package, set())
+    }
     assert not wrong, f"{package} imports siblings it must not: {wrong}"
 
 

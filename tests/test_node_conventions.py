@@ -32,8 +32,15 @@ from slip_sensor.sensor_node import SlipSensorNode
 
 pytestmark = pytest.mark.ros
 
-NODES = (GripperSimNode, GripperDriverNode, FsrDriverNode, SlipSensorNode, SlipFilterNode,
-         GraspControllerNode, GraspSupervisorNode)
+NODES = (
+    GripperSimNode,
+    GripperDriverNode,
+    FsrDriverNode,
+    SlipSensorNode,
+    SlipFilterNode,
+    GraspControllerNode,
+    GraspSupervisorNode,
+)
 BY_NAME = {t.name: t for t in (*contract.TOPICS, *contract.EXTRA_TOPICS)}
 
 
@@ -53,8 +60,9 @@ def context(domain_id: int):
 
 def _make(context, node_class, **params):
     ctx, made = context
-    node = node_class(context=ctx, parameter_overrides=[Parameter(k, value=v)
-                                                        for k, v in params.items()])
+    node = node_class(
+        context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]
+    )
     made.append(node)
     return node
 
@@ -72,13 +80,15 @@ def _wait(predicate, timeout: float = 5.0):
 def _offered(node, name: str):
     """The QoS profiles the publishers of ``name`` offer, as discovery reports them."""
     resolved = node.resolve_topic_name(name)
-    return [i.qos_profile for i in node.get_publishers_info_by_topic(resolved)
-            if i.node_name == node.get_name()]
+    return [
+        i.qos_profile
+        for i in node.get_publishers_info_by_topic(resolved)
+        if i.node_name == node.get_name()
+    ]
 
 
 @pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
-def test_every_publisher_is_reliable_and_offers_the_contract_profile(context,
-                                                                      node_class) -> None:
+def test_every_publisher_is_reliable_and_offers_the_contract_profile(context, node_class) -> None:
     node = _make(context, node_class)
     published = {node.resolve_topic_name(p.topic_name): p for p in node.publishers}
     checked = 0
@@ -99,8 +109,9 @@ def test_every_publisher_is_reliable_and_offers_the_contract_profile(context,
 
 def test_a_stream_publisher_takes_its_qos_from_override_parameters(context) -> None:
     prefix = "qos_overrides./fsr/force.publisher"
-    node = _make(context, FsrDriverNode, **{f"{prefix}.reliability": "best_effort",
-                                            f"{prefix}.depth": 1})
+    node = _make(
+        context, FsrDriverNode, **{f"{prefix}.reliability": "best_effort", f"{prefix}.depth": 1}
+    )
     (offered,) = _offered(node, contract.FSR_FORCE.name)
     assert offered.reliability == ReliabilityPolicy.BEST_EFFORT
     assert node._pub.publisher.qos_profile.depth == 1
@@ -114,31 +125,45 @@ def test_a_stream_publisher_takes_its_qos_from_override_parameters(context) -> N
 
 
 def test_latched_publishers_and_subscriptions_take_override_parameters(context) -> None:
-    supervisor = _make(context, GraspSupervisorNode, **{
-        "qos_overrides./grasp/event.publisher.depth": 3,
-        "qos_overrides./fsr/force.subscription.reliability": "reliable"})
+    supervisor = _make(
+        context,
+        GraspSupervisorNode,
+        **{
+            "qos_overrides./grasp/event.publisher.depth": 3,
+            "qos_overrides./fsr/force.subscription.reliability": "reliable",
+        },
+    )
     (event,) = [p for p in supervisor.publishers if p.topic_name == "/grasp/event"]
     assert event.qos_profile.depth == 3
     assert event.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
     (fsr,) = [s for s in supervisor.subscriptions if s.topic_name == "/fsr/force"]
     assert fsr.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-    controller = _make(context, GraspControllerNode, **{
-        "qos_overrides./grasp/state.subscription.depth": 4})
+    controller = _make(
+        context, GraspControllerNode, **{"qos_overrides./grasp/state.subscription.depth": 4}
+    )
     (state,) = [s for s in controller.subscriptions if s.topic_name == "/grasp/state"]
     assert state.qos_profile.depth == 4
     # a reader no executor spins (LatestSample) declares its overrides too
     sim = _make(context, GripperSimNode)
-    assert sim.get_parameter(
-        "qos_overrides./sim/gripper/velocity_command.subscription.reliability"
-    ).value == "best_effort"
-    assert sim.get_parameter(
-        "qos_overrides./sim/gripper/state.publisher.reliability").value == "reliable"
+    assert (
+        sim.get_parameter(
+            "qos_overrides./sim/gripper/velocity_command.subscription.reliability"
+        ).value
+        == "best_effort"
+    )
+    assert (
+        sim.get_parameter("qos_overrides./sim/gripper/state.publisher.reliability").value
+        == "reliable"
+    )
 
 
 def test_a_node_with_override_parameters_of_another_type_fails_to_start(context) -> None:
     with pytest.raises(Exception, match="reliability"):
-        _make(context, FsrDriverNode, **{
-            "qos_overrides./fsr/force.publisher.reliability": "sometimes"})
+        _make(
+            context,
+            FsrDriverNode,
+            **{"qos_overrides./fsr/force.publisher.reliability": "sometimes"},
+        )
 
 
 def test_no_helper_nodes_in_the_graph(context) -> None:
@@ -150,7 +175,8 @@ def test_no_helper_nodes_in_the_graph(context) -> None:
 def test_frame_ids_come_from_the_parameters(context) -> None:
     filt = _make(context, SlipFilterNode, frame_prefix="left/", frame_id="finger_a")
     assert {p.codec.frame_id for p in (filt._pub_vel, filt._pub_slow, filt._pub_dist)} == {
-        "left/finger_a"}
+        "left/finger_a"
+    }
     sim = _make(context, GripperSimNode, frame_prefix="left/")
     assert sim._pub_fsr.codec.frame_id == sim._pub_force.codec.frame_id == "left/fsr_finger"
     assert sim._pub_surface.codec.frame_id == "left/slip_finger"
@@ -171,10 +197,11 @@ def test_a_stamped_message_over_dds_carries_the_frame_parameters(context) -> Non
     filt = _make(context, SlipFilterNode, frame_prefix="left/", frame_id="finger_a")
     probe = rclpy.create_node("probe", context=ctx, start_parameter_services=False)
     made.append(probe)
-    reader = LatestSample(probe, TwistStamped, contract.SLIP_VELOCITY.name,
-                          QoSProfile(depth=10))
-    mice = [StampedPublisher(probe, t.type, t.name, for_topic(t))
-            for t in (contract.MOUSE1_POSITION, contract.MOUSE2_POSITION)]
+    reader = LatestSample(probe, TwistStamped, contract.SLIP_VELOCITY.name, QoSProfile(depth=10))
+    mice = [
+        StampedPublisher(probe, t.type, t.name, for_topic(t))
+        for t in (contract.MOUSE1_POSITION, contract.MOUSE2_POSITION)
+    ]
     assert _wait(lambda: filt._pub_vel.publisher.get_subscription_count() >= 1)
     got = None
     for k in range(200):
@@ -190,8 +217,9 @@ def test_a_stamped_message_over_dds_carries_the_frame_parameters(context) -> Non
     assert got.header.frame_id == "left/finger_a"
 
 
-@pytest.mark.parametrize("params", [{"frame_id": ""}, {"frame_prefix": "/left/"},
-                                    {"frame_id": "a b"}])
+@pytest.mark.parametrize(
+    "params", [{"frame_id": ""}, {"frame_prefix": "/left/"}, {"frame_id": "a b"}]
+)
 def test_an_invalid_frame_id_is_a_parameter_error(context, params) -> None:
     with pytest.raises(ParameterError, match="frame"):
         _make(context, FsrDriverNode, **params)

@@ -33,9 +33,11 @@ BAD = [
 
 @pytest.mark.parametrize(("exe", "param", "value"), BAD)
 def test_bad_start_up_value_exits_non_zero_naming_the_parameter(
-        exe: str, param: str, value: str, domain_id: int) -> None:
-    proc = start_process([BIN / exe, "--ros-args", "-p", f"{param}:={value}"],
-                         env=ros_env(domain_id), name=exe)
+    exe: str, param: str, value: str, domain_id: int
+) -> None:
+    proc = start_process(
+        [BIN / exe, "--ros-args", "-p", f"{param}:={value}"], env=ros_env(domain_id), name=exe
+    )
     with running(proc):
         code = proc.wait(timeout=30)
     assert code not in (None, 0), proc.text()
@@ -44,23 +46,30 @@ def test_bad_start_up_value_exits_non_zero_naming_the_parameter(
 
 
 def _double(name: str, value: float) -> Parameter:
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                     double_value=value))
+    return Parameter(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    )
 
 
-@pytest.mark.parametrize(("exe", "param", "bad", "good"), [
-    ("grasp_controller", "k3", 1000.0, 1.2),
-    ("gripper_driver", "max_force", 200.0, 25.0),
-])
+@pytest.mark.parametrize(
+    ("exe", "param", "bad", "good"),
+    [
+        ("grasp_controller", "k3", 1000.0, 1.2),
+        ("gripper_driver", "max_force", 200.0, 25.0),
+    ],
+)
 def test_run_time_out_of_range_is_rejected_with_a_reason(
-        exe: str, param: str, bad: float, good: float, domain_id: int) -> None:
+    exe: str, param: str, bad: float, good: float, domain_id: int
+) -> None:
     proc = start_process([BIN / exe], env=ros_env(domain_id), name=exe)
     with running(proc), RosClient(domain_id) as client:
         srv = f"/{exe}/set_parameters"
-        res = client.call(SetParameters, srv, SetParameters.Request(
-            parameters=[_double(param, bad)]), timeout=20).results[0]
+        res = client.call(
+            SetParameters, srv, SetParameters.Request(parameters=[_double(param, bad)]), timeout=20
+        ).results[0]
         assert not res.successful and param in res.reason, res
-        res = client.call(SetParameters, srv, SetParameters.Request(
-            parameters=[_double(param, good)]), timeout=10).results[0]
+        res = client.call(
+            SetParameters, srv, SetParameters.Request(parameters=[_double(param, good)]), timeout=10
+        ).results[0]
         assert res.successful, res.reason
         assert proc.alive()

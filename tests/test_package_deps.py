@@ -73,14 +73,14 @@ PIP_KEYS = {
 # lazily and a missing one gives a clear error: a user who picks that source needs them.
 OPTIONAL = {
     ("fsr_driver", "serial"): "serial_source opens the port with os.open and termios when "
-                              "pyserial is not installed",
+    "pyserial is not installed",
 }
 
 # Dependencies that no import of the package shows: (package, rosdep key) -> why.
 EXTRA = {
     ("gripper_sim", "python3-serial"): "the robotiq backend's pymodbus ModbusSerialClient "
-                                       "needs pyserial, which pymodbus only names as an "
-                                       "extra ('pymodbus[serial]')",
+    "needs pyserial, which pymodbus only names as an "
+    "extra ('pymodbus[serial]')",
 }
 
 # Data files a package installs that name other packages it runs: package -> YAML graphs.
@@ -116,9 +116,13 @@ def used_names(path: Path) -> set[str]:
             names.update(a.name.split(".")[0] for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             names.add(node.module.split(".")[0])
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
-              and node.func.attr == "importorskip" and node.args
-              and isinstance(node.args[0], ast.Constant)):
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "importorskip"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+        ):
             names.add(str(node.args[0].value).split(".")[0])
         elif isinstance(node, ast.Constant) and isinstance(node.value, str):
             match = TYPE_NAME.fullmatch(node.value)
@@ -143,8 +147,11 @@ def graph_packages(paths: list[Path]) -> set[str]:
 def used_keys(package: str, tests: bool) -> dict[str, list[str]]:
     """rosdep key -> the files (relative to the package) that make it a dependency."""
     pkg_dir = SRC / package
-    files = sorted((pkg_dir / "test").rglob("*.py")) if tests else sorted(
-        (pkg_dir / package).rglob("*.py"))
+    files = (
+        sorted((pkg_dir / "test").rglob("*.py"))
+        if tests
+        else sorted((pkg_dir / package).rglob("*.py"))
+    )
     keys: dict[str, list[str]] = {}
     for path in files:
         for name in used_names(path):
@@ -172,8 +179,9 @@ def declared(package: str) -> tuple[set[str], set[str]]:
 
     run = tags("depend", "exec_depend")
     test = tags("test_depend")
-    assert len(run) == len(set(run)) and len(test) == len(set(test)), \
+    assert len(run) == len(set(run)) and len(test) == len(set(test)), (
         f"{package}/package.xml lists a dependency twice"
+    )
     return set(run), set(test)
 
 
@@ -185,7 +193,8 @@ def test_run_dependencies_are_the_imports(package: str) -> None:
     unused = sorted(run - set(used))
     assert not missing and not unused, (
         f"{package}/package.xml: <exec_depend> missing for {missing or 'nothing'}; "
-        f"declared but not used by its code: {unused or 'nothing'}")
+        f"declared but not used by its code: {unused or 'nothing'}"
+    )
 
 
 @pytest.mark.parametrize("package", PACKAGES)
@@ -198,13 +207,16 @@ def test_test_dependencies_are_the_test_imports(package: str) -> None:
     assert not missing and not unused and not repeated, (
         f"{package}/package.xml: <test_depend> missing for {missing or 'nothing'}; "
         f"not used by a test: {unused or 'nothing'}; "
-        f"already a run-time dependency: {repeated or 'nothing'}")
+        f"already a run-time dependency: {repeated or 'nothing'}"
+    )
 
 
 def test_every_pip_key_is_a_pinned_requirement_and_every_key_is_mapped() -> None:
-    pinned = {re.split(r"[\[=<>~ ]", line.strip())[0].lower()
-              for line in (ROOT / "requirements.txt").read_text().splitlines()
-              if line.strip() and not line.startswith("#")}
+    pinned = {
+        re.split(r"[\[=<>~ ]", line.strip())[0].lower()
+        for line in (ROOT / "requirements.txt").read_text().splitlines()
+        if line.strip() and not line.startswith("#")
+    }
     for key, project in PIP_KEYS.items():
         assert key in ROSDEP_KEYS.values(), key
         assert project.lower() in pinned, f"{project} ({key}) is not in requirements.txt"
@@ -222,10 +234,16 @@ def test_the_scan_sees_lazy_imports_type_names_and_skips_the_stdlib(tmp_path: Pa
         '"""Publishes geometry_msgs/msg/WrenchStamped."""\n'
         "import os\nimport numpy as np\nfrom . import sibling\n"
         "T = 'sensor_msgs/msg/JointState'\n"
-        "def f():\n    from rclpy.node import Node\n    import evdev\n")
+        "def f():\n    from rclpy.node import Node\n    import evdev\n"
+    )
     names = used_names(module)
     assert names == {"os", "numpy", "sensor_msgs", "rclpy", "evdev"}
-    assert {rosdep_key(n) for n in names} == {None, "python3-numpy", "sensor_msgs", "rclpy",
-                                              "python3-evdev"}
+    assert {rosdep_key(n) for n in names} == {
+        None,
+        "python3-numpy",
+        "sensor_msgs",
+        "rclpy",
+        "python3-evdev",
+    }
     with pytest.raises(KeyError, match="no rosdep key for the import 'leftpad'"):
         rosdep_key("leftpad")

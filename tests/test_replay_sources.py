@@ -128,24 +128,35 @@ def _series(bag_path: Path, topic: str, value) -> tuple[np.ndarray, np.ndarray]:
 def test_bag_replay_pairs_the_mouse_streams_by_stamp(tmp_path: Path) -> None:
     t0 = 1_700_000_000_000_000_000
     stamps = [t0 + k * 1_000_000 for k in range(6)]
-    m1 = [(s + 200_000 + 50_000 * (k == 0), _point(s, 1e-3 * k))  # the first one late
-          for k, s in enumerate(stamps)]
+    m1 = [
+        (s + 200_000 + 50_000 * (k == 0), _point(s, 1e-3 * k))  # the first one late
+        for k, s in enumerate(stamps)
+    ]
     m2 = [(s + 300_000, _point(s, -1e-3 * k)) for k, s in enumerate(stamps) if k != 3]
-    bag = write_bag(tmp_path / "b", {
-        "/other": (WRENCH, [(t0 - 50_000_000, _wrench(t0, 1.0))]),  # the bag starts here
-        "/slip_sensor/sensor1/position": (POINT, m1),
-        "/slip_sensor/sensor2/position": (POINT, m2)})
-    r = BagReplay.load(str(bag), [("replay_topic1", "slip_sensor/sensor1/position"),
-                                  ("replay_topic2", "slip_sensor/sensor2/position")],
-                       POINT, lambda m: m.point.y)
+    bag = write_bag(
+        tmp_path / "b",
+        {
+            "/other": (WRENCH, [(t0 - 50_000_000, _wrench(t0, 1.0))]),  # the bag starts here
+            "/slip_sensor/sensor1/position": (POINT, m1),
+            "/slip_sensor/sensor2/position": (POINT, m2),
+        },
+    )
+    r = BagReplay.load(
+        str(bag),
+        [
+            ("replay_topic1", "slip_sensor/sensor1/position"),
+            ("replay_topic2", "slip_sensor/sensor2/position"),
+        ],
+        POINT,
+        lambda m: m.point.y,
+    )
     kept = [0, 1, 2, 4, 5]
     assert r.unpaired == 1  # mouse 1's sample 3 has no partner
     assert r.stamps_ns.tolist() == [stamps[k] for k in kept]
     np.testing.assert_array_equal(r.values[:, 0], [1e-3 * k for k in kept])
     np.testing.assert_array_equal(r.values[:, 1], [-1e-3 * k for k in kept])
     # bag time: stamps moved by the smallest receive delay (0.2 ms), from the bag start
-    assert r.positions_ns.tolist() == [50_200_000 + s - stamps[0]
-                                       for s in r.stamps_ns.tolist()]
+    assert r.positions_ns.tolist() == [50_200_000 + s - stamps[0] for s in r.stamps_ns.tolist()]
 
 
 @pytest.mark.ros
@@ -182,32 +193,43 @@ def bad_bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     base = tmp_path_factory.mktemp("bad_bags")
     t0 = 1_700_000_000_000_000_000
     state = String(data="idle")
-    no_topic = write_bag(base / "no_topic", {"/grasp/state": ("std_msgs/msg/String",
-                                                             [(t0, state)])})
-    good = write_bag(base / "good", {
-        "/fsr/force": (WRENCH, [(t0 + k * 16_000_000, _wrench(t0 + k * 16_000_000, 1.0))
-                                for k in range(200)]),
-        "/slip_sensor/sensor1/position": (POINT, [(t0 + k * 1_000_000,
-                                                   _point(t0 + k * 1_000_000, 0.0))
-                                                  for k in range(200)])})
+    no_topic = write_bag(
+        base / "no_topic", {"/grasp/state": ("std_msgs/msg/String", [(t0, state)])}
+    )
+    good = write_bag(
+        base / "good",
+        {
+            "/fsr/force": (
+                WRENCH,
+                [(t0 + k * 16_000_000, _wrench(t0 + k * 16_000_000, 1.0)) for k in range(200)],
+            ),
+            "/slip_sensor/sensor1/position": (
+                POINT,
+                [(t0 + k * 1_000_000, _point(t0 + k * 1_000_000, 0.0)) for k in range(200)],
+            ),
+        },
+    )
     truncated = base / "truncated"
     shutil.copytree(good, truncated)
     mcap = next(truncated.glob("*.mcap"))
     data = mcap.read_bytes()
     mcap.write_bytes(data[: len(data) // 2])
-    return {"missing": base / "does_not_exist", "no_topic": no_topic,
-            "truncated": truncated}
+    return {"missing": base / "does_not_exist", "no_topic": no_topic, "truncated": truncated}
 
 
 @pytest.mark.graph
 @pytest.mark.parametrize("exe", ["fsr_driver", "slip_sensor"])
-@pytest.mark.parametrize(("case", "param"), [("missing", "bag"), ("no_topic", "replay_topic"),
-                                             ("truncated", "bag")])
-def test_bad_bag_exits_2_naming_the_parameter(exe: str, case: str, param: str,
-                                              bad_bags: dict[str, Path],
-                                              domain_id: int) -> None:
-    proc = start_process([BIN / exe, "--ros-args", "-p", "source:=replay",
-                          "-p", f"bag:={bad_bags[case]}"], env=ros_env(domain_id), name=exe)
+@pytest.mark.parametrize(
+    ("case", "param"), [("missing", "bag"), ("no_topic", "replay_topic"), ("truncated", "bag")]
+)
+def test_bad_bag_exits_2_naming_the_parameter(
+    exe: str, case: str, param: str, bad_bags: dict[str, Path], domain_id: int
+) -> None:
+    proc = start_process(
+        [BIN / exe, "--ros-args", "-p", "source:=replay", "-p", f"bag:={bad_bags[case]}"],
+        env=ros_env(domain_id),
+        name=exe,
+    )
     with running(proc):
         code = proc.wait(timeout=30)
     text = proc.text()
@@ -230,17 +252,30 @@ def _diag_values(messages: list, hardware_prefix: str) -> dict[str, str]:
 
 def _received(diag: list, topic: str) -> int:
     values = _diag_values(diag, "grasp_bag")
-    return max([int(v) for k, v in values.items()
-                if k in (f"received {topic}", f"received /{topic}")] or [0])
+    return max(
+        [int(v) for k, v in values.items() if k in (f"received {topic}", f"received /{topic}")]
+        or [0]
+    )
 
 
 def _node(name: str, plugin: str, params_file: str, extra: dict | None = None) -> dict:
-    return {"name": name, "package": name, "executable": name, "plugin": plugin,
-            "parameters": [params_file, *([extra] if extra else [])]}
+    return {
+        "name": name,
+        "package": name,
+        "executable": name,
+        "plugin": plugin,
+        "parameters": [params_file, *([extra] if extra else [])],
+    }
 
 
-def _replay(bag_dir: Path, offset_s: float, switches: list[tuple[int, str]], out_dir: Path,
-            graph_file: Path, domain_id: int) -> tuple[dict, dict]:
+def _replay(
+    bag_dir: Path,
+    offset_s: float,
+    switches: list[tuple[int, str]],
+    out_dir: Path,
+    graph_file: Path,
+    domain_id: int,
+) -> tuple[dict, dict]:
     """Run the replay drivers, filter and controller (composed) on ``bag_dir`` from
     ``offset_s``, the controller switching to each state of ``switches`` (recorded slip
     stamp, state) on that slip sample, record the outputs to ``out_dir``; return the final
@@ -250,21 +285,44 @@ def _replay(bag_dir: Path, offset_s: float, switches: list[tuple[int, str]], out
     # the recorder, the composed replay graph and this client start within this (about
     # 1.5 s on a quiet 2-core machine, up to 5 s beside other heavy processes)
     start_time = time.time() + 8.0
-    replay = {"source": "replay", "bag": str(bag_dir), "start_offset": offset_s,
-              "start_time": start_time}
-    graph_file.write_text(yaml.safe_dump({"nodes": [
-        _node("fsr_driver", "fsr_driver.driver_node:FsrDriverNode", "fsr.yaml", replay),
-        _node("slip_sensor", "slip_sensor.sensor_node:SlipSensorNode", "slip_sensor.yaml",
-              replay),
-        _node("slip_filter", "slip_sensor.filter_node:SlipFilterNode", "slip_filter.yaml"),
-        _node("grasp_controller", f"{SCHEDULED_CONTROLLER}:ScheduledModeController",
-              "controller.yaml",
-              # the schedule, not grasp/state, sets the mode here: a stall must not hold
-              # the replayed controller still until a state that never comes
-              {"mode_schedule": [f"{stamp} {state}" for stamp, state in switches],
-               "stall_timeout": 10.0})]}))
-    recorder = start_process([BIN / "grasp_bag", "record", "-o", out_dir, *OUTPUTS],
-                             env=env, name="recorder")
+    replay = {
+        "source": "replay",
+        "bag": str(bag_dir),
+        "start_offset": offset_s,
+        "start_time": start_time,
+    }
+    graph_file.write_text(
+        yaml.safe_dump(
+            {
+                "nodes": [
+                    _node("fsr_driver", "fsr_driver.driver_node:FsrDriverNode", "fsr.yaml", replay),
+                    _node(
+                        "slip_sensor",
+                        "slip_sensor.sensor_node:SlipSensorNode",
+                        "slip_sensor.yaml",
+                        replay,
+                    ),
+                    _node(
+                        "slip_filter", "slip_sensor.filter_node:SlipFilterNode", "slip_filter.yaml"
+                    ),
+                    _node(
+                        "grasp_controller",
+                        f"{SCHEDULED_CONTROLLER}:ScheduledModeController",
+                        "controller.yaml",
+                        # the schedule, not grasp/state, sets the mode here: a stall must not hold
+                        # the replayed controller still until a state that never comes
+                        {
+                            "mode_schedule": [f"{stamp} {state}" for stamp, state in switches],
+                            "stall_timeout": 10.0,
+                        },
+                    ),
+                ]
+            }
+        )
+    )
+    recorder = start_process(
+        [BIN / "grasp_bag", "record", "-o", out_dir, *OUTPUTS], env=env, name="recorder"
+    )
     nodes = start_graph(graph_file, composed=True, env=env)
     try:
         with running(recorder), RosClient(domain_id) as client:
@@ -272,20 +330,27 @@ def _replay(bag_dir: Path, offset_s: float, switches: list[tuple[int, str]], out
             # the recorder must be subscribed to both outputs before the replay starts
             assert diag.wait_until(
                 lambda m: int(_diag_values(m, "grasp_bag").get("topics", 0)) >= len(OUTPUTS),
-                start_time - time.time() - 0.5), recorder.text()
+                start_time - time.time() - 0.5,
+            ), recorder.text()
             print(f"recorder ready {start_time - time.time():.2f} s before the replay start")
-            assert diag.wait_until(lambda m: "stamp_offset_ns" in _diag_values(
-                m, "mice/replay"), start_time - time.time()), nodes.output("composed")[-20:]
+            assert diag.wait_until(
+                lambda m: "stamp_offset_ns" in _diag_values(m, "mice/replay"),
+                start_time - time.time(),
+            ), nodes.output("composed")[-20:]
             t_bag = start_time - offset_s  # wall time at which the bag's start would play
             assert diag.wait_until(
-                lambda m: _diag_values(m, "mice/replay").get("end_of_bag") == "True" and
-                _diag_values(m, "fsr/replay").get("end_of_bag") == "True",
-                t_bag + bag.duration_s + 5.0 - time.time()), nodes.output("composed")[-20:]
+                lambda m: (
+                    _diag_values(m, "mice/replay").get("end_of_bag") == "True"
+                    and _diag_values(m, "fsr/replay").get("end_of_bag") == "True"
+                ),
+                t_bag + bag.duration_s + 5.0 - time.time(),
+            ), nodes.output("composed")[-20:]
             mice = _diag_values(diag.messages, "mice/replay")
             filt = _diag_values(diag.messages, "slip_filter")
             n = int(_diag_values(diag.messages, "grasp_bag").get("received", 0))
-            diag.wait_until(lambda m: int(_diag_values(m, "grasp_bag").get("received", 0))
-                            > n, 2.0)  # the last outputs reached the recorder
+            diag.wait_until(
+                lambda m: int(_diag_values(m, "grasp_bag").get("received", 0)) > n, 2.0
+            )  # the last outputs reached the recorder
             recorder.send_signal(signal.SIGINT)
             assert recorder.wait(15) == 0, recorder.text()
     finally:
@@ -299,30 +364,41 @@ def recorded_grasp(tmp_path: Path, domain_id: int) -> Iterator[Path]:
     """A bag of one grasp of box1 by the simulated graph (real time), up to hold."""
     bag_dir = tmp_path / "grasp"
     env = ros_env(domain_id)
-    graph = start_graph("sim_grasp", composed=True, env=env,
-                        overrides={"sets": [("gripper_sim", "object", "box1")]})
+    graph = start_graph(
+        "sim_grasp", composed=True, env=env, overrides={"sets": [("gripper_sim", "object", "box1")]}
+    )
     try:
         with RosClient(domain_id) as client:
             state = client.subscribe("grasp/state", String, TRANSIENT_LOCAL)
             events = client.subscribe("grasp/event", String, TRANSIENT_LOCAL)
             diag = client.subscribe("/diagnostics", DiagnosticArray, RELIABLE)
-            assert state.wait_until(lambda m: m and m[-1].data == "idle", 30), \
-                graph.output("composed")[-20:]
-            recorder = start_process([BIN / "grasp_bag", "record", "-o", bag_dir, "--all"],
-                                     env=env, name="recorder")
+            assert state.wait_until(lambda m: m and m[-1].data == "idle", 30), graph.output(
+                "composed"
+            )[-20:]
+            recorder = start_process(
+                [BIN / "grasp_bag", "record", "-o", bag_dir, "--all"], env=env, name="recorder"
+            )
             with running(recorder):
-                topics = ("slip/velocity", "grasp/desired_force", "fsr/force",
-                          "slip_sensor/sensor2/position")
-                assert diag.wait_until(lambda m: all(_received(m, t) > 0 for t in topics),
-                                       20), recorder.text()
-                resp = start_when_ready(
-                    lambda: client.call(Trigger, "grasp/start", timeout=10))
+                topics = (
+                    "slip/velocity",
+                    "grasp/desired_force",
+                    "fsr/force",
+                    "slip_sensor/sensor2/position",
+                )
+                assert diag.wait_until(lambda m: all(_received(m, t) > 0 for t in topics), 20), (
+                    recorder.text()
+                )
+                resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
                 assert resp.success, resp.message
-                assert state.wait_until(lambda m: m[-1].data in ("hold", "fault", "timeout"),
-                                        30), [m.data for m in state.messages]
+                assert state.wait_until(lambda m: m[-1].data in ("hold", "fault", "timeout"), 30), [
+                    m.data for m in state.messages
+                ]
                 if state.messages[-1].data != "hold":
-                    print("\n".join([m.data for m in events.messages]
-                                    + graph.output("composed")[-20:]))
+                    print(
+                        "\n".join(
+                            [m.data for m in events.messages] + graph.output("composed")[-20:]
+                        )
+                    )
                 assert state.messages[-1].data == "hold", [m.data for m in events.messages]
                 n = _received(diag.messages, "slip/velocity")
                 assert diag.wait_until(lambda m: _received(m, "slip/velocity") > n + 300, 5)
@@ -335,7 +411,8 @@ def recorded_grasp(tmp_path: Path, domain_id: int) -> Iterator[Path]:
 
 @pytest.mark.graph
 def test_replay_reproduces_slip_velocity_and_desired_force(
-        recorded_grasp: Path, tmp_path: Path, other_domain_id: int) -> None:
+    recorded_grasp: Path, tmp_path: Path, other_domain_id: int
+) -> None:
     bag = open_bag(recorded_grasp)
     state_topic = next(t for t in bag.topics() if t.lstrip("/") == "grasp/state")
     states = [(log, msg.data) for _, log, msg in bag.messages([state_topic])]
@@ -345,8 +422,9 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
 
     out_dir = tmp_path / "replayed"
     switches = switch_stamps(recorded_grasp)
-    mice, filt = _replay(recorded_grasp, offset_s, switches, out_dir,
-                         tmp_path / "replay.yaml", other_domain_id)
+    mice, filt = _replay(
+        recorded_grasp, offset_s, switches, out_dir, tmp_path / "replay.yaml", other_domain_id
+    )
     shift = int(mice["stamp_offset_ns"])
     assert int(mice["skipped_late_start"]) == 0, mice
 
@@ -364,11 +442,17 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     for t in odd:
         usable &= ~((common >= t) & (common < t + TRANSIENT_S * 1e9))
     assert odd.size <= 0.01 * common.size and usable.sum() >= 1000, (
-        usable.sum(), odd.size, filt, mice)
+        usable.sum(),
+        odd.size,
+        filt,
+        mice,
+    )
     dv = np.abs(rec_vw[i_rec, 0] - rep_vw[i_rep, 0])[usable]
     dw = np.abs(rec_vw[i_rec, 1] - rep_vw[i_rep, 1])[usable]
-    print(f"slip/velocity: {usable.sum()} samples compared, max |dv| = {dv.max():.3g} m/s, "
-          f"max |dw| = {dw.max():.3g} rad/s, {odd.size} unmatched pairs")
+    print(
+        f"slip/velocity: {usable.sum()} samples compared, max |dv| = {dv.max():.3g} m/s, "
+        f"max |dw| = {dw.max():.3g} rad/s, {odd.size} unmatched pairs"
+    )
     assert np.abs(rec_vw[i_rec, 0][usable]).max() > 1e-3  # the grasp slipped: not trivial
     assert dv.max() <= V_TOL and dw.max() <= W_TOL
 
@@ -392,13 +476,15 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     fsr_t, fsr_f = _series(recorded_grasp, "fsr/force", fd)
     near = (fsr_t >= min(final) - FSR_WINDOW_NS) & (fsr_t <= max(final) + FSR_WINDOW_NS)
     fsr_span = float(np.ptp(fsr_f[near])) if near.any() else 0.0
-    print(f"grasp/desired_force: switch shifts (replayed - recorded) CLOSE "
-          f"{(close[1] - close[0]) * 1e-6:+.0f} ms, ADAPTIVE {(adapt[1] - adapt[0]) * 1e-6:+.0f}"
-          f" ms; regrasp {int(in_regrasp.sum())} samples, max |dF_d| "
-          f"{diff[in_regrasp].max(initial=0):.3g} N; hold {int(in_hold.sum())} samples, "
-          f"max |dF_d| {diff[in_hold].max(initial=0):.3g} N (fsr/force span at the switch "
-          f"{fsr_span:.3g} N); final recorded {rec_f[i_rec][-1]:.4f} N, replayed "
-          f"{rep_f[i_rep][-1]:.4f} N")
+    print(
+        f"grasp/desired_force: switch shifts (replayed - recorded) CLOSE "
+        f"{(close[1] - close[0]) * 1e-6:+.0f} ms, ADAPTIVE {(adapt[1] - adapt[0]) * 1e-6:+.0f}"
+        f" ms; regrasp {int(in_regrasp.sum())} samples, max |dF_d| "
+        f"{diff[in_regrasp].max(initial=0):.3g} N; hold {int(in_hold.sum())} samples, "
+        f"max |dF_d| {diff[in_hold].max(initial=0):.3g} N (fsr/force span at the switch "
+        f"{fsr_span:.3g} N); final recorded {rec_f[i_rec][-1]:.4f} N, replayed "
+        f"{rep_f[i_rep][-1]:.4f} N"
+    )
     assert in_regrasp.sum() > 200 and in_hold.sum() > 100, (in_regrasp.sum(), in_hold.sum())
     assert max(abs(close[1] - close[0]), abs(adapt[1] - adapt[0])) <= MAX_SWITCH_SHIFT_NS
     assert diff[in_regrasp].max() <= FD_TOL
@@ -423,12 +509,15 @@ def switch_stamps(bag_dir: Path) -> list[tuple[int, str]]:
     period = int(np.median(np.diff(fv_t)))
     near = np.flatnonzero((f_t > first_v - period) & (f_t <= first_v))
     k_adapt = next((k for k in near if f[k] != f[k - 1]), near[-1])
-    return [(int(cmd_t[k_close]), "closing"), (int(cmd_t[k_lift]), "lifting"),
-            (int(f_t[k_adapt]), "regrasp"), (_final_constant_start(f_t, f), "hold")]
+    return [
+        (int(cmd_t[k_close]), "closing"),
+        (int(cmd_t[k_lift]), "lifting"),
+        (int(f_t[k_adapt]), "regrasp"),
+        (_final_constant_start(f_t, f), "hold"),
+    ]
 
 
 def _final_constant_start(t: np.ndarray, x: np.ndarray) -> int:
     """Stamp from which ``x`` keeps its last value exactly."""
     changed = np.flatnonzero(x != x[-1])
     return int(t[changed[-1] + 1]) if changed.size else int(t[0])
-

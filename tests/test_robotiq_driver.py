@@ -107,22 +107,32 @@ class Rig:
             for msg in messages[n:]:
                 for s in msg.status:
                     if s.hardware_id == HARDWARE_ID and predicate(
-                            {kv.key: kv.value for kv in s.values}, s):
+                        {kv.key: kv.value for kv in s.values}, s
+                    ):
                         return True
             return False
 
         return self.diags.wait_until(ok, timeout)
 
     def wait_ready(self, timeout: float = 10.0) -> None:
-        ready = self.wait_values(lambda v, s: v.get("gripper_state") == "ready"
-                                 and v.get("port_state") == "connected", timeout)
+        ready = self.wait_values(
+            lambda v, s: v.get("gripper_state") == "ready" and v.get("port_state") == "connected",
+            timeout,
+        )
         assert ready, (self.values(), self.proc.text()[-3000:])
 
     def set_params(self, **values: float) -> None:
-        req = SetParameters.Request(parameters=[
-            Parameter(name=k, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                   double_value=float(v)))
-            for k, v in values.items()])
+        req = SetParameters.Request(
+            parameters=[
+                Parameter(
+                    name=k,
+                    value=ParameterValue(
+                        type=ParameterType.PARAMETER_DOUBLE, double_value=float(v)
+                    ),
+                )
+                for k, v in values.items()
+            ]
+        )
         res = self.client.call(SetParameters, "/gripper_driver/set_parameters", req)
         assert all(r.successful for r in res.results), res
 
@@ -130,20 +140,34 @@ class Rig:
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory):
     link = tmp_path_factory.mktemp("robotiq") / "ttyRobotiq"
-    emulator = RobotiqEmulator(EmulatorConfig(activation_s=0.3, object_width_m=WIDTH,
-                                              object_stiffness_n_m=STIFFNESS), link=link)
+    emulator = RobotiqEmulator(
+        EmulatorConfig(activation_s=0.3, object_width_m=WIDTH, object_stiffness_n_m=STIFFNESS),
+        link=link,
+    )
     emulator.start()
-    proc = start_process([BIN / "gripper_driver", "--ros-args", "-p", "backend:=robotiq",
-                          "-p", f"port:={link}", "-p", "reconnect_s:=1.0"],
-                         env=ros_env(DOMAIN_SEQUENCE), name="gripper_driver")
+    proc = start_process(
+        [
+            BIN / "gripper_driver",
+            "--ros-args",
+            "-p",
+            "backend:=robotiq",
+            "-p",
+            f"port:={link}",
+            "-p",
+            "reconnect_s:=1.0",
+        ],
+        env=ros_env(DOMAIN_SEQUENCE),
+        name="gripper_driver",
+    )
     try:
         with running(proc), RosClient(DOMAIN_SEQUENCE) as client:
             diags = client.subscribe("/diagnostics", DiagnosticArray, RELIABLE)
             joints = client.subscribe("gripper/joint_states", JointState, SENSOR_DATA)
             commander = Commander(client)
             try:
-                assert wait_for(lambda: client.node.count_subscribers("gripper/command")
-                                >= 1, 20), proc.text()
+                assert wait_for(
+                    lambda: client.node.count_subscribers("gripper/command") >= 1, 20
+                ), proc.text()
                 yield Rig(emulator, proc, client, diags, joints, commander)
             finally:
                 commander.close()
@@ -167,8 +191,9 @@ def test_close_stop_open(rig: Rig) -> None:
     rig.commander.hold_for(0.05, 0.2)
     assert rig.wait_values(lambda v, s: v.get("object_detected") == "True", 5), rig.values()
     rig.commander.hold_for(0.05, 0.3)
-    stall = WIDTH - register_value(rig.emulator.written()[-1][1].force,
-                                   MODEL_2F85.force_n) / STIFFNESS
+    stall = (
+        WIDTH - register_value(rig.emulator.written()[-1][1].force, MODEL_2F85.force_n) / STIFFNESS
+    )
     assert abs(rig.emulator.gap_m() - stall) < 1e-6
     js = rig.joints.messages[-1]
     assert abs(js.position[0] - stall) <= COUNT_M
@@ -215,8 +240,11 @@ def test_watchdog_stops_the_fingers(rig: Rig) -> None:
     gap = rig.emulator.gap_m()
     time.sleep(0.3)
     assert abs(rig.emulator.gap_m() - gap) < 1e-9  # stopped where they were
-    stopped_at = next(t for t, r in reversed(rig.emulator.written())
-                      if r.go_to and abs(gap_of_position(r.position, 0.085) - gap) > 1e-9)
+    stopped_at = next(
+        t
+        for t, r in reversed(rig.emulator.written())
+        if r.go_to and abs(gap_of_position(r.position, 0.085) - gap) > 1e-9
+    )
     # the last moving request came within watchdog (50 ms) + a cycle of the silence
     assert stopped_at - t_silent < 0.05 + 0.05, stopped_at - t_silent
     rig.commander.hold_for(0.0, 0.1)
@@ -227,8 +255,9 @@ def test_a_gripper_fault_is_reported_and_reset(rig: Rig) -> None:
     rig.commander.velocity = 0.0
     resets = int(rig.values()["fault_resets"])
     rig.emulator.inject_fault(0x0E)
-    assert rig.wait_values(lambda v, s: s.level == b"\x02" and "0x0E overcurrent"
-                           in s.message, 3), (rig.status(), rig.proc.text()[-2000:])
+    assert rig.wait_values(
+        lambda v, s: s.level == b"\x02" and "0x0E overcurrent" in s.message, 3
+    ), (rig.status(), rig.proc.text()[-2000:])
     rig.wait_ready(5)
     values = rig.values()
     assert int(values["fault_resets"]) == resets + 1, values
@@ -245,8 +274,14 @@ def test_malformed_replies_are_counted_and_reported(rig: Rig) -> None:
     rig.emulator.mangle_replies("noise", 1)
     rig.emulator.mangle_replies("drop", 2)
     assert rig.wait_values(
-        lambda v, s: int(v["crc_errors"]) >= crc + 4 and int(v["timeouts"]) >= timeouts + 2
-        and s.level == b"\x01" and "CRC errors" in s.message, 5), rig.values()
+        lambda v, s: (
+            int(v["crc_errors"]) >= crc + 4
+            and int(v["timeouts"]) >= timeouts + 2
+            and s.level == b"\x01"
+            and "CRC errors" in s.message
+        ),
+        5,
+    ), rig.values()
     opens = before["port_opens"]
     assert rig.values()["gripper_state"] == "ready" and rig.values()["port_opens"] == opens
     n = len(rig.joints)
@@ -259,9 +294,15 @@ def test_cable_pull_and_replug(rig: Rig) -> None:
     activations = rig.values()["activations"]
     opens = int(rig.values()["port_opens"])
     rig.emulator.unplug()
-    assert rig.wait_values(lambda v, s: s.level == b"\x02" and "lost" in s.message
-                           and str(rig.emulator.link) in s.message
-                           and v["port_state"] == "lost", 3), rig.values()
+    assert rig.wait_values(
+        lambda v, s: (
+            s.level == b"\x02"
+            and "lost" in s.message
+            and str(rig.emulator.link) in s.message
+            and v["port_state"] == "lost"
+        ),
+        3,
+    ), rig.values()
     time.sleep(0.3)
     n = len(rig.joints)
     time.sleep(0.5)
@@ -287,8 +328,11 @@ def test_clean_shutdown_holds_the_fingers(rig: Rig) -> None:
 
 
 def test_robotiq_without_a_port_exits_2_naming_it() -> None:
-    proc = start_process([BIN / "gripper_driver", "--ros-args", "-p", "backend:=robotiq"],
-                         env=ros_env(DOMAIN_START_UP), name="gripper_driver")
+    proc = start_process(
+        [BIN / "gripper_driver", "--ros-args", "-p", "backend:=robotiq"],
+        env=ros_env(DOMAIN_START_UP),
+        name="gripper_driver",
+    )
     with running(proc):
         code = proc.wait(timeout=30)
     assert code == 2, proc.text()

@@ -21,14 +21,17 @@ def _write(tmp_path: Path, body: str) -> Path:
 def test_every_tier_is_a_registered_marker_and_strict() -> None:
     ini = configparser.ConfigParser()
     ini.read(ROOT / "pytest.ini")
-    registered = {line.split(":")[0].strip()
-                  for line in ini["pytest"]["markers"].splitlines() if line.strip()}
+    registered = {
+        line.split(":")[0].strip() for line in ini["pytest"]["markers"].splitlines() if line.strip()
+    }
     assert set(tiers.TIERS) <= registered
     assert "--strict-markers" in ini["pytest"]["addopts"].split()
 
 
 def test_a_ros_free_test_fits_unit_only_by_its_code(tmp_path: Path) -> None:
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
         import subprocess
         import numpy as np
         from grasp_common import contract
@@ -36,36 +39,45 @@ def test_a_ros_free_test_fits_unit_only_by_its_code(tmp_path: Path) -> None:
         def test_plain():
             subprocess.run(["true"])
             assert contract.GRASP_EVENT.name
-    """)
+    """,
+    )
     assert tiers.check(path, "test_plain", {"unit"}) is None
     assert tiers.check(path, "test_plain", {"ros"}) is None
 
 
 def test_rclpy_at_module_level_is_not_unit(tmp_path: Path) -> None:
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
         from rclpy.serialization import serialize_message
 
         def test_codec():
             pass
-    """)
+    """,
+    )
     problem = tiers.check(path, "test_codec", {"unit"})
     assert problem is not None and "imports rclpy" in problem
     assert tiers.check(path, "test_codec", {"ros"}) is None
 
 
 def test_a_project_module_importing_rclpy_makes_its_importer_ros(tmp_path: Path) -> None:
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
         from gripper_sim.driver_node import GripperDriverNode
 
         def test_params():
             assert GripperDriverNode.PARAMS
-    """)
+    """,
+    )
     problem = tiers.check(path, "test_params", {"unit"})
     assert problem is not None and "the module imports rclpy" in problem
 
 
 def test_a_lazy_import_counts_for_the_test_that_makes_it_only(tmp_path: Path) -> None:
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
         import pytest
 
         @pytest.fixture
@@ -85,14 +97,17 @@ def test_a_lazy_import_counts_for_the_test_that_makes_it_only(tmp_path: Path) ->
 
         def test_without():
             pass
-    """)
+    """,
+    )
     assert "node imports rclpy" in tiers.check(path, "test_with_node", {"unit"})
     assert "_message imports std_msgs" in tiers.check(path, "test_with_message", {"unit"})
     assert tiers.check(path, "test_without", {"unit"}) is None
 
 
 def test_starting_processes_is_graph_only(tmp_path: Path) -> None:
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
         import rosgraph
         from grasp_bringup.graph_runner import start_graph
 
@@ -109,7 +124,8 @@ def test_starting_processes_is_graph_only(tmp_path: Path) -> None:
             def test_method(self, domain_id):
                 with rosgraph.RosClient(domain_id):
                     pass
-    """)
+    """,
+    )
     for name in ("test_helper", "test_runner"):
         for tier in ("unit", "ros"):
             problem = tiers.check(path, name, {tier})
@@ -121,7 +137,9 @@ def test_starting_processes_is_graph_only(tmp_path: Path) -> None:
 
 
 def test_an_autouse_fixture_counts_for_every_test(tmp_path: Path) -> None:
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
         import pytest
 
         @pytest.fixture(autouse=True)
@@ -131,12 +149,15 @@ def test_an_autouse_fixture_counts_for_every_test(tmp_path: Path) -> None:
 
         def test_any():
             pass
-    """)
+    """,
+    )
     assert "context imports rclpy" in tiers.check(path, "test_any", {"unit"})
 
 
 def test_type_checking_imports_do_not_count(tmp_path: Path) -> None:
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
         from typing import TYPE_CHECKING
 
         if TYPE_CHECKING:
@@ -144,7 +165,8 @@ def test_type_checking_imports_do_not_count(tmp_path: Path) -> None:
 
         def test_plain():
             pass
-    """)
+    """,
+    )
     assert tiers.check(path, "test_plain", {"unit"}) is None
 
 
@@ -154,10 +176,20 @@ def test_exactly_one_tier(tmp_path: Path) -> None:
     assert "exactly one tier" in tiers.check(path, "test_plain", set())
 
 
-@pytest.mark.parametrize(("name", "ros"), [
-    ("rclpy.node", True), ("std_msgs.msg", True), ("std_srvs", True),
-    ("rcl_interfaces.srv", True), ("builtin_interfaces", True), ("rosidl_runtime_py", True),
-    ("rosbags.typesys", False), ("mcap_ros2", False), ("rosgraph", False), ("numpy", False),
-])
+@pytest.mark.parametrize(
+    ("name", "ros"),
+    [
+        ("rclpy.node", True),
+        ("std_msgs.msg", True),
+        ("std_srvs", True),
+        ("rcl_interfaces.srv", True),
+        ("builtin_interfaces", True),
+        ("rosidl_runtime_py", True),
+        ("rosbags.typesys", False),
+        ("mcap_ros2", False),
+        ("rosgraph", False),
+        ("numpy", False),
+    ],
+)
 def test_ros_modules_by_name(name: str, ros: bool) -> None:
     assert tiers.is_ros_module(name) is ros

@@ -48,8 +48,11 @@ PROCESS_NAMES = frozenset({"start_process", "start_graph", "ros_env"})
 def is_ros_module(name: str) -> bool:
     """True for rclpy, the rosidl runtime and ROS interface packages (by top-level name)."""
     top = name.split(".")[0]
-    return (top == "rclpy" or top.startswith("rosidl")
-            or top.endswith(("_msgs", "_srvs", "_interfaces")))
+    return (
+        top == "rclpy"
+        or top.startswith("rosidl")
+        or top.endswith(("_msgs", "_srvs", "_interfaces"))
+    )
 
 
 # --------------------------------------------------------------------------- project modules
@@ -88,15 +91,16 @@ def _names_by_path(items: tuple[tuple[str, Path], ...]) -> dict[Path, str]:
     return {path: name for name, path in items}
 
 
-def _imported(node: ast.Import | ast.ImportFrom, package: str,
-              modules: dict[str, Path]) -> list[str]:
+def _imported(
+    node: ast.Import | ast.ImportFrom, package: str, modules: dict[str, Path]
+) -> list[str]:
     """The dotted module names an import statement loads."""
     if isinstance(node, ast.Import):
         return [a.name for a in node.names]
     base = node.module or ""
     if node.level:
         parts = package.split(".") if package else []
-        parts = parts[:len(parts) - (node.level - 1)] if node.level > 1 else parts
+        parts = parts[: len(parts) - (node.level - 1)] if node.level > 1 else parts
         base = ".".join([*parts, base] if base else parts)
     names = [base] if base else []
     for alias in node.names:
@@ -110,11 +114,11 @@ def _is_type_checking(node: ast.AST) -> bool:
     test = getattr(node, "test", None)
     return isinstance(node, ast.If) and (
         (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING")
-        or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"))
+        or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+    )
 
 
-def _module_level_imports(tree: ast.Module, package: str,
-                          modules: dict[str, Path]) -> list[str]:
+def _module_level_imports(tree: ast.Module, package: str, modules: dict[str, Path]) -> list[str]:
     """Imports that run when the module is imported (not those inside functions)."""
     out: list[str] = []
 
@@ -188,7 +192,8 @@ def _is_fixture(node: ast.FunctionDef | ast.AsyncFunctionDef) -> tuple[bool, boo
         if name == "fixture":
             autouse = isinstance(dec, ast.Call) and any(
                 k.arg == "autouse" and isinstance(k.value, ast.Constant) and k.value.value
-                for k in dec.keywords)
+                for k in dec.keywords
+            )
             return True, autouse
     return False, False
 
@@ -198,16 +203,27 @@ def _params(node: ast.FunctionDef | ast.AsyncFunctionDef) -> list[str]:
     return [a.arg for a in (*args.posonlyargs, *args.args, *args.kwonlyargs)]
 
 
-def _function_evidence(node: ast.AST, where: str, package: str, modules: dict[str, Path],
-                       local: dict[str, ast.AST], done: set[str], ev: Evidence) -> None:
+def _function_evidence(
+    node: ast.AST,
+    where: str,
+    package: str,
+    modules: dict[str, Path],
+    local: dict[str, ast.AST],
+    done: set[str],
+    ev: Evidence,
+) -> None:
     imports: list[str] = []
     for sub in ast.walk(node):
         if isinstance(sub, (ast.Import, ast.ImportFrom)):
             imports.extend(_imported(sub, package, modules))
         elif isinstance(sub, ast.Call):
             func = sub.func
-            if (isinstance(func, ast.Attribute) and func.attr == "importorskip" and sub.args
-                    and isinstance(sub.args[0], ast.Constant)):
+            if (
+                isinstance(func, ast.Attribute)
+                and func.attr == "importorskip"
+                and sub.args
+                and isinstance(sub.args[0], ast.Constant)
+            ):
                 imports.append(str(sub.args[0].value))
         if isinstance(sub, (ast.Name, ast.Attribute)):
             name = sub.id if isinstance(sub, ast.Name) else sub.attr
@@ -264,8 +280,14 @@ def _evidence(path: Path, qualname: str) -> Evidence:
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and _is_fixture(node)[1]:
                 local[node.name] = node
                 autouse.append(node.name)
-    test = next((n for n in scope if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
-                 and n.name == name), None)
+    test = next(
+        (
+            n
+            for n in scope
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.name == name
+        ),
+        None,
+    )
     done = {name}
     if test is not None:
         _function_evidence(test, name, package, modules, local, done, ev)
@@ -285,8 +307,7 @@ def check(path: Path, qualname: str, tiers: set[str]) -> str | None:
         return None
     ev = evidence(path, qualname)
     if ev.process:
-        return (f"is marked {tier} but starts processes ({_join(ev.process)}): "
-                "mark it graph")
+        return f"is marked {tier} but starts processes ({_join(ev.process)}): mark it graph"
     if tier == "unit" and ev.ros:
         return f"is marked unit but uses ROS ({_join(ev.ros)}): mark it ros or graph"
     return None

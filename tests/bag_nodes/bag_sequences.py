@@ -23,28 +23,49 @@ def topic_index(name: str) -> int:
 def fields(topic: contract.Topic, i: int) -> dict[str, Any]:
     """Attribute path -> value of message ``i`` on ``topic``."""
     k = topic_index(topic.name)
-    stamp = {"header.stamp.sec": 1000 + i, "header.stamp.nanosec": 1000 * i + k,
-             "header.frame_id": f"{topic.name}#{i}"}
+    stamp = {
+        "header.stamp.sec": 1000 + i,
+        "header.stamp.nanosec": 1000 * i + k,
+        "header.frame_id": f"{topic.name}#{i}",
+    }
     kind = topic.type.split("/")[-1]
     if kind == "WrenchStamped":
-        return {**stamp, "wrench.force.x": -float(i), "wrench.force.z": k + 0.25 * i,
-                "wrench.torque.z": 1e-3 * i}
+        return {
+            **stamp,
+            "wrench.force.x": -float(i),
+            "wrench.force.z": k + 0.25 * i,
+            "wrench.torque.z": 1e-3 * i,
+        }
     if kind == "PointStamped":
         return {**stamp, "point.x": float(i), "point.y": 0.5 * k, "point.z": -1e-6 * i}
     if kind == "TwistStamped":
-        return {**stamp, "twist.linear.x": 1e-3 * i, "twist.linear.y": float(k),
-                "twist.angular.z": -0.5 * i}
+        return {
+            **stamp,
+            "twist.linear.x": 1e-3 * i,
+            "twist.linear.y": float(k),
+            "twist.angular.z": -0.5 * i,
+        }
     if kind == "Vector3Stamped":
         return {**stamp, "vector.x": float(i), "vector.y": float(k), "vector.z": 1.5}
     if kind == "JointState":
-        return {**stamp, "name": ["finger"], "position": [1e-4 * i], "velocity": [float(k)],
-                "effort": [0.1 * i]}
+        return {
+            **stamp,
+            "name": ["finger"],
+            "position": [1e-4 * i],
+            "velocity": [float(k)],
+            "effort": [0.1 * i],
+        }
     if kind == "String":
         return {"data": f"{topic.name}#{i}"}
     if kind == "DiagnosticArray":
-        return {**stamp, "status.0.name": TEST_STATUS_NAME, "status.0.message": f"#{i}",
-                "status.0.hardware_id": topic.name, "status.0.values.0.key": "seq",
-                "status.0.values.0.value": str(i)}
+        return {
+            **stamp,
+            "status.0.name": TEST_STATUS_NAME,
+            "status.0.message": f"#{i}",
+            "status.0.hardware_id": topic.name,
+            "status.0.values.0.key": "seq",
+            "status.0.values.0.value": str(i),
+        }
     raise ValueError(f"no test sequence for {topic.type}")
 
 
@@ -66,7 +87,8 @@ def mismatches(msg: Any, expected: dict[str, Any], rel: float = 1e-12) -> list[s
             ok = abs(have - want) <= rel * max(1.0, abs(want))
         elif isinstance(want, list) and want and isinstance(want[0], float):
             ok = len(have) == len(want) and all(
-                abs(h - w) <= rel * max(1.0, abs(w)) for h, w in zip(have, want, strict=True))
+                abs(h - w) <= rel * max(1.0, abs(w)) for h, w in zip(have, want, strict=True)
+            )
         else:
             ok = have == want
         if not ok:

@@ -36,10 +36,12 @@ from grasp_common import contract
 
 def _qos(topic: contract.Topic) -> QoSProfile:
     latched = topic.qos == "transient_local"
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                  else DurabilityPolicy.VOLATILE))
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1000,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE),
+    )
 
 
 def _msg_class(msgtype: str):
@@ -64,14 +66,16 @@ def build(topic: contract.Topic, i: int):
     return msg
 
 
-def run_sequence(node, topics: list[contract.Topic], count: int, rate: float,
-                 timeout: float) -> None:
+def run_sequence(
+    node, topics: list[contract.Topic], count: int, rate: float, timeout: float
+) -> None:
     pubs = [node.create_publisher(_msg_class(t.type), t.name, _qos(t)) for t in topics]
     deadline = time.monotonic() + timeout
     while not all(p.get_subscription_count() > 0 for p in pubs):
         if time.monotonic() > deadline:
-            missing = [t.name for t, p in zip(topics, pubs, strict=True)
-                       if not p.get_subscription_count()]
+            missing = [
+                t.name for t, p in zip(topics, pubs, strict=True) if not p.get_subscription_count()
+            ]
             print(f"NO SUBSCRIBER on {missing}", flush=True)
             sys.exit(3)
         time.sleep(0.05)
@@ -120,8 +124,9 @@ def run_late(node, name: str, count: int, timeout: float) -> None:
     """std_msgs/String ``late#i`` on a topic outside the contract, once it is subscribed."""
     from std_msgs.msg import String
 
-    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                     reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE
+    )
     pub = node.create_publisher(String, name, qos)
     deadline = time.monotonic() + timeout
     while pub.get_subscription_count() == 0:
@@ -152,8 +157,7 @@ def main() -> None:
     node = rclpy.create_node("bag_test_publisher")
     try:
         if ns.mode == "sequence":
-            topics = ([contract.topic(n) for n in ns.topics] if ns.topics
-                      else list(contract.TOPICS))
+            topics = [contract.topic(n) for n in ns.topics] if ns.topics else list(contract.TOPICS)
             run_sequence(node, topics, ns.count, ns.rate, ns.timeout)
         elif ns.mode == "late":
             run_late(node, ns.topic, ns.count, ns.timeout)

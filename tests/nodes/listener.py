@@ -18,8 +18,9 @@ class ListenerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("listener", **kwargs)
         self.p = declare(self, self.PARAMS)
-        qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(
+            depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+        )
         self.sub = self.create_subscription(String, "chatter", self.on_message, qos)
         self.get_logger().info(f"listening on {self.sub.topic_name}")
 

@@ -25,12 +25,17 @@ class ScheduledModeController(GraspControllerNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         entries = self.declare_parameter("mode_schedule", [""]).value
-        self.schedule = sorted((int(stamp), state) for stamp, state in
-                               (entry.split() for entry in entries if entry))
+        self.schedule = sorted(
+            (int(stamp), state) for stamp, state in (entry.split() for entry in entries if entry)
+        )
         self.shift_ns: int | None = None
         self.applied: list[tuple[int, str]] = []
-        self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS.name, self._on_diag,
-                                 for_topic(contract.DIAGNOSTICS))
+        self.create_subscription(
+            DiagnosticArray,
+            contract.DIAGNOSTICS.name,
+            self._on_diag,
+            for_topic(contract.DIAGNOSTICS),
+        )
 
     def _on_state(self, msg: String) -> None:
         """``grasp/state`` from outside is ignored: the schedule sets the mode."""
@@ -43,8 +48,11 @@ class ScheduledModeController(GraspControllerNode):
                         self.shift_ns = int(kv.value)
 
     def _on_slip(self, t_ns: int, twist: tuple[float, ...]) -> None:
-        while (self.schedule and self.shift_ns is not None
-               and t_ns - self.shift_ns >= self.schedule[0][0]):
+        while (
+            self.schedule
+            and self.shift_ns is not None
+            and t_ns - self.shift_ns >= self.schedule[0][0]
+        ):
             stamp, state = self.schedule.pop(0)
             GraspControllerNode._on_state(self, String(data=state))
             self.applied.append((stamp, state))

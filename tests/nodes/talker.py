@@ -23,8 +23,9 @@ class TalkerNode(Node):
         ParamSpec("message", "hello", "text before the sequence number"),
         ParamSpec("rate_hz", 20.0, "publish rate", min=0.1, max=1000.0, unit="Hz"),
         ParamSpec("count", 0, "messages to publish (0 = no limit)", min=0),
-        ParamSpec("exit_code", -1, "exit code after `count` messages (-1 = keep running)",
-                  min=-1, max=255),
+        ParamSpec(
+            "exit_code", -1, "exit code after `count` messages (-1 = keep running)", min=-1, max=255
+        ),
         ParamSpec("wait_for_subscribers", 0, "matched subscriptions to wait for", min=0),
         ParamSpec("reliable", True, "reliable (else best-effort) QoS"),
         ParamSpec("depth", 100, "history depth", min=1, max=100000),
@@ -33,14 +34,19 @@ class TalkerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("talker", **kwargs)
         self.p = declare(self, self.PARAMS)
-        qos = QoSProfile(depth=self.p["depth"], history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE if self.p["reliable"]
-                         else ReliabilityPolicy.BEST_EFFORT)
+        qos = QoSProfile(
+            depth=self.p["depth"],
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE
+            if self.p["reliable"]
+            else ReliabilityPolicy.BEST_EFFORT,
+        )
         self.pub = self.create_publisher(String, "chatter", qos)
         self.seq = 0
         self.get_logger().info(
             f"params: message={self.p['message']!r} rate_hz={self.p['rate_hz']} "
-            f"count={self.p['count']} topic={self.pub.topic_name}")
+            f"count={self.p['count']} topic={self.pub.topic_name}"
+        )
         self.timer = self.create_timer(1.0 / self.p["rate_hz"], self.tick)
 
     def tick(self) -> None:

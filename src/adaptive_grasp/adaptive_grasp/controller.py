@@ -53,11 +53,15 @@ class ControllerConfig:
         for name in ("close_speed_m_s", "slow_close_speed_m_s", "open_speed_m_s"):
             value = getattr(self, name)
             if not (0 < value <= lim.max_speed_m_s):
-                raise ValueError(f"{name} must be in (0, max_speed_m_s = "
-                                 f"{lim.max_speed_m_s:g}] m/s, got {value:g}")
+                raise ValueError(
+                    f"{name} must be in (0, max_speed_m_s = "
+                    f"{lim.max_speed_m_s:g}] m/s, got {value:g}"
+                )
         if not (0 < self.hardware_force_n <= lim.max_force_n):
-            raise ValueError(f"hardware_force_n must be in (0, max_force_n = "
-                             f"{lim.max_force_n:g}] N, got {self.hardware_force_n:g}")
+            raise ValueError(
+                f"hardware_force_n must be in (0, max_force_n = "
+                f"{lim.max_force_n:g}] N, got {self.hardware_force_n:g}"
+            )
 
 
 @dataclass
@@ -91,8 +95,11 @@ class GraspController:
         self.theta = full(n, 0.0)  # latest slip angle
         c = self.config
         self._hardware_force = float(c.hardware_force_n)
-        speeds = {Mode.CLOSE: c.close_speed_m_s, Mode.CLOSE_SLOW: c.slow_close_speed_m_s,
-                  Mode.OPEN: -c.open_speed_m_s}
+        speeds = {
+            Mode.CLOSE: c.close_speed_m_s,
+            Mode.CLOSE_SLOW: c.slow_close_speed_m_s,
+            Mode.OPEN: -c.open_speed_m_s,
+        }
         by_code = [float(speeds.get(m, 0.0)) for m in Mode]
         self._mode_speed = tuple(by_code) if n is None else np.array(by_code)  # by mode code
 
@@ -138,16 +145,17 @@ class GraspController:
         if any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
             self.held_force = self.law.hold_target(x, hold, dt, self.held_force)
         # The force each mode asks for (the measured one where a mode sets a speed instead).
-        f_d = where(adaptive, out.f_d, where(
-            hold, self.held_force, where(hw, self._hardware_force, force)))
-        v_g = where(adaptive, out.v_g, where(
-            hold | hw, self.law.inner(force, f_d), self._mode_speed[mode]))
+        f_d = where(
+            adaptive, out.f_d, where(hold, self.held_force, where(hw, self._hardware_force, force))
+        )
+        v_g = where(
+            adaptive, out.v_g, where(hold | hw, self.law.inner(force, f_d), self._mode_speed[mode])
+        )
         # Outside ADAPTIVE the law's demands stay at their last values (shown frozen).
         f_dv = where(adaptive, out.f_dv, last.f_dv)
         f_dw = where(adaptive, out.f_dw, last.f_dw)
         a_hat_g, b_hat = out.a_hat_g, out.b_hat
-        self.last = LawOutput(v_g, where(adaptive, out.f_d, last.f_d), f_dv, f_dw, a_hat_g,
-                              b_hat)
+        self.last = LawOutput(v_g, where(adaptive, out.f_d, last.f_d), f_dv, f_dw, a_hat_g, b_hat)
         return ControlOutput(v_g, f_d, f_dv, f_dw, a_hat_g, b_hat)
 
 
@@ -185,8 +193,9 @@ class SampleLoop:
         dt = NOMINAL_DT_S if last is None else (t_ns - last) * 1e-9
         return dt if 0.0 < dt <= MAX_DT_S else NOMINAL_DT_S
 
-    def step(self, t_ns: int, mode: Value, x: LawInput, force_age_s: Value
-             ) -> tuple[Value, ControlOutput | None]:
+    def step(
+        self, t_ns: int, mode: Value, x: LawInput, force_age_s: Value
+    ) -> tuple[Value, ControlOutput | None]:
         """One slip sample (stamped ``t_ns``, integer ns) in ``mode`` with ``x`` (its theta
         is ignored: integrated here) and the force's age at the sample, s.
         """

@@ -82,9 +82,14 @@ _SW = SwitchedGains()
 _NE = NestedGains()
 _RE = RelaxGains()
 _LATENCY_WINDOW = 8192
-_CONFIG_PARAMS = {"close_speed_m_s": "close_speed", "slow_close_speed_m_s": "slow_close_speed",
-                  "open_speed_m_s": "open_speed", "hardware_force_n": "hardware_force",
-                  "max_force_n": "max_force", "max_speed_m_s": "max_speed"}
+_CONFIG_PARAMS = {
+    "close_speed_m_s": "close_speed",
+    "slow_close_speed_m_s": "slow_close_speed",
+    "open_speed_m_s": "open_speed",
+    "hardware_force_n": "hardware_force",
+    "max_force_n": "max_force",
+    "max_speed_m_s": "max_speed",
+}
 """The parameter of each configuration field named in the cores' messages."""
 _ESTIMATE_EVERY = 10  # F_d, F_d^v, F_d^w and the estimates at a tenth of the slip rate
 
@@ -92,26 +97,47 @@ _ESTIMATE_EVERY = 10  # F_d, F_d^v, F_d^w and the estimates at a tenth of the sl
 def config_from_params(p: dict) -> ControllerConfig:
     """The controller configuration of a parameter snapshot (ParameterError if invalid)."""
     try:
-        switched = SwitchedGains(k1=p["k1"], k2=p["k2"], k3=p["k3"], gamma1=p["gamma1"],
-                                 gamma2=p["gamma2"], a_hat0_g=p["a_hat0_g"],
-                                 b_hat0=p["b_hat0"], slip_deadband_m_s=p["slip_deadband"],
-                                 w_deadband_rad_s=p["w_deadband"])
-        nested = NestedGains(k1=p["nested_k1"], k2=p["nested_k2"], gamma1=p["nested_gamma1"],
-                             b_hat0=p["nested_b_hat0"])
-        relax = RelaxGains(k3=p["k3"], safety_margin=p["safety_margin"],
-                           relax_rate_per_s=p["relax_rate"])
-        law = LawConfig(name=p["law"], switched=switched, nested=nested, relax=relax,
-                        fixed_force_n=p["fixed_force"] if p["fixed_force"] > 0 else None,
-                        limits=Limits(max_force_n=p["max_force"], max_speed_m_s=p["max_speed"]))
-        config = ControllerConfig(law=law, close_speed_m_s=p["close_speed"],
-                                  slow_close_speed_m_s=p["slow_close_speed"],
-                                  open_speed_m_s=p["open_speed"],
-                                  hardware_force_n=p["hardware_force"])
+        switched = SwitchedGains(
+            k1=p["k1"],
+            k2=p["k2"],
+            k3=p["k3"],
+            gamma1=p["gamma1"],
+            gamma2=p["gamma2"],
+            a_hat0_g=p["a_hat0_g"],
+            b_hat0=p["b_hat0"],
+            slip_deadband_m_s=p["slip_deadband"],
+            w_deadband_rad_s=p["w_deadband"],
+        )
+        nested = NestedGains(
+            k1=p["nested_k1"],
+            k2=p["nested_k2"],
+            gamma1=p["nested_gamma1"],
+            b_hat0=p["nested_b_hat0"],
+        )
+        relax = RelaxGains(
+            k3=p["k3"], safety_margin=p["safety_margin"], relax_rate_per_s=p["relax_rate"]
+        )
+        law = LawConfig(
+            name=p["law"],
+            switched=switched,
+            nested=nested,
+            relax=relax,
+            fixed_force_n=p["fixed_force"] if p["fixed_force"] > 0 else None,
+            limits=Limits(max_force_n=p["max_force"], max_speed_m_s=p["max_speed"]),
+        )
+        config = ControllerConfig(
+            law=law,
+            close_speed_m_s=p["close_speed"],
+            slow_close_speed_m_s=p["slow_close_speed"],
+            open_speed_m_s=p["open_speed"],
+            hardware_force_n=p["hardware_force"],
+        )
         make_law(law, n=None)  # the law's own checks (the fixed force, ...)
         return config
     except ValueError as exc:
         raise ParameterError(
-            f"grasp_controller parameters: {rename_fields(str(exc), _CONFIG_PARAMS)}") from None
+            f"grasp_controller parameters: {rename_fields(str(exc), _CONFIG_PARAMS)}"
+        ) from None
 
 
 class GraspControllerNode(Node):
@@ -124,54 +150,114 @@ class GraspControllerNode(Node):
         ParamSpec("k3", _SW.k3, "inner-loop gain k3 of (3.27)", 1e-3, 100.0, unit="(cm/s)/N"),
         ParamSpec("gamma1", _SW.gamma1, "adaptation gain gamma1 of (3.27)", 1e-3, 1e5),
         ParamSpec("gamma2", _SW.gamma2, "adaptation gain gamma2 of (3.27)", 1e-3, 1e5),
-        ParamSpec("a_hat0_g", _SW.a_hat0_g, "initial estimate a_hat(0) g (3.30)", 0.0, FULL_SCALE_N,
-                  unit="N"),
-        ParamSpec("b_hat0", _SW.b_hat0, "initial estimate b_hat(0) (3.30)", 0.0, FULL_SCALE_N,
-                  unit="N"),
-        ParamSpec("slip_deadband", 0.0, "adaptation ignores |v| below this", 0.0, 0.1,
-                  unit="m/s"),
-        ParamSpec("w_deadband", 0.0, "adaptation ignores |w| below this", 0.0, 10.0,
-                  unit="rad/s"),
+        ParamSpec(
+            "a_hat0_g",
+            _SW.a_hat0_g,
+            "initial estimate a_hat(0) g (3.30)",
+            0.0,
+            FULL_SCALE_N,
+            unit="N",
+        ),
+        ParamSpec(
+            "b_hat0", _SW.b_hat0, "initial estimate b_hat(0) (3.30)", 0.0, FULL_SCALE_N, unit="N"
+        ),
+        ParamSpec("slip_deadband", 0.0, "adaptation ignores |v| below this", 0.0, 0.1, unit="m/s"),
+        ParamSpec("w_deadband", 0.0, "adaptation ignores |w| below this", 0.0, 10.0, unit="rad/s"),
         ParamSpec("nested_k1", _NE.k1, "nested law (2.22) gain k1", 1e-3, 1e5, unit="N/(m/s)"),
-        ParamSpec("nested_k2", _NE.k2, "nested law (2.22) inner gain", 1e-3, 100.0,
-                  unit="(cm/s)/N"),
-        ParamSpec("nested_gamma1", _NE.gamma1, "nested law (2.22) adaptation gain", 1e-3,
-                  1e6, unit="N/m"),
-        ParamSpec("nested_b_hat0", _NE.b_hat0, "nested law (2.22) initial estimate", 0.0,
-                  FULL_SCALE_N, unit="N"),
-        ParamSpec("safety_margin", _RE.safety_margin, "'relax' law: fraction added to the "
-                  "slip force its relaxation finds (and to the hold force on each slip in "
-                  "hold)", 0.0, 1.0),
-        ParamSpec("relax_rate", _RE.relax_rate_per_s, "'relax' law: fraction of the hold "
-                  "force taken off per second while relaxing", 1e-3, 10.0, unit="1/s"),
-        ParamSpec("fixed_force", 0.0, "force of the 'fixed' baseline (0: hardware_force)",
-                  0.0, FULL_SCALE_N, unit="N"),
+        ParamSpec(
+            "nested_k2", _NE.k2, "nested law (2.22) inner gain", 1e-3, 100.0, unit="(cm/s)/N"
+        ),
+        ParamSpec(
+            "nested_gamma1", _NE.gamma1, "nested law (2.22) adaptation gain", 1e-3, 1e6, unit="N/m"
+        ),
+        ParamSpec(
+            "nested_b_hat0",
+            _NE.b_hat0,
+            "nested law (2.22) initial estimate",
+            0.0,
+            FULL_SCALE_N,
+            unit="N",
+        ),
+        ParamSpec(
+            "safety_margin",
+            _RE.safety_margin,
+            "'relax' law: fraction added to the "
+            "slip force its relaxation finds (and to the hold force on each slip in "
+            "hold)",
+            0.0,
+            1.0,
+        ),
+        ParamSpec(
+            "relax_rate",
+            _RE.relax_rate_per_s,
+            "'relax' law: fraction of the hold force taken off per second while relaxing",
+            1e-3,
+            10.0,
+            unit="1/s",
+        ),
+        ParamSpec(
+            "fixed_force",
+            0.0,
+            "force of the 'fixed' baseline (0: hardware_force)",
+            0.0,
+            FULL_SCALE_N,
+            unit="N",
+        ),
         ParamSpec("max_force", 25.0, "cap on every force demand", 0.1, FULL_SCALE_N, unit="N"),
         ParamSpec("max_speed", 0.05, "cap on the velocity command", 1e-4, 1.0, unit="m/s"),
-        ParamSpec("close_speed", 0.004, "approach speed of the initial grasp", 1e-5, 1.0,
-                  unit="m/s"),
-        ParamSpec("slow_close_speed", 0.002, "closing speed of the open-loop regrasp", 1e-5,
-                  1.0, unit="m/s"),
+        ParamSpec(
+            "close_speed", 0.004, "approach speed of the initial grasp", 1e-5, 1.0, unit="m/s"
+        ),
+        ParamSpec(
+            "slow_close_speed",
+            0.002,
+            "closing speed of the open-loop regrasp",
+            1e-5,
+            1.0,
+            unit="m/s",
+        ),
         ParamSpec("open_speed", 0.02, "opening speed of the release", 1e-5, 1.0, unit="m/s"),
-        ParamSpec("hardware_force", 25.0, "force of the hardware-limited regrasp", 0.1,
-                  FULL_SCALE_N, unit="N"),
-        ParamSpec("roll", 0.0, "gripper roll phi (g cos(phi) in (3.27))", -1.55, 1.55,
-                  unit="rad"),
-        ParamSpec("roll_from_topic", False, "take phi from gripper/roll (std_msgs/Float64)",
-                  read_only=True),
-        ParamSpec("fsr_timeout", 0.05, "fsr/force stamped this long before the slip sample: "
-                  "command 0", 0.01, 5.0, unit="s"),
-        ParamSpec("stall_timeout", 0.1, "a slip sample this long after the previous one: "
-                  "the controller was not running; command 0 until grasp/state comes again",
-                  0.005, 10.0, unit="s"),
+        ParamSpec(
+            "hardware_force",
+            25.0,
+            "force of the hardware-limited regrasp",
+            0.1,
+            FULL_SCALE_N,
+            unit="N",
+        ),
+        ParamSpec("roll", 0.0, "gripper roll phi (g cos(phi) in (3.27))", -1.55, 1.55, unit="rad"),
+        ParamSpec(
+            "roll_from_topic",
+            False,
+            "take phi from gripper/roll (std_msgs/Float64)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "fsr_timeout",
+            0.05,
+            "fsr/force stamped this long before the slip sample: command 0",
+            0.01,
+            5.0,
+            unit="s",
+        ),
+        ParamSpec(
+            "stall_timeout",
+            0.1,
+            "a slip sample this long after the previous one: "
+            "the controller was not running; command 0 until grasp/state comes again",
+            0.005,
+            10.0,
+            unit="s",
+        ),
         frame_id_spec(contract.GRIPPER_FRAME, what="gripper/command and the grasp/* streams"),
         FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
         super().__init__("grasp_controller", **kwargs)
-        self.params = declare(self, self.PARAMS, validate=config_from_params,
-                              on_change=self._on_params)
+        self.params = declare(
+            self, self.PARAMS, validate=config_from_params, on_change=self._on_params
+        )
         self.ctrl = GraspController(config_from_params(self.params), n=None)
         self.loop = SampleLoop(self.ctrl, self.params["fsr_timeout"])
         self._pending_config: ControllerConfig | None = None
@@ -196,24 +282,54 @@ class GraspControllerNode(Node):
         self.malformed = 0
         self.clock = FastClock(self)
         frame = frame_id(self.params)
-        (self._pub_cmd, self._pub_fd, self._pub_fd_slow, self._pub_fdv, self._pub_fdw,
-         self._pub_est) = (
+        (
+            self._pub_cmd,
+            self._pub_fd,
+            self._pub_fd_slow,
+            self._pub_fdv,
+            self._pub_fdw,
+            self._pub_est,
+        ) = (
             StampedPublisher(self, t.type, t.name, for_topic(t), frame)
-            for t in (contract.GRIPPER_COMMAND, contract.DESIRED_FORCE,
-                      contract.DESIRED_FORCE_SLOW, contract.DESIRED_FORCE_V,
-                      contract.DESIRED_FORCE_W, contract.ESTIMATES))
-        stamped_subscription(self, contract.FSR_FORCE.type, contract.FSR_FORCE.name,
-                             reader_for(contract.FSR_FORCE), self._on_fsr, self._on_malformed)
-        create_subscription(self, String, contract.GRASP_STATE.name, self._on_state,
-                            reader_for(contract.GRASP_STATE))
+            for t in (
+                contract.GRIPPER_COMMAND,
+                contract.DESIRED_FORCE,
+                contract.DESIRED_FORCE_SLOW,
+                contract.DESIRED_FORCE_V,
+                contract.DESIRED_FORCE_W,
+                contract.ESTIMATES,
+            )
+        )
+        stamped_subscription(
+            self,
+            contract.FSR_FORCE.type,
+            contract.FSR_FORCE.name,
+            reader_for(contract.FSR_FORCE),
+            self._on_fsr,
+            self._on_malformed,
+        )
+        create_subscription(
+            self,
+            String,
+            contract.GRASP_STATE.name,
+            self._on_state,
+            reader_for(contract.GRASP_STATE),
+        )
         if self.params["roll_from_topic"]:
-            create_subscription(self, Float64, contract.ROLL.name, self._on_roll,
-                                reader_for(contract.ROLL))
-        stamped_subscription(self, contract.SLIP_VELOCITY.type, contract.SLIP_VELOCITY.name,
-                             deep(reader_for(contract.SLIP_VELOCITY)), self._on_slip,
-                             self._on_malformed)
-        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
-                             hardware_id="grasp_controller")
+            create_subscription(
+                self, Float64, contract.ROLL.name, self._on_roll, reader_for(contract.ROLL)
+            )
+        stamped_subscription(
+            self,
+            contract.SLIP_VELOCITY.type,
+            contract.SLIP_VELOCITY.name,
+            deep(reader_for(contract.SLIP_VELOCITY)),
+            self._on_slip,
+            self._on_malformed,
+        )
+        self.health = Health(
+            self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ, hardware_id="grasp_controller"
+        )
 
     # ------------------------------------------------------------------ inputs
     def _on_params(self, values: dict) -> None:
@@ -281,8 +397,7 @@ class GraspControllerNode(Node):
             return
         limit_ns = self.params["stall_timeout"] * 1e9
         last_arrival_ns, self._slip_arrival_ns = self._slip_arrival_ns, now_ns
-        if (not self.stalled and last_arrival_ns is not None
-                and now_ns - last_arrival_ns > limit_ns):
+        if not self.stalled and last_arrival_ns is not None and now_ns - last_arrival_ns > limit_ns:
             # The first sample after a silence: this process was stopped or starved (its
             # backlog, if any, arrives now; it may have been dropped on the way; the first
             # samples after start-up are not a stall, whatever their age). The supervisor may
@@ -301,9 +416,9 @@ class GraspControllerNode(Node):
         else:
             # the force's age at the slip sample (none yet: stale)
             age_s = math.inf if self._force_ns is None else (t_ns - self._force_ns) * 1e-9
-            v_g, out = self.loop.step(t_ns, self.mode_code,
-                                      LawInput(force=self.force, v=v, w=w, phi=self.phi),
-                                      age_s)
+            v_g, out = self.loop.step(
+                t_ns, self.mode_code, LawInput(force=self.force, v=v, w=w, phi=self.phi), age_s
+            )
             if out is None:
                 self.stale_commands += 1
             else:
@@ -327,8 +442,7 @@ class GraspControllerNode(Node):
         """F_d^v, F_d^w and the estimates."""
         self._pub_fdv.publish(t_ns, (0.0, 0.0, out.f_dv, 0.0, 0.0, 0.0))
         self._pub_fdw.publish(t_ns, (0.0, 0.0, out.f_dw, 0.0, 0.0, 0.0))
-        self._pub_est.publish(t_ns, (out.a_hat_g, out.b_hat,
-                                     float(self.phi)))
+        self._pub_est.publish(t_ns, (out.a_hat_g, out.b_hat, float(self.phi)))
 
     # ------------------------------------------------------------------ health
     def latency(self) -> tuple[float, float, float]:
@@ -336,8 +450,11 @@ class GraspControllerNode(Node):
         n = min(self._lat_n, _LATENCY_WINDOW)
         if n:
             lat = self._lat[:n]
-            self._latency = (float(np.percentile(lat, 50)), float(np.percentile(lat, 99)),
-                             float(lat.max()))
+            self._latency = (
+                float(np.percentile(lat, 50)),
+                float(np.percentile(lat, 99)),
+                float(lat.max()),
+            )
         self._lat_n = 0
         return self._latency
 
@@ -346,23 +463,38 @@ class GraspControllerNode(Node):
         out = self._out
         values = {
             "state": self.state.value if self.state is not None else "unknown",
-            "law": self.ctrl.law.name, "commands": self.commands,
-            "fsr_dropped": self.fsr_dropped, "stale_fsr_commands": self.stale_commands,
-            "unknown_states": self.unknown_states, "force_n": self.force,
-            "stalled": self.stalled, "stalls": self.stalls,
+            "law": self.ctrl.law.name,
+            "commands": self.commands,
+            "fsr_dropped": self.fsr_dropped,
+            "stale_fsr_commands": self.stale_commands,
+            "unknown_states": self.unknown_states,
+            "force_n": self.force,
+            "stalled": self.stalled,
+            "stalls": self.stalls,
             "stalled_commands": self.stalled_commands,
-            "latency_p50_ms": p50 * 1e3, "latency_p99_ms": p99 * 1e3,
-            "latency_max_ms": worst * 1e3, "phi_rad": self.phi, "theta_rad": self.theta,
+            "latency_p50_ms": p50 * 1e3,
+            "latency_p99_ms": p99 * 1e3,
+            "latency_max_ms": worst * 1e3,
+            "phi_rad": self.phi,
+            "theta_rad": self.theta,
             "malformed_dropped": self.malformed,
             "max_force_n": self.ctrl.config.law.limits.max_force_n,
             "hardware_force_n": self.ctrl.config.hardware_force_n,
             "config_pending": self._pending_config is not None,
-            **self._fsr_gate.values("fsr"), **self._slip_gate.values("slip"),
+            **self._fsr_gate.values("fsr"),
+            **self._slip_gate.values("slip"),
         }
         if out is not None:
-            values.update({"f_d_n": out.f_d, "f_dv_n": out.f_dv,
-                           "f_dw_n": out.f_dw, "a_hat_g_n": out.a_hat_g,
-                           "b_hat_n": out.b_hat, "v_g_m_s": out.v_g})
+            values.update(
+                {
+                    "f_d_n": out.f_d,
+                    "f_dv_n": out.f_dv,
+                    "f_dw_n": out.f_dw,
+                    "a_hat_g_n": out.a_hat_g,
+                    "b_hat_n": out.b_hat,
+                    "v_g_m_s": out.v_g,
+                }
+            )
         level, text = 0, "ok"
         if self._force_ns is None:
             level, text = 1, "no valid fsr/force yet: commands are 0"

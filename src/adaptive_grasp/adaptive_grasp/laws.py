@@ -106,8 +106,9 @@ class ForceLaw:
 
     name = "law"
 
-    def __init__(self, n: int | None = 1, limits: Limits | None = None,
-                 inner_gain_cm: float = 0.95):
+    def __init__(
+        self, n: int | None = 1, limits: Limits | None = None, inner_gain_cm: float = 0.95
+    ):
         if n is not None and n < 1:
             raise ValueError("n must be >= 1 (or None for one object on floats)")
         if not inner_gain_cm > 0:
@@ -199,8 +200,14 @@ class SwitchedAdaptiveLaw(ForceLaw):
 
     name = "switched"
 
-    def __init__(self, n: int | None = 1, gains: SwitchedGains | None = None,
-                 limits: Limits | None = None, footnote3: bool = False, g: float = G):
+    def __init__(
+        self,
+        n: int | None = 1,
+        gains: SwitchedGains | None = None,
+        limits: Limits | None = None,
+        footnote3: bool = False,
+        g: float = G,
+    ):
         self.gains = gains or SwitchedGains()
         self.footnote3 = footnote3
         self.g = g
@@ -289,9 +296,19 @@ class RelaxGains:
     hold_damping: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("k1", "k2", "k3", "gamma1", "rot_rate_per_s", "w_ref_rad_s",
-                     "relax_rate_per_s", "slip_step_m", "angle_step_rad", "min_force_n",
-                     "rest_s"):
+        for name in (
+            "k1",
+            "k2",
+            "k3",
+            "gamma1",
+            "rot_rate_per_s",
+            "w_ref_rad_s",
+            "relax_rate_per_s",
+            "slip_step_m",
+            "angle_step_rad",
+            "min_force_n",
+            "rest_s",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"RelaxGains.{name} must be > 0")
         if self.a_hat0_g < 0 or self.b_hat0 < 0:
@@ -326,8 +343,13 @@ class RelaxLaw(ForceLaw):
 
     name = "relax"
 
-    def __init__(self, n: int | None = 1, gains: RelaxGains | None = None,
-                 limits: Limits | None = None, g: float = G):
+    def __init__(
+        self,
+        n: int | None = 1,
+        gains: RelaxGains | None = None,
+        limits: Limits | None = None,
+        g: float = G,
+    ):
         self.gains = gains or RelaxGains()
         self.g = g
         super().__init__(n, limits, self.gains.k3)
@@ -367,7 +389,8 @@ class RelaxLaw(ForceLaw):
         f_dw = clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
         turning = clamp(w / gn.w_ref_rad_s, 0.0, 1.0)
         b_hat = self.b_hat = clamp(
-            b_hat + gn.rot_rate_per_s * maximum(b_hat, gn.b_hat0) * turning * dt, 0.0, fmax)
+            b_hat + gn.rot_rate_per_s * maximum(b_hat, gn.b_hat0) * turning * dt, 0.0, fmax
+        )
         f_d = maximum(f_dv, f_dw)  # (3.18)
         force = as_size(x.force, n)
         # At the peak of the slip velocity the slip stops accelerating: friction balances
@@ -393,8 +416,9 @@ class RelaxLaw(ForceLaw):
         # After a regrasp out of the relaxation: the slip force it found plus the margin,
         # one margin more on every such regrasp.
         found = mask & self.relaxed & (self.f_slip > 0)
-        self.f_slip = where(found, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)),
-                            self.f_slip)
+        self.f_slip = where(
+            found, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)), self.f_slip
+        )
         f = where(found, minimum(f, self.f_slip), f)
         self.f_h = where(mask, f, self.f_h)
         self.phase = where(mask, where(self.relaxed, KEEP, RELAX), self.phase)
@@ -417,8 +441,9 @@ class RelaxLaw(ForceLaw):
             return held
         theta = as_size(x.theta, n)
         moved = self.moved + as_size(x.v, n) * dt
-        slipped = active & ((abs(moved) > gn.slip_step_m)
-                            | (abs(theta - self.theta_ref) > gn.angle_step_rad))
+        slipped = active & (
+            (abs(moved) > gn.slip_step_m) | (abs(theta - self.theta_ref) > gn.angle_step_rad)
+        )
         relaxing = active & (phase == RELAX)
         # The force is lowered only once the object has been at rest for rest_s (the
         # creep after the regrasp is not the micro-slip of a too low force).
@@ -441,8 +466,7 @@ class RelaxLaw(ForceLaw):
         self.interval = where(slipped, since, self.interval)
         bump = found | (active & (phase == KEEP) & accelerating)
         self.f_slip = where(found, f_h, self.f_slip)
-        f_h = where(bump, self.cap(f_h * (1.0 + gn.safety_margin)),
-                    where(lower, lowered, f_h))
+        f_h = where(bump, self.cap(f_h * (1.0 + gn.safety_margin)), where(lower, lowered, f_h))
         # The relaxation ends at the first micro-slip while lowering (or at the floor).
         at_floor = lower & (lowered <= gn.min_force_n)
         self.phase = where(found | at_floor, KEEP, phase)
@@ -459,11 +483,11 @@ class RelaxLaw(ForceLaw):
         # The estimates follow the hold force down (never up: slip raises them in REGRASP).
         g_eff = self.g * cos(as_size(x.phi, n))
         self.a_hat = where(active, minimum(self.a_hat, f_h / g_eff), self.a_hat)
-        self.b_hat = where(active, minimum(self.b_hat, f_h / maximum(cos(theta), 1e-3)),
-                           self.b_hat)
+        self.b_hat = where(active, minimum(self.b_hat, f_h / maximum(cos(theta), 1e-3)), self.b_hat)
         # The damping terms of (3.9) and (3.14) on top: slip raises the force at once.
-        damp = gn.hold_damping * (gn.k1 * maximum(as_size(x.v, n), 0.0)
-                                  + gn.k2 * maximum(as_size(x.w, n), 0.0))
+        damp = gn.hold_damping * (
+            gn.k1 * maximum(as_size(x.v, n), 0.0) + gn.k2 * maximum(as_size(x.w, n), 0.0)
+        )
         return where(active, self.cap(f_h + damp), held)
 
     @property
@@ -497,8 +521,9 @@ class NestedAdaptiveLaw(ForceLaw):
 
     name = "nested"
 
-    def __init__(self, n: int | None = 1, gains: NestedGains | None = None,
-                 limits: Limits | None = None):
+    def __init__(
+        self, n: int | None = 1, gains: NestedGains | None = None, limits: Limits | None = None
+    ):
         self.gains = gains or NestedGains()
         super().__init__(n, limits, self.gains.k2)
 
@@ -554,16 +579,24 @@ class BacksteppingLaw(ForceLaw):
 
     name = "backstepping"
 
-    def __init__(self, n: int | None = 1, gains: BacksteppingGains | None = None,
-                 limits: Limits | None = None):
+    def __init__(
+        self,
+        n: int | None = 1,
+        gains: BacksteppingGains | None = None,
+        limits: Limits | None = None,
+    ):
         self.gains = gains or BacksteppingGains()
         super().__init__(n, limits, 1.0)
 
     def _initial_state(self, force: Value | None) -> dict[str, Value]:
         gn, n = self.gains, self.n
         theta1, theta2 = gn.theta_hat0
-        return {"b_hat": full(n, gn.b_hat0), "kappa_hat": full(n, gn.kappa_hat0),
-                "theta_hat_1": full(n, theta1), "theta_hat_2": full(n, theta2)}
+        return {
+            "b_hat": full(n, gn.b_hat0),
+            "kappa_hat": full(n, gn.kappa_hat0),
+            "theta_hat_1": full(n, theta1),
+            "theta_hat_2": full(n, theta2),
+        }
 
     @property
     def theta_hat(self) -> np.ndarray | tuple[float, float]:
@@ -604,13 +637,20 @@ class FixedForceLaw(ForceLaw):
 
     name = "fixed"
 
-    def __init__(self, n: int | None = 1, force_n: float | None = None,
-                 limits: Limits | None = None, inner_gain_cm: float = 0.95):
+    def __init__(
+        self,
+        n: int | None = 1,
+        force_n: float | None = None,
+        limits: Limits | None = None,
+        inner_gain_cm: float = 0.95,
+    ):
         super().__init__(n, limits, inner_gain_cm)
         self.force_n = self._max_force if force_n is None else float(force_n)
         if not 0 < self.force_n <= self.limits.max_force_n:
-            raise ValueError(f"the fixed force must be in (0, max_force_n = "
-                             f"{self.limits.max_force_n:g}] N, got {self.force_n:g}")
+            raise ValueError(
+                f"the fixed force must be in (0, max_force_n = "
+                f"{self.limits.max_force_n:g}] N, got {self.force_n:g}"
+            )
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
         """One tick: the inner loop towards the fixed force."""
@@ -635,8 +675,9 @@ class SlipServoLaw(ForceLaw):
 
     name = "slip_servo"
 
-    def __init__(self, n: int | None = 1, gains: SlipServoGains | None = None,
-                 limits: Limits | None = None):
+    def __init__(
+        self, n: int | None = 1, gains: SlipServoGains | None = None, limits: Limits | None = None
+    ):
         self.gains = gains or SlipServoGains()
         super().__init__(n, limits, self.gains.k_inner_cm)
 
@@ -650,7 +691,8 @@ class SlipServoLaw(ForceLaw):
         fa = as_size(x.force, n)
         f_d = where(isnan(self.f_d), fa, self.f_d)
         slipping = (abs(as_size(x.v, n)) > gn.slip_threshold_m_s) | (
-            abs(as_size(x.w, n)) > gn.w_threshold_rad_s)
+            abs(as_size(x.w, n)) > gn.w_threshold_rad_s
+        )
         grow = gn.factor_per_tick ** (dt / gn.tick_s)
         f_d = self.f_d = clamp(where(slipping, f_d * grow, f_d), 0.0, self._max_force)
         zero = full(n, 0.0)

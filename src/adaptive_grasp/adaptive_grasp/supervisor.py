@@ -125,9 +125,18 @@ MODE_OF_STATE = {
     State.RELEASING: Mode.OPEN,
 }
 
-ACTIVE = frozenset({State.CLOSING, State.LIFTING, State.REGRASP, State.OPEN_LOOP_REGRASP,
-                    State.OPEN_LOOP_CHECK, State.HARDWARE_LIMIT_REGRASP, State.HOLD,
-                    State.TIMEOUT})
+ACTIVE = frozenset(
+    {
+        State.CLOSING,
+        State.LIFTING,
+        State.REGRASP,
+        State.OPEN_LOOP_REGRASP,
+        State.OPEN_LOOP_CHECK,
+        State.HARDWARE_LIMIT_REGRASP,
+        State.HOLD,
+        State.TIMEOUT,
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -167,22 +176,31 @@ class SupervisorConfig:
         for name, value in self.__dict__.items():
             low_ok = value >= 0 if name == "lift_speed_m_s" else value > 0
             if not (isinstance(value, float | int) and math.isfinite(value) and low_ok):
-                raise ValueError(f"SupervisorConfig.{name} must be > 0"
-                                 f"{' or 0' if name == 'lift_speed_m_s' else ''}, "
-                                 f"got {value!r}")
+                raise ValueError(
+                    f"SupervisorConfig.{name} must be > 0"
+                    f"{' or 0' if name == 'lift_speed_m_s' else ''}, "
+                    f"got {value!r}"
+                )
         for name in ("lift_match_frac", "not_lifted_frac"):
             if getattr(self, name) > 1.0:
-                raise ValueError(f"SupervisorConfig.{name} must be <= 1, "
-                                 f"got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"SupervisorConfig.{name} must be <= 1, got {getattr(self, name)!r}"
+                )
         if self.release_min_s > self.release_max_s:
-            raise ValueError(f"release_min_s ({self.release_min_s:g} s) must not exceed "
-                             f"release_max_s ({self.release_max_s:g} s)")
+            raise ValueError(
+                f"release_min_s ({self.release_min_s:g} s) must not exceed "
+                f"release_max_s ({self.release_max_s:g} s)"
+            )
         # slip that counts as stopped must be below the slip that starts a regrasp
-        for settle, detect in (("settle_slip_m_s", "slip_detect_m_s"),
-                               ("settle_rad_s", "slip_detect_rad_s")):
+        for settle, detect in (
+            ("settle_slip_m_s", "slip_detect_m_s"),
+            ("settle_rad_s", "slip_detect_rad_s"),
+        ):
             if getattr(self, settle) >= getattr(self, detect):
-                raise ValueError(f"{settle} ({getattr(self, settle):g}) must be below "
-                                 f"{detect} ({getattr(self, detect):g})")
+                raise ValueError(
+                    f"{settle} ({getattr(self, settle):g}) must be below "
+                    f"{detect} ({getattr(self, detect):g})"
+                )
 
 
 STATES = tuple(State)
@@ -208,10 +226,32 @@ _DROPPED = _IDX[State.DROPPED]
 _FAULT = _IDX[State.FAULT]
 _RELEASING = _IDX[State.RELEASING]
 
-(R_RELEASE, R_START, R_FORCE_STALE, R_SLIP_STALE, R_NONFINITE, R_CONTACT, R_TIMEOUT, R_SLIP,
- R_LIFTED, R_LIMIT_ADAPTIVE, R_SETTLED, R_LIMIT_OPEN, R_FLAT, R_HW_SETTLED, R_SLIP_IN_HOLD,
- R_RELEASED, R_LIFT_FAILED, R_CONTROLLER_LOST, R_OL_STOPPED, R_OL_SLIP, R_OL_NOT_FLAT,
- R_NOT_LIFTED, R_BACK_ON_BASE, R_OUT_OF_PADS) = range(24)
+(
+    R_RELEASE,
+    R_START,
+    R_FORCE_STALE,
+    R_SLIP_STALE,
+    R_NONFINITE,
+    R_CONTACT,
+    R_TIMEOUT,
+    R_SLIP,
+    R_LIFTED,
+    R_LIMIT_ADAPTIVE,
+    R_SETTLED,
+    R_LIMIT_OPEN,
+    R_FLAT,
+    R_HW_SETTLED,
+    R_SLIP_IN_HOLD,
+    R_RELEASED,
+    R_LIFT_FAILED,
+    R_CONTROLLER_LOST,
+    R_OL_STOPPED,
+    R_OL_SLIP,
+    R_OL_NOT_FLAT,
+    R_NOT_LIFTED,
+    R_BACK_ON_BASE,
+    R_OUT_OF_PADS,
+) = range(24)
 
 _FLOAT_MAX = sys.float_info.max
 
@@ -244,8 +284,7 @@ def _nan_to_num(x: Value, nan: float) -> Value:
     return x if abs(x) != math.inf else math.copysign(_FLOAT_MAX, x)
 
 
-def _first_match(rules: tuple[tuple[Value, int, int], ...], n: int | None
-                 ) -> tuple[Value, Value]:
+def _first_match(rules: tuple[tuple[Value, int, int], ...], n: int | None) -> tuple[Value, Value]:
     """Target state and reason codes of the first rule ``(condition, target, reason)``
     whose condition holds, per object; -1 where none does.
     """
@@ -310,8 +349,12 @@ class Supervisor:
     runs ``n`` machines on arrays of shape (n,) (the evaluation harness).
     """
 
-    def __init__(self, config: SupervisorConfig | None = None, n: int | None = 1,
-                 contact_force: Value | None = None) -> None:
+    def __init__(
+        self,
+        config: SupervisorConfig | None = None,
+        n: int | None = 1,
+        contact_force: Value | None = None,
+    ) -> None:
         """``contact_force`` overrides ``config.contact_force_n`` per object (N)."""
         if n is not None and n < 1:
             raise ValueError("n must be >= 1 (or None for one machine on floats)")
@@ -430,7 +473,8 @@ class Supervisor:
         # Initial grasp: bilateral contact.
         # The FSR confirms one finger, the mice (any motion seen while closing) the other.
         slip_seen = self.slip_seen = self.slip_seen | (
-            closing & (maximum(abs(v1), abs(v2)) >= c.contact_slip_m_s))
+            closing & (maximum(abs(v1), abs(v2)) >= c.contact_slip_m_s)
+        )
         # Timeout after the lift (before the lift lift_t is NaN and the test false).
         since_lift = t - self.lift_t
         working = lifting | regrasp | open_loop | ol_check | hw_regrasp
@@ -450,15 +494,17 @@ class Supervisor:
         calm_since = self.calm_since = where(calm_now, finite_or(self.calm_since, t), math.nan)
         calm = calm_now & (t - calm_since >= c.settle_s)
         slipping = (v > c.slip_detect_m_s) | (w > c.slip_detect_rad_s)
-        over = ((dist - self.ref_distance > c.slip_limit_m)
-                | (ang - self.ref_angle > c.angle_limit_rad))
+        over = (dist - self.ref_distance > c.slip_limit_m) | (
+            ang - self.ref_angle > c.angle_limit_rad
+        )
         # Force flatness: dF/dt of the averaged force over consecutive windows of
         # flat_window_s (the windows restart at every transition).
         flat_ref_t = self.flat_ref_t
         due = not_(t - flat_ref_t < c.flat_window_s)
         ok = due & isfinite(flat_ref_t)
-        flat_rate = self.flat_rate = where(ok, (avg_f - self.flat_ref_f) / maximum(
-            t - flat_ref_t, 1e-9), self.flat_rate)
+        flat_rate = self.flat_rate = where(
+            ok, (avg_f - self.flat_ref_f) / maximum(t - flat_ref_t, 1e-9), self.flat_rate
+        )
         self.flat_ref_t = where(due, t, flat_ref_t)
         self.flat_ref_f = where(due, avg_f, self.flat_ref_f)
         flat = abs(flat_rate) <= c.flat_rate_n_s
@@ -470,62 +516,92 @@ class Supervisor:
         at_lift_speed = abs(v - c.lift_speed_m_s) <= c.lift_match_frac * c.lift_speed_m_s
         self.lift_slide_s = self.lift_slide_s + where(lift_window & at_lift_speed, step, 0.0)
         armed = c.lift_speed_m_s > 0.0
-        not_lifted = (armed & after_lift & not_(since_lift < c.lift_duration_s)
-                      & (self.lift_slide_s >= c.not_lifted_frac * c.lift_duration_s))
+        not_lifted = (
+            armed
+            & after_lift
+            & not_(since_lift < c.lift_duration_s)
+            & (self.lift_slide_s >= c.not_lifted_frac * c.lift_duration_s)
+        )
         slip_since_lift = dist - self.lift_ref_distance
         rise = c.lift_speed_m_s * _clip(since_lift, 0.0, c.lift_duration_s)
         height = rise - slip_since_lift
         self.max_height = where(after_lift, maximum(self.max_height, height), self.max_height)
         # Back on the base: only before the first HOLD (after it the arm may carry the
         # object anywhere, e.g. a transport the supervisor is not told of).
-        back_on_base = (armed & working & isnan(self.hold_t)
-                        & (self.max_height >= 2.0 * c.drop_height_m)
-                        & (height <= c.drop_height_m))
+        back_on_base = (
+            armed
+            & working
+            & isnan(self.hold_t)
+            & (self.max_height >= 2.0 * c.drop_height_m)
+            & (height <= c.drop_height_m)
+        )
         out_of_pads = after_lift & (slip_since_lift > c.pad_length_m)
         lift_over = in_state >= c.lift_duration_s + c.lift_settle_s
         released = ((in_state >= c.release_min_s) & (f <= c.release_force_n)) | (
-            in_state >= c.release_max_s)
+            in_state >= c.release_max_s
+        )
         # The transitions of the flowchart in priority order: the first that applies wins.
-        target, reason = _first_match((
-            (release & (st != _IDLE), _RELEASING, R_RELEASE),
-            (start & idle, _CLOSING, R_START),
-            (watched & not_(f_age <= c.stale_s), _FAULT, R_FORCE_STALE),
-            (watched & not_(s_age <= c.stale_s), _FAULT, R_SLIP_STALE),
-            (controller_lost, _FAULT, R_CONTROLLER_LOST),
-            (watched & not_(isfinite(f) & isfinite(v) & isfinite(w)), _FAULT, R_NONFINITE),
-            (closing & (f > self.contact_force) & slip_seen, _LIFTING, R_CONTACT),
-            ((working | hold) & lift_failed, _FAULT, R_LIFT_FAILED),
-            (out_of_pads, _DROPPED, R_OUT_OF_PADS),
-            (back_on_base, _DROPPED, R_BACK_ON_BASE),
-            (not_lifted, _NOT_LIFTED, R_NOT_LIFTED),
-            (working & (since_lift > c.timeout_s), _TIMEOUT, R_TIMEOUT),
-            (lifting & slipping, _REGRASP, R_SLIP),
-            (lifting & lift_over & calm, _HOLD, R_LIFTED),
-            (regrasp & over, _OPEN_LOOP, R_LIMIT_ADAPTIVE),
-            (regrasp & calm, _HOLD, R_SETTLED),
-            ((open_loop | ol_check) & (over | (f >= c.hardware_force_n)), _HW_LIMIT,
-             R_LIMIT_OPEN),
-            (open_loop & (in_state >= c.open_loop_step_s) & stopped_now, _OL_CHECK,
-             R_OL_STOPPED),
-            (ol_check & slipping, _OPEN_LOOP, R_OL_SLIP),
-            (ol_check & flat & calm, _HOLD, R_FLAT),
-            (ol_check & (in_state >= c.open_loop_check_s), _OPEN_LOOP, R_OL_NOT_FLAT),
-            (hw_regrasp & calm, _HOLD, R_HW_SETTLED),
-            (hold & slipping, _REGRASP, R_SLIP_IN_HOLD),
-            (releasing & released, _IDLE, R_RELEASED),
-        ), n)
+        target, reason = _first_match(
+            (
+                (release & (st != _IDLE), _RELEASING, R_RELEASE),
+                (start & idle, _CLOSING, R_START),
+                (watched & not_(f_age <= c.stale_s), _FAULT, R_FORCE_STALE),
+                (watched & not_(s_age <= c.stale_s), _FAULT, R_SLIP_STALE),
+                (controller_lost, _FAULT, R_CONTROLLER_LOST),
+                (watched & not_(isfinite(f) & isfinite(v) & isfinite(w)), _FAULT, R_NONFINITE),
+                (closing & (f > self.contact_force) & slip_seen, _LIFTING, R_CONTACT),
+                ((working | hold) & lift_failed, _FAULT, R_LIFT_FAILED),
+                (out_of_pads, _DROPPED, R_OUT_OF_PADS),
+                (back_on_base, _DROPPED, R_BACK_ON_BASE),
+                (not_lifted, _NOT_LIFTED, R_NOT_LIFTED),
+                (working & (since_lift > c.timeout_s), _TIMEOUT, R_TIMEOUT),
+                (lifting & slipping, _REGRASP, R_SLIP),
+                (lifting & lift_over & calm, _HOLD, R_LIFTED),
+                (regrasp & over, _OPEN_LOOP, R_LIMIT_ADAPTIVE),
+                (regrasp & calm, _HOLD, R_SETTLED),
+                (
+                    (open_loop | ol_check) & (over | (f >= c.hardware_force_n)),
+                    _HW_LIMIT,
+                    R_LIMIT_OPEN,
+                ),
+                (
+                    open_loop & (in_state >= c.open_loop_step_s) & stopped_now,
+                    _OL_CHECK,
+                    R_OL_STOPPED,
+                ),
+                (ol_check & slipping, _OPEN_LOOP, R_OL_SLIP),
+                (ol_check & flat & calm, _HOLD, R_FLAT),
+                (ol_check & (in_state >= c.open_loop_check_s), _OPEN_LOOP, R_OL_NOT_FLAT),
+                (hw_regrasp & calm, _HOLD, R_HW_SETTLED),
+                (hold & slipping, _REGRASP, R_SLIP_IN_HOLD),
+                (releasing & released, _IDLE, R_RELEASED),
+            ),
+            n,
+        )
         changed = target >= 0
         transitions: list[Transition] = []
         if any_(changed):
-            transitions = self._apply(t, changed, target, reason, f, v, w, dist, ang, f_age,
-                                      s_age, c_age)
+            transitions = self._apply(
+                t, changed, target, reason, f, v, w, dist, ang, f_age, s_age, c_age
+            )
         codes = self.codes  # replaced on a transition, never written into: no copy needed
-        return Output(codes, self._mode_code[codes], changed & (target == _LIFTING),
-                      transitions)
+        return Output(codes, self._mode_code[codes], changed & (target == _LIFTING), transitions)
 
-    def _apply(self, t: float, changed: Value, target: Value, reason: Value, f: Value,
-               v: Value, w: Value, dist: Value, ang: Value, f_age: Value,
-               s_age: Value, c_age: Value) -> list[Transition]:
+    def _apply(
+        self,
+        t: float,
+        changed: Value,
+        target: Value,
+        reason: Value,
+        f: Value,
+        v: Value,
+        w: Value,
+        dist: Value,
+        ang: Value,
+        f_age: Value,
+        s_age: Value,
+        c_age: Value,
+    ) -> list[Transition]:
         """Enter the target states where ``changed``; the transitions, also kept in
         :attr:`history`.
         """
@@ -537,11 +613,20 @@ class Supervisor:
             if code_ == R_LIFT_FAILED:
                 why = f"lift failed: {self._lift_failure.pop(i, 'no reason given')}"
             else:
-                why = _reason(code_, c, _item(f, i), _item(v, i), _item(w, i),
-                              _item(f_age, i), _item(s_age, i), _item(c_age, i))
+                why = _reason(
+                    code_,
+                    c,
+                    _item(f, i),
+                    _item(v, i),
+                    _item(w, i),
+                    _item(f_age, i),
+                    _item(s_age, i),
+                    _item(c_age, i),
+                )
                 why = self._detail(code_, why, i, t, _item(dist, i))
-            out.append(Transition(t, i, STATES[int(_item(codes, i))],
-                                  STATES[int(_item(target, i))], why))
+            out.append(
+                Transition(t, i, STATES[int(_item(codes, i))], STATES[int(_item(target, i))], why)
+            )
         nan = math.nan
         self.codes = where(changed, target, codes)
         self.entered = where(changed, t, self.entered)
@@ -549,8 +634,10 @@ class Supervisor:
         self.flat_ref_t = where(changed, nan, self.flat_ref_t)
         self.flat_rate = where(changed, math.inf, self.flat_rate)
         # The open-loop regrasp's slip limits count from its start, across its steps.
-        ol_step = changed & (((target == _OL_CHECK) & (codes == _OPEN_LOOP))
-                             | ((target == _OPEN_LOOP) & (codes == _OL_CHECK)))
+        ol_step = changed & (
+            ((target == _OL_CHECK) & (codes == _OPEN_LOOP))
+            | ((target == _OPEN_LOOP) & (codes == _OL_CHECK))
+        )
         new_ref = changed & not_(ol_step)
         self.ref_distance = where(new_ref, dist, self.ref_distance)
         self.ref_angle = where(new_ref, ang, self.ref_angle)
@@ -569,25 +656,33 @@ class Supervisor:
         self.history.extend(out)
         return out
 
-
     def _detail(self, code_: int, why: str, i: int, t: float, dist: float) -> str:
         """The reasons that need the machine's own records (lift, slide time)."""
         c = self.config
         slip = (dist - float(_item(self.lift_ref_distance, i))) * 1e3
         if code_ == R_NOT_LIFTED:
-            return (f"not lifted: the surface moved at the lift speed "
-                    f"({c.lift_speed_m_s * 1e3:g} mm/s) for "
-                    f"{float(_item(self.lift_slide_s, i)):.2f} s of the "
-                    f"{c.lift_duration_s:g} s lift: the fingers slid along a standing object")
+            return (
+                f"not lifted: the surface moved at the lift speed "
+                f"({c.lift_speed_m_s * 1e3:g} mm/s) for "
+                f"{float(_item(self.lift_slide_s, i)):.2f} s of the "
+                f"{c.lift_duration_s:g} s lift: the fingers slid along a standing object"
+            )
         if code_ == R_BACK_ON_BASE:
-            rise = c.lift_speed_m_s * min(max(t - float(_item(self.lift_t, i)), 0.0),
-                                          c.lift_duration_s) * 1e3
-            return (f"dropped: slipped {slip:.1f} mm since the lift while the fingers rose "
-                    f"{rise:.1f} mm (carried up to "
-                    f"{float(_item(self.max_height, i)) * 1e3:.1f} mm): back on its base")
+            rise = (
+                c.lift_speed_m_s
+                * min(max(t - float(_item(self.lift_t, i)), 0.0), c.lift_duration_s)
+                * 1e3
+            )
+            return (
+                f"dropped: slipped {slip:.1f} mm since the lift while the fingers rose "
+                f"{rise:.1f} mm (carried up to "
+                f"{float(_item(self.max_height, i)) * 1e3:.1f} mm): back on its base"
+            )
         if code_ == R_OUT_OF_PADS:
-            return (f"dropped: slipped {slip:.1f} mm since the lift, beyond the "
-                    f"{c.pad_length_m * 1e3:g} mm pads")
+            return (
+                f"dropped: slipped {slip:.1f} mm since the lift, beyond the "
+                f"{c.pad_length_m * 1e3:g} mm pads"
+            )
         return why
 
 
@@ -608,8 +703,7 @@ def _reason(code_: int, c: SupervisorConfig, f, v, w, f_age, s_age, c_age) -> st
     if code_ == R_SLIP_STALE:
         return f"slip stream stale ({s_age * 1e3:.0f} ms without a sample)"
     if code_ == R_CONTROLLER_LOST:
-        silent = ("no output yet" if c_age == math.inf
-                  else f"{c_age * 1e3:.0f} ms without an output")
+        silent = "no output yet" if c_age == math.inf else f"{c_age * 1e3:.0f} ms without an output"
         return f"controller stream stale: grasp_controller lost ({silent}, slip samples arrive)"
     if code_ == R_TIMEOUT:
         return f"grasp not settled {c.timeout_s:g} s after the lift: user intervention needed"

@@ -68,8 +68,11 @@ _DESCRIPTIONS = {
     "settle_tau_s": ("averaging time of |v|, |w|, |F_e| for the settle test", "s"),
     "lift_settle_s": ("calm this long after the lift without slip -> hold", "s"),
     "lift_duration_s": ("expected lift time", "s"),
-    "lift_speed_m_s": ("the arm's lift speed (the simulator's lift_speed; 0: the base is "
-                       "removed, no not-lifted test)", "m/s"),
+    "lift_speed_m_s": (
+        "the arm's lift speed (the simulator's lift_speed; 0: the base is "
+        "removed, no not-lifted test)",
+        "m/s",
+    ),
     "lift_match_frac": ("|v - lift speed| within this fraction of it: at the lift speed", ""),
     "not_lifted_frac": ("... for this share of the lift -> not lifted", ""),
     "drop_height_m": ("carried twice this high, then back within it -> dropped", "m"),
@@ -87,8 +90,16 @@ _DESCRIPTIONS = {
     "release_max_s": ("longest release", "s"),
     "hardware_force_n": ("force of the hardware-limited regrasp", "N"),
 }
-_MAX_BY_UNIT = {"N": FSR_FULL_SCALE_N, "m/s": 1.0, "rad/s": 100.0, "s": 600.0, "m": 1.0, "rad": 3.2,
-                "N/s": 1000.0, "": 1.0}
+_MAX_BY_UNIT = {
+    "N": FSR_FULL_SCALE_N,
+    "m/s": 1.0,
+    "rad/s": 100.0,
+    "s": 600.0,
+    "m": 1.0,
+    "rad": 3.2,
+    "N/s": 1000.0,
+    "": 1.0,
+}
 
 
 def _config_specs() -> list[ParamSpec]:
@@ -104,8 +115,7 @@ def _config_specs() -> list[ParamSpec]:
 def config_from_params(p: dict) -> SupervisorConfig:
     """The supervisor configuration of a parameter snapshot (ParameterError if invalid)."""
     try:
-        return SupervisorConfig(**{f.name: p[f.name] for f in dataclasses.fields(
-            SupervisorConfig)})
+        return SupervisorConfig(**{f.name: p[f.name] for f in dataclasses.fields(SupervisorConfig)})
     except ValueError as exc:
         raise ParameterError(f"grasp_supervisor parameters: {exc}") from None
 
@@ -134,43 +144,53 @@ class GraspSupervisorNode(Node):
     """Figure 3.16: one-click grasp, fallbacks, timeout, fault and release."""
 
     PARAMS: ClassVar[list[ParamSpec]] = [
-        ParamSpec("rate_hz", 200.0, "supervisor step rate", 10.0, 1000.0, unit="Hz",
-                  read_only=True),
-        ParamSpec("lift_service", contract.SIM_LIFT, "Trigger service that starts the lift",
-                  read_only=True),
+        ParamSpec(
+            "rate_hz", 200.0, "supervisor step rate", 10.0, 1000.0, unit="Hz", read_only=True
+        ),
+        ParamSpec(
+            "lift_service",
+            contract.SIM_LIFT,
+            "Trigger service that starts the lift",
+            read_only=True,
+        ),
         *_config_specs(),
     ]
 
     def __init__(self, **kwargs) -> None:
         super().__init__("grasp_supervisor", **kwargs)
-        self.params = declare(self, self.PARAMS, validate=check_params,
-                              on_change=self._on_params)
+        self.params = declare(self, self.PARAMS, validate=check_params, on_change=self._on_params)
         self.sup = Supervisor(config_from_params(self.params), n=None)
         # Every transition reaches a reader that falls behind (a recorder under load).
-        self._pub_state = create_publisher(self, String, contract.GRASP_STATE.name,
-                                           STATE_PUBLISHER)
+        self._pub_state = create_publisher(self, String, contract.GRASP_STATE.name, STATE_PUBLISHER)
         # The contract's latched history: a late joiner asking for depth N gets the last N
         # transitions (N <= contract.EVENT_HISTORY).
-        self._pub_event = create_publisher(self, String, contract.GRASP_EVENT.name,
-                                           EVENT_PUBLISHER)
+        self._pub_event = create_publisher(self, String, contract.GRASP_EVENT.name, EVENT_PUBLISHER)
         # The flowchart steps on each slip/velocity_slow sample (every 10th slip sample, so
         # at fixed samples of the loop, in real time as in lockstep, as in the evaluation
         # harness); the rate_hz timer steps it when that stream is late (a stale stream
         # must still reach FAULT).
-        stamped_subscription(self, contract.SLIP_VELOCITY_SLOW.type,
-                             contract.SLIP_VELOCITY_SLOW.name,
-                             reader_for(contract.SLIP_VELOCITY_SLOW), self._on_slip)
+        stamped_subscription(
+            self,
+            contract.SLIP_VELOCITY_SLOW.type,
+            contract.SLIP_VELOCITY_SLOW.name,
+            reader_for(contract.SLIP_VELOCITY_SLOW),
+            self._on_slip,
+        )
         self._dist, self._fd = (
             StampedReader(self, t.type, t.name, reader_for(t))
-            for t in (contract.SLIP_DISTANCE, contract.DESIRED_FORCE_SLOW))
+            for t in (contract.SLIP_DISTANCE, contract.DESIRED_FORCE_SLOW)
+        )
         self._stepped_ns: int | None = None
-        stamped_subscription(self, contract.FSR_FORCE.type, contract.FSR_FORCE.name,
-                             reader_for(contract.FSR_FORCE), self._on_fsr)
+        stamped_subscription(
+            self,
+            contract.FSR_FORCE.type,
+            contract.FSR_FORCE.name,
+            reader_for(contract.FSR_FORCE),
+            self._on_fsr,
+        )
         self._lift = self.create_client(Trigger, self.params["lift_service"])
-        self.create_service(Trigger, contract.GRASP_START, self._on_start,
-                            qos_profile=SERVICE)
-        self.create_service(Trigger, contract.GRASP_RELEASE, self._on_release,
-                            qos_profile=SERVICE)
+        self.create_service(Trigger, contract.GRASP_START, self._on_start, qos_profile=SERVICE)
+        self.create_service(Trigger, contract.GRASP_RELEASE, self._on_release, qos_profile=SERVICE)
         self.force = math.nan
         self._force_ns: int | None = None  # node clock of the newest valid arrival
         self._force_stamp_ns: int | None = None  # and its stamp
@@ -190,8 +210,9 @@ class GraspSupervisorNode(Node):
         self.transition_ns = 0
         self._publish_state(self.sup.state)
         every(self, 1.0 / self.params["rate_hz"], self._on_timer)
-        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
-                             hardware_id="grasp_supervisor")
+        self.health = Health(
+            self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ, hardware_id="grasp_supervisor"
+        )
 
     # ------------------------------------------------------------------ inputs
     def _on_params(self, values: dict) -> None:
@@ -245,8 +266,10 @@ class GraspSupervisorNode(Node):
         1.1-1.5 s after SIGCONT following a 1.6 s stop, the controller meanwhile computing
         commands in the mode it had before the FAULT); a new sample reaches it at once.
         """
-        self.get_logger().info(f"{contract.DESIRED_FORCE_SLOW.name} back after "
-                               f"{silent_s:.2f} s; state '{self.sup.state}' re-announced")
+        self.get_logger().info(
+            f"{contract.DESIRED_FORCE_SLOW.name} back after "
+            f"{silent_s:.2f} s; state '{self.sup.state}' re-announced"
+        )
         self._publish_state(self.sup.state)
 
     # ------------------------------------------------------------------ services
@@ -254,9 +277,11 @@ class GraspSupervisorNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         self._read_streams(now_ns)
         limit = self.sup.config.stale_s
-        for name, ns in ((contract.FSR_FORCE.name, self._force_ns),
-                         (contract.SLIP_VELOCITY_SLOW.name, self._slip_ns),
-                         (contract.DESIRED_FORCE_SLOW.name, self._answer_ns)):
+        for name, ns in (
+            (contract.FSR_FORCE.name, self._force_ns),
+            (contract.SLIP_VELOCITY_SLOW.name, self._slip_ns),
+            (contract.DESIRED_FORCE_SLOW.name, self._answer_ns),
+        ):
             if ns is None or (now_ns - ns) * 1e-9 > limit:
                 resp.success = False
                 resp.message = f"cannot start a grasp: no recent {name} sample"
@@ -299,8 +324,9 @@ class GraspSupervisorNode(Node):
         if future is not None and (now_ns - self._lift_sent_ns) * 1e-9 > LIFT_ANSWER_S:
             self._lift_future = None
             future.cancel()
-            self._lift_failed(f"no answer from '{self.params['lift_service']}' within "
-                              f"{LIFT_ANSWER_S:g} s")
+            self._lift_failed(
+                f"no answer from '{self.params['lift_service']}' within {LIFT_ANSWER_S:g} s"
+            )
 
     def _lift_failed(self, why: str) -> None:
         """The lift was not started: the grasp faults at the next step."""
@@ -330,10 +356,20 @@ class GraspSupervisorNode(Node):
         else:
             force_age = data_age(self._force_stamp_ns)
             controller_age = data_age(self._answer_stamp_ns)
-        out = self.sup.update(t, Inputs(
-            force=self.force, f_d=self.f_d, v=self.v, w=self.w, slip_distance=self.distance,
-            slip_angle=self.angle, force_age=force_age, slip_age=age(self._slip_ns),
-            controller_age=controller_age))
+        out = self.sup.update(
+            t,
+            Inputs(
+                force=self.force,
+                f_d=self.f_d,
+                v=self.v,
+                w=self.w,
+                slip_distance=self.distance,
+                slip_angle=self.angle,
+                force_age=force_age,
+                slip_age=age(self._slip_ns),
+                controller_age=controller_age,
+            ),
+        )
         for tr in out.transitions:
             text = str(tr)
             self.get_logger().info(text)
@@ -357,16 +393,25 @@ class GraspSupervisorNode(Node):
 
     def _report(self) -> tuple[int, str, dict]:
         state, config = self.sup.state, self.sup.config
-        values = {"state": state.value, "last_event": self.last_event,
-                  "transitions": len(self.sup.history), "lift_calls": self.lift_calls,
-                  "lift_failures": self.lift_failures, "force_n": self.force,
-                  "v_m_s": self.v, "w_rad_s": self.w, "f_d_n": self.f_d,
-                  "controller_age_s": self._age_s(self._answer_ns),
-                  "last_transition_ns": self.transition_ns,
-                  "stale_s": config.stale_s, "timeout_s": config.timeout_s,
-                  "release_min_s": config.release_min_s,
-                  "release_max_s": config.release_max_s,
-                  **self._fsr_gate.values("fsr"), **self._slip_gate.values("slip")}
+        values = {
+            "state": state.value,
+            "last_event": self.last_event,
+            "transitions": len(self.sup.history),
+            "lift_calls": self.lift_calls,
+            "lift_failures": self.lift_failures,
+            "force_n": self.force,
+            "v_m_s": self.v,
+            "w_rad_s": self.w,
+            "f_d_n": self.f_d,
+            "controller_age_s": self._age_s(self._answer_ns),
+            "last_transition_ns": self.transition_ns,
+            "stale_s": config.stale_s,
+            "timeout_s": config.timeout_s,
+            "release_min_s": config.release_min_s,
+            "release_max_s": config.release_max_s,
+            **self._fsr_gate.values("fsr"),
+            **self._slip_gate.values("slip"),
+        }
         level, text = 0, state.value
         if state is State.FAULT:
             level, text = 2, f"fault: {self.last_event}"
@@ -381,4 +426,3 @@ class GraspSupervisorNode(Node):
 
 
 main = node_main(GraspSupervisorNode)
-

@@ -31,8 +31,9 @@ DT = 1e-3
 
 
 def assert_same(actual, desired):
-    np.testing.assert_allclose(np.asarray(actual, float), np.asarray(desired, float),
-                               rtol=RTOL, atol=ATOL)
+    np.testing.assert_allclose(
+        np.asarray(actual, float), np.asarray(desired, float), rtol=RTOL, atol=ATOL
+    )
 
 
 def assert_plain(value, kind=float):
@@ -56,22 +57,30 @@ def law_inputs(seed: int, steps: int, with_nan: bool) -> dict[str, np.ndarray]:
     while k < steps:
         length = min(int(rng.integers(20, 200)), steps - k)
         sl = slice(k, k + length)
-        regime = rng.choice(["rest", "slip", "back", "saturate", "turn", "deadband",
-                             "nan"] if with_nan else
-                            ["rest", "slip", "back", "saturate", "turn", "deadband"])
+        regime = rng.choice(
+            ["rest", "slip", "back", "saturate", "turn", "deadband", "nan"]
+            if with_nan
+            else ["rest", "slip", "back", "saturate", "turn", "deadband"]
+        )
         noise = rng.normal(size=length)
-        v = {"rest": 0.0 * noise, "slip": rng.uniform(1e-3, 0.02) + 1e-3 * noise,
-             "back": -rng.uniform(0.01, 0.05) + 1e-3 * noise,
-             "saturate": 0.5 + 0.01 * noise, "turn": 1e-3 * noise,
-             "deadband": 1e-4 * noise, "nan": 1e-3 * noise}[regime]
-        w = {"turn": rng.choice([-1, 1]) * rng.uniform(0.1, 3.0) + 0.1 * noise,
-             "back": -rng.uniform(0.5, 5.0) + 0.1 * noise,
-             "saturate": -5.0 + 0.1 * noise, "deadband": 5e-3 * noise}.get(
-            regime, 0.02 * noise)
+        v = {
+            "rest": 0.0 * noise,
+            "slip": rng.uniform(1e-3, 0.02) + 1e-3 * noise,
+            "back": -rng.uniform(0.01, 0.05) + 1e-3 * noise,
+            "saturate": 0.5 + 0.01 * noise,
+            "turn": 1e-3 * noise,
+            "deadband": 1e-4 * noise,
+            "nan": 1e-3 * noise,
+        }[regime]
+        w = {
+            "turn": rng.choice([-1, 1]) * rng.uniform(0.1, 3.0) + 0.1 * noise,
+            "back": -rng.uniform(0.5, 5.0) + 0.1 * noise,
+            "saturate": -5.0 + 0.1 * noise,
+            "deadband": 5e-3 * noise,
+        }.get(regime, 0.02 * noise)
         out["v"][sl], out["w"][sl] = v, w
         force = float(np.clip(force + rng.normal(0.0, 3.0), 0.0, 30.0))
-        out["force"][sl] = np.clip(force + 0.2 * np.cumsum(noise) / math.sqrt(length),
-                                   0.0, 40.0)
+        out["force"][sl] = np.clip(force + 0.2 * np.cumsum(noise) / math.sqrt(length), 0.0, 40.0)
         out["theta"][sl] = rng.uniform(-1.2, 1.2) + 0.01 * np.cumsum(noise) / length
         out["phi"][sl] = rng.uniform(-0.7, 0.7)
         out["dt"][sl] = rng.choice([DT, DT, DT, 0.0, 4e-3])
@@ -86,23 +95,43 @@ def law_inputs(seed: int, steps: int, with_nan: bool) -> dict[str, np.ndarray]:
 
 
 LAW_LIMITS = Limits(max_force_n=20.0, max_speed_m_s=0.04)
-LAW_CONFIG = dict(switched=SwitchedGains(slip_deadband_m_s=2e-4, w_deadband_rad_s=0.01),
-                  limits=LAW_LIMITS)
+LAW_CONFIG = dict(
+    switched=SwitchedGains(slip_deadband_m_s=2e-4, w_deadband_rad_s=0.01), limits=LAW_LIMITS
+)
 HANDLES_NAN = ("switched", "switched_fn3", "fixed", "slip_servo")
-STATE_OF_LAW = {"switched": ("a_hat", "a_sub", "b_hat"),
-                "switched_fn3": ("a_hat", "a_sub", "b_hat"), "nested": ("b_hat",),
-                "backstepping": ("b_hat", "kappa_hat", "theta_hat_1", "theta_hat_2"),
-                "fixed": (), "slip_servo": ("f_d",),
-                "relax": ("a_hat", "b_hat", "phase", "f_h", "moved", "theta_ref",
-                          "rest", "interval", "window", "v_peak", "w_peak", "f_low",
-                          "f_slip")}
+STATE_OF_LAW = {
+    "switched": ("a_hat", "a_sub", "b_hat"),
+    "switched_fn3": ("a_hat", "a_sub", "b_hat"),
+    "nested": ("b_hat",),
+    "backstepping": ("b_hat", "kappa_hat", "theta_hat_1", "theta_hat_2"),
+    "fixed": (),
+    "slip_servo": ("f_d",),
+    "relax": (
+        "a_hat",
+        "b_hat",
+        "phase",
+        "f_h",
+        "moved",
+        "theta_ref",
+        "rest",
+        "interval",
+        "window",
+        "v_peak",
+        "w_peak",
+        "f_low",
+        "f_slip",
+    ),
+}
 
 
 def run_law(name: str, n: int | None, inputs: list[dict], steps: int):
     """Step law ``name`` of size ``n`` over ``inputs`` (one dict per object)."""
     law = make_law(LawConfig(name=name, **LAW_CONFIG), n)
-    pick = (lambda key, k: inputs[0][key][k].item()) if n is None else (
-        lambda key, k: np.array([inp[key][k] for inp in inputs]))
+    pick = (
+        (lambda key, k: inputs[0][key][k].item())
+        if n is None
+        else (lambda key, k: np.array([inp[key][k] for inp in inputs]))
+    )
     record = {"outputs": [], "hold_force": [], "state": []}
     for k in range(steps):
         if k == steps // 2:
@@ -111,8 +140,13 @@ def run_law(name: str, n: int | None, inputs: list[dict], steps: int):
         if np.any(reset):
             force = pick("force", k) if inputs[0]["reset_force"][k] else None
             law.reset(force=force, mask=reset)
-        x = LawInput(force=pick("force", k), v=pick("v", k), w=pick("w", k),
-                     theta=pick("theta", k), phi=pick("phi", k))
+        x = LawInput(
+            force=pick("force", k),
+            v=pick("v", k),
+            w=pick("w", k),
+            theta=pick("theta", k),
+            phi=pick("phi", k),
+        )
         out = law.step(x, pick("dt", k))
         hold = law.hold_force(out, x.theta)
         outputs = [getattr(out, f) for f in OUTPUTS]
@@ -138,9 +172,10 @@ def test_each_law_on_floats_equals_it_on_arrays(name):
     one = run_law(name, 1, inputs[:1], steps)
     many = run_law(name, OBJECTS, inputs, steps)
     for i in range(OBJECTS):
-        scalar = run_law(name, None, inputs[i:i + 1], steps)
-        for part in ("outputs", "hold_force", "state") if STATE_OF_LAW[name] else (
-                "outputs", "hold_force"):
+        scalar = run_law(name, None, inputs[i : i + 1], steps)
+        for part in (
+            ("outputs", "hold_force", "state") if STATE_OF_LAW[name] else ("outputs", "hold_force")
+        ):
             if i == 0:
                 assert_same(scalar[part], column(one[part], 0))
             assert_same(scalar[part], column(many[part], i))
@@ -175,26 +210,46 @@ def mode_schedule(seed: int, steps: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     modes = np.zeros(steps, dtype=int)
     k = 0
-    order = [Mode.CLOSE, Mode.HOLD_FORCE, Mode.ADAPTIVE, Mode.HOLD_FORCE, Mode.ADAPTIVE,
-             Mode.CLOSE_SLOW, Mode.HARDWARE_LIMIT, Mode.OPEN, Mode.STOP, Mode.ADAPTIVE,
-             Mode.CLOSE, Mode.HOLD_FORCE]
+    order = [
+        Mode.CLOSE,
+        Mode.HOLD_FORCE,
+        Mode.ADAPTIVE,
+        Mode.HOLD_FORCE,
+        Mode.ADAPTIVE,
+        Mode.CLOSE_SLOW,
+        Mode.HARDWARE_LIMIT,
+        Mode.OPEN,
+        Mode.STOP,
+        Mode.ADAPTIVE,
+        Mode.CLOSE,
+        Mode.HOLD_FORCE,
+    ]
     while k < steps:
         length = min(int(rng.integers(30, 250)), steps - k)
         mode = order.pop(0) if order else MODES[int(rng.integers(len(MODES)))]
-        modes[k:k + length] = MODES.index(mode)
+        modes[k : k + length] = MODES.index(mode)
         k += length
     return modes
 
 
-def run_controller(law: str, n: int | None, inputs: list[dict], modes: list[np.ndarray],
-                   steps: int):
+def run_controller(
+    law: str, n: int | None, inputs: list[dict], modes: list[np.ndarray], steps: int
+):
     config = ControllerConfig(law=LawConfig(name=law, **LAW_CONFIG), hardware_force_n=18.0)
     ctrl = GraspController(config, n)
-    pick = (lambda key, k: float(inputs[0][key][k])) if n is None else (
-        lambda key, k: np.array([inp[key][k] for inp in inputs]))
+    pick = (
+        (lambda key, k: float(inputs[0][key][k]))
+        if n is None
+        else (lambda key, k: np.array([inp[key][k] for inp in inputs]))
+    )
     record = []
-    entries = {"hold_adapted": 0, "hold_fresh": 0, "adaptive_fresh": 0, "adaptive_kept": 0,
-               "close_restart": 0}
+    entries = {
+        "hold_adapted": 0,
+        "hold_fresh": 0,
+        "adaptive_fresh": 0,
+        "adaptive_kept": 0,
+        "close_restart": 0,
+    }
     for k in range(steps):
         mode = int(modes[0][k]) if n is None else np.array([m[k] for m in modes])
         force = pick("force", k)
@@ -208,12 +263,17 @@ def run_controller(law: str, n: int | None, inputs: list[dict], modes: list[np.n
             if mode == MODES.index(Mode.CLOSE) and before_adapted:
                 entries["close_restart"] += 1
                 assert not ctrl.adapted
-        x = LawInput(force=force, v=pick("v", k), w=pick("w", k), theta=pick("theta", k),
-                     phi=pick("phi", k))
+        x = LawInput(
+            force=force, v=pick("v", k), w=pick("w", k), theta=pick("theta", k), phi=pick("phi", k)
+        )
         out = ctrl.step(x, DT)
         last = ctrl.last
-        floats = [*(getattr(out, f) for f in OUTPUTS), *(getattr(last, f) for f in OUTPUTS),
-                  ctrl.held_force, ctrl.theta]
+        floats = [
+            *(getattr(out, f) for f in OUTPUTS),
+            *(getattr(last, f) for f in OUTPUTS),
+            ctrl.held_force,
+            ctrl.theta,
+        ]
         record.append([*floats, ctrl.mode, ctrl.adapted])
         if n is None:
             assert isinstance(out, ControlOutput)
@@ -232,7 +292,7 @@ def test_controller_on_floats_equals_it_on_arrays(law):
     one, _ = run_controller(law, 1, inputs[:1], modes[:1], steps)
     many, _ = run_controller(law, OBJECTS, inputs, modes, steps)
     for i in range(OBJECTS):
-        scalar, entries = run_controller(law, None, inputs[i:i + 1], modes[i:i + 1], steps)
+        scalar, entries = run_controller(law, None, inputs[i : i + 1], modes[i : i + 1], steps)
         if i == 0:
             assert_same(scalar, one[..., 0])
         assert_same(scalar, many[..., i])
@@ -254,8 +314,19 @@ def test_set_mode_accepts_a_mode_code_of_any_integer_type():
 
 # ---------------------------------------------------------------------------- supervisor
 SUP_DT = 0.005
-QUIET = dict(force=0.0, f_d=0.0, v=0.0, w=0.0, v1=math.nan, v2=math.nan, slip_distance=0.0,
-             slip_angle=0.0, force_age=0.0, slip_age=0.0, controller_age=0.0)
+QUIET = dict(
+    force=0.0,
+    f_d=0.0,
+    v=0.0,
+    w=0.0,
+    v1=math.nan,
+    v2=math.nan,
+    slip_distance=0.0,
+    slip_angle=0.0,
+    force_age=0.0,
+    slip_age=0.0,
+    controller_age=0.0,
+)
 
 
 def grasp_to_regrasp():
@@ -357,25 +428,34 @@ PLANS = {
         (0.7, {}, None),
         # The controller falls silent while slip samples arrive (before the slip limit).
         *grasp_to_regrasp(),
-        (0.2, dict(force=3.0, f_d=4.0, v=2e-3, slip_distance=0.05, controller_age=0.3),
-         None),
+        (0.2, dict(force=3.0, f_d=4.0, v=2e-3, slip_distance=0.05, controller_age=0.3), None),
         (0.1, {}, "release"),
         (0.7, {}, None),
     ],
 }
 REQUIRED = {
-    (State.IDLE, State.CLOSING), (State.CLOSING, State.LIFTING),
-    (State.LIFTING, State.REGRASP), (State.LIFTING, State.HOLD),
-    (State.REGRASP, State.HOLD), (State.HOLD, State.REGRASP),
+    (State.IDLE, State.CLOSING),
+    (State.CLOSING, State.LIFTING),
+    (State.LIFTING, State.REGRASP),
+    (State.LIFTING, State.HOLD),
+    (State.REGRASP, State.HOLD),
+    (State.HOLD, State.REGRASP),
     (State.REGRASP, State.OPEN_LOOP_REGRASP),
-    (State.OPEN_LOOP_REGRASP, State.OPEN_LOOP_CHECK), (State.OPEN_LOOP_CHECK, State.HOLD),
-    (State.OPEN_LOOP_CHECK, State.OPEN_LOOP_REGRASP), (State.REGRASP, State.NOT_LIFTED),
-    (State.LIFTING, State.DROPPED), (State.HOLD, State.DROPPED),
-    (State.NOT_LIFTED, State.RELEASING), (State.DROPPED, State.RELEASING),
+    (State.OPEN_LOOP_REGRASP, State.OPEN_LOOP_CHECK),
+    (State.OPEN_LOOP_CHECK, State.HOLD),
+    (State.OPEN_LOOP_CHECK, State.OPEN_LOOP_REGRASP),
+    (State.REGRASP, State.NOT_LIFTED),
+    (State.LIFTING, State.DROPPED),
+    (State.HOLD, State.DROPPED),
+    (State.NOT_LIFTED, State.RELEASING),
+    (State.DROPPED, State.RELEASING),
     (State.OPEN_LOOP_REGRASP, State.HARDWARE_LIMIT_REGRASP),
-    (State.HARDWARE_LIMIT_REGRASP, State.HOLD), (State.REGRASP, State.TIMEOUT),
-    (State.REGRASP, State.FAULT), (State.HOLD, State.RELEASING),
-    (State.TIMEOUT, State.RELEASING), (State.FAULT, State.RELEASING),
+    (State.HARDWARE_LIMIT_REGRASP, State.HOLD),
+    (State.REGRASP, State.TIMEOUT),
+    (State.REGRASP, State.FAULT),
+    (State.HOLD, State.RELEASING),
+    (State.TIMEOUT, State.RELEASING),
+    (State.FAULT, State.RELEASING),
     (State.RELEASING, State.IDLE),
 }
 
@@ -390,7 +470,7 @@ def plan_inputs(plan: str, seed: int, steps: int) -> tuple[dict, list]:
         length = round(seconds / SUP_DT)
         commands[k] = command
         for key, value in values.items():
-            series[key][k:k + length] = value
+            series[key][k : k + length] = value
         k += length
     assert k <= steps
     for key, scale in (("v", 5e-5), ("w", 1e-3), ("force", 1e-3), ("slip_distance", 1e-5)):
@@ -399,15 +479,31 @@ def plan_inputs(plan: str, seed: int, steps: int) -> tuple[dict, list]:
     return series, commands
 
 
-SUP_FLOATS = ("entered", "lift_t", "calm_since", "ref_distance", "ref_angle", "flat_ref_t",
-              "flat_ref_f", "flat_rate", "slip_onset_t", "hold_t", "avg_v", "avg_w", "avg_fe",
-              "contact_force")
+SUP_FLOATS = (
+    "entered",
+    "lift_t",
+    "calm_since",
+    "ref_distance",
+    "ref_angle",
+    "flat_ref_t",
+    "flat_ref_f",
+    "flat_rate",
+    "slip_onset_t",
+    "hold_t",
+    "avg_v",
+    "avg_w",
+    "avg_fe",
+    "contact_force",
+)
 
 
 def run_supervisor(n: int | None, plans: list[tuple[dict, list]], steps: int):
     sup = Supervisor(n=n, contact_force=None if n is None else np.full(n, 1.5))
-    pick = (lambda key, k: float(plans[0][0][key][k])) if n is None else (
-        lambda key, k: np.array([p[0][key][k] for p in plans]))
+    pick = (
+        (lambda key, k: float(plans[0][0][key][k]))
+        if n is None
+        else (lambda key, k: np.array([p[0][key][k] for p in plans]))
+    )
     record, transitions = [], []
     for k in range(steps):
         for i, (_, commands) in enumerate(plans):
@@ -419,10 +515,10 @@ def run_supervisor(n: int | None, plans: list[tuple[dict, list]], steps: int):
         t = k * SUP_DT
         out = sup.update(t, Inputs(**{key: pick(key, k) for key in QUIET}))
         state_values = [getattr(sup, name) for name in SUP_FLOATS]
-        record.append([out.state, out.mode, out.request_lift, sup.codes, sup.slip_seen,
-                       *state_values])
-        transitions += [(tr.t, tr.index, tr.source, tr.target, tr.reason)
-                        for tr in out.transitions]
+        record.append(
+            [out.state, out.mode, out.request_lift, sup.codes, sup.slip_seen, *state_values]
+        )
+        transitions += [(tr.t, tr.index, tr.source, tr.target, tr.reason) for tr in out.transitions]
         if n is None:
             assert_plain(out.state, int)
             assert_plain(out.mode, int)
@@ -432,8 +528,7 @@ def run_supervisor(n: int | None, plans: list[tuple[dict, list]], steps: int):
             for value in state_values:
                 assert_plain(value)
             assert out.mode == MODES.index(sup.mode)
-    assert transitions == [(tr.t, tr.index, tr.source, tr.target, tr.reason)
-                           for tr in sup.history]
+    assert transitions == [(tr.t, tr.index, tr.source, tr.target, tr.reason) for tr in sup.history]
     return np.asarray(record, float), transitions
 
 
@@ -442,8 +537,10 @@ def test_supervisor_on_floats_equals_it_on_arrays():
     names = list(PLANS)
     seen = set()
     for first in range(0, len(names), OBJECTS):
-        group = [plan_inputs(name, seed, steps)
-                 for seed, name in enumerate(names[first:first + OBJECTS], start=first)]
+        group = [
+            plan_inputs(name, seed, steps)
+            for seed, name in enumerate(names[first : first + OBJECTS], start=first)
+        ]
         many, many_tr = run_supervisor(len(group), group, steps)
         for i, plan in enumerate(group):
             scalar, scalar_tr = run_supervisor(None, [plan], steps)
@@ -455,8 +552,12 @@ def test_supervisor_on_floats_equals_it_on_arrays():
             seen |= {(source, target) for _, _, source, target, _ in scalar_tr}
             reasons = " | ".join(tr[-1] for tr in scalar_tr)
             if names[first + i] == "faults":
-                for text in ("force stream stale", "slip stream stale",
-                             "non-finite measurement", "controller stream stale"):
+                for text in (
+                    "force stream stale",
+                    "slip stream stale",
+                    "non-finite measurement",
+                    "controller stream stale",
+                ):
                     assert text in reasons
     assert seen >= REQUIRED, REQUIRED - seen
 

@@ -19,11 +19,14 @@ CONTROLLER = defaults(controller_node.GraspControllerNode)
 SUPERVISOR = defaults(supervisor_node.GraspSupervisorNode)
 
 
-@pytest.mark.parametrize(("change", "reason"), [
-    ({"hardware_force": 30.0}, r"hardware_force must be in \(0, max_force = 25\] N, got 30"),
-    ({"close_speed": 0.06}, r"close_speed must be in \(0, max_speed = 0.05\] m/s"),
-    ({"law": "fixed", "fixed_force": 40.0}, r"fixed force must be in \(0, max_force = 25\]"),
-])
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        ({"hardware_force": 30.0}, r"hardware_force must be in \(0, max_force = 25\] N, got 30"),
+        ({"close_speed": 0.06}, r"close_speed must be in \(0, max_speed = 0.05\] m/s"),
+        ({"law": "fixed", "fixed_force": 40.0}, r"fixed force must be in \(0, max_force = 25\]"),
+    ],
+)
 def test_controller_rejects_inconsistent_values(change: dict, reason: str) -> None:
     controller_node.config_from_params(CONTROLLER)  # the defaults pass
     with pytest.raises(ParameterError, match=reason):

@@ -57,18 +57,25 @@ def test_one_object_and_many_give_the_same_commands() -> None:
     for k, mode in enumerate([CLOSE] * 20 + [ADAPTIVE] * 200):
         f, v, w = 1.0 + rng.random(), rng.normal(0, 0.003), rng.normal(0, 0.05)
         g1, _ = one.step(k * MS, mode, LawInput(force=f, v=v, w=w), 0.0)
-        g3, _ = many.step(k * MS, np.full(3, mode),
-                          LawInput(force=np.full(3, f), v=np.full(3, v), w=np.full(3, w)),
-                          np.zeros(3))
+        g3, _ = many.step(
+            k * MS,
+            np.full(3, mode),
+            LawInput(force=np.full(3, f), v=np.full(3, v), w=np.full(3, w)),
+            np.zeros(3),
+        )
         np.testing.assert_allclose(g3, g1, rtol=0, atol=1e-12)
     np.testing.assert_allclose(many.theta, one.theta, rtol=0, atol=1e-12)
 
 
 def test_on_many_objects_only_the_stale_ones_get_zero() -> None:
     loop = _loop(n=2)
-    loop.step(0, np.full(2, CLOSE), LawInput(force=np.ones(2), v=np.zeros(2), w=np.zeros(2)),
-              np.zeros(2))
-    v_g, out = loop.step(MS, np.full(2, ADAPTIVE),
-                         LawInput(force=np.ones(2), v=np.full(2, 0.01), w=np.zeros(2)),
-                         np.array([0.0, 0.06]))
+    loop.step(
+        0, np.full(2, CLOSE), LawInput(force=np.ones(2), v=np.zeros(2), w=np.zeros(2)), np.zeros(2)
+    )
+    v_g, out = loop.step(
+        MS,
+        np.full(2, ADAPTIVE),
+        LawInput(force=np.ones(2), v=np.full(2, 0.01), w=np.zeros(2)),
+        np.array([0.0, 0.06]),
+    )
     assert v_g[1] == 0.0 and v_g[0] == out.v_g[0] != 0.0

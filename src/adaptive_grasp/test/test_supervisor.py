@@ -14,8 +14,7 @@ def run(sup, t0, t1, **inputs):
     t = t0
     out = None
     while t < t1 - 1e-12:
-        out = sup.update(t, Inputs(**{"force": 0.0, "f_d": 0.0, "v": 0.0, "w": 0.0,
-                                      **inputs}))
+        out = sup.update(t, Inputs(**{"force": 0.0, "f_d": 0.0, "v": 0.0, "w": 0.0, **inputs}))
         t += DT
     return t, out
 
@@ -46,8 +45,12 @@ def test_one_click_grasp_to_hold():
     assert sup.state is State.HOLD and sup.mode is Mode.HOLD_FORCE
     assert sup.hold_t[0] > sup.slip_onset_t[0]
     names = [(tr.source, tr.target) for tr in sup.history]
-    assert names == [(State.IDLE, State.CLOSING), (State.CLOSING, State.LIFTING),
-                     (State.LIFTING, State.REGRASP), (State.REGRASP, State.HOLD)]
+    assert names == [
+        (State.IDLE, State.CLOSING),
+        (State.CLOSING, State.LIFTING),
+        (State.LIFTING, State.REGRASP),
+        (State.REGRASP, State.HOLD),
+    ]
 
 
 def test_large_force_error_keeps_the_regrasp_going():
@@ -82,7 +85,10 @@ def test_open_loop_regrasp_ends_in_hold_when_the_force_is_flat():
     t, _ = run(sup, t, t + 1.5, force=6.0, f_d=6.0, v=0.0, slip_distance=0.021)
     assert sup.state is State.HOLD
     assert [tr.target for tr in sup.history[-3:]] == [
-        State.OPEN_LOOP_REGRASP, State.OPEN_LOOP_CHECK, State.HOLD]
+        State.OPEN_LOOP_REGRASP,
+        State.OPEN_LOOP_CHECK,
+        State.HOLD,
+    ]
     assert sup.history[-1].reason == "force flat and slip stopped with the fingers stopped"
 
 
@@ -113,8 +119,7 @@ def test_open_loop_regrasp_closes_in_steps_until_slip_stops_and_the_force_is_fla
     assert sup.state is State.OPEN_LOOP_REGRASP
     checked = sup.history[-1].t - sup.history[-2].t
     assert checked == pytest.approx(c.open_loop_check_s, abs=2 * DT)
-    assert sup.history[-1].reason == (
-        "force not flat or slip not stopped: closing another step")
+    assert sup.history[-1].reason == ("force not flat or slip not stopped: closing another step")
     t, _ = run(sup, t, t + 0.15, force=8.0, f_d=8.0, v=0.0, slip_distance=0.023)
     assert sup.state is State.OPEN_LOOP_CHECK
     t, _ = run(sup, t, t + 1.5, force=8.0, f_d=8.0, v=0.0, slip_distance=0.023)
@@ -153,8 +158,7 @@ def test_a_slip_that_stops_during_the_lift_is_no_not_lifted():
     sup, t = to_regrasp()
     lift_t = sup.lift_t[0]
     while t < lift_t + 3.0:
-        sup.update(t, Inputs(force=2.0, f_d=3.0, v=5e-3, w=0.0,
-                             slip_distance=5e-3 * (t - lift_t)))
+        sup.update(t, Inputs(force=2.0, f_d=3.0, v=5e-3, w=0.0, slip_distance=5e-3 * (t - lift_t)))
         t += DT
     t, _ = run(sup, t, t + 3.0, force=5.0, f_d=5.0, slip_distance=0.015)
     assert sup.state is State.HOLD
@@ -191,7 +195,8 @@ def test_dropped_when_the_object_slips_out_of_the_pads():
     t, _ = run(sup, t, t + 0.1, force=2.0, f_d=3.0, v=0.1, slip_distance=0.041)
     assert sup.state is State.DROPPED
     assert sup.history[-1].reason == (
-        "dropped: slipped 41.0 mm since the lift, beyond the 40 mm pads")
+        "dropped: slipped 41.0 mm since the lift, beyond the 40 mm pads"
+    )
 
 
 def test_stale_slip_stream_faults_within_200_ms():
@@ -212,8 +217,12 @@ def _lose_the_controller(sup, t, **inputs):
     grows) while the slip samples keep arriving; the time it took to reach FAULT."""
     start, age = t, 0.0
     while sup.state is not State.FAULT and t - start < 1.0:
-        sup.update(t, Inputs(**{"force": 3.0, "f_d": 4.0, "v": 0.0, "w": 0.0, **inputs,
-                                "controller_age": age}))
+        sup.update(
+            t,
+            Inputs(
+                **{"force": 3.0, "f_d": 4.0, "v": 0.0, "w": 0.0, **inputs, "controller_age": age}
+            ),
+        )
         t += DT
         age += DT
     return t - start
@@ -274,8 +283,17 @@ def test_a_stopped_slip_stream_is_reported_as_such_not_as_a_lost_controller(cont
     sup, t = to_regrasp()
     age = 0.0
     while sup.state is State.REGRASP:
-        sup.update(t, Inputs(force=3.0, f_d=4.0, v=2e-3, w=0.0, slip_age=age,
-                             controller_age=max(age + controller_last, 0.0)))
+        sup.update(
+            t,
+            Inputs(
+                force=3.0,
+                f_d=4.0,
+                v=2e-3,
+                w=0.0,
+                slip_age=age,
+                controller_age=max(age + controller_last, 0.0),
+            ),
+        )
         t += DT
         age += DT
     assert "slip stream stale" in sup.history[-1].reason
@@ -312,8 +330,7 @@ def test_machines_are_independent_when_vectorised():
     sup = Supervisor(n=3)
     sup.start(0)
     sup.start(2)
-    out = sup.update(0.0, Inputs(force=np.zeros(3), f_d=np.zeros(3), v=np.zeros(3),
-                                 w=np.zeros(3)))
+    out = sup.update(0.0, Inputs(force=np.zeros(3), f_d=np.zeros(3), v=np.zeros(3), w=np.zeros(3)))
     assert sup.states() == [State.CLOSING, State.IDLE, State.CLOSING]
     assert len(out.transitions) == 2 and {tr.index for tr in out.transitions} == {0, 2}
 
@@ -324,8 +341,11 @@ def test_config_validation():
 
 
 def test_config_pairs_keep_their_order():
-    with pytest.raises(ValueError, match=r"release_min_s \(5 s\) must not exceed "
-                                         r"release_max_s \(3 s\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"release_min_s \(5 s\) must not exceed "
+        r"release_max_s \(3 s\)",
+    ):
         SupervisorConfig(release_min_s=5.0)
     SupervisorConfig(release_min_s=3.0)  # equal: one fixed release time
     with pytest.raises(ValueError, match=r"settle_slip_m_s .* must be below slip_detect_m_s"):

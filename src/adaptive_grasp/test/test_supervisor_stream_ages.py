@@ -65,8 +65,7 @@ def test_a_delivered_backlog_is_not_a_stale_force_stream(node: GraspSupervisorNo
     assert arrival_age_s > node.sup.config.stale_s  # by arrival it would have been stale
 
 
-def test_a_force_stream_that_stops_while_slip_goes_on_is_stale(
-        node: GraspSupervisorNode) -> None:
+def test_a_force_stream_that_stops_while_slip_goes_on_is_stale(node: GraspSupervisorNode) -> None:
     stamp = _closing(node)
     stale_s = node.sup.config.stale_s
     steps = 0

@@ -47,8 +47,9 @@ from fsr_driver.fsr_model import FsrParams, force_to_voltage
 PROG = "fsr_calibrate"
 
 
-def read_table(path: str, required: Sequence[str], any_of: Sequence[str] = ()
-               ) -> tuple[dict[str, np.ndarray], str | None]:
+def read_table(
+    path: str, required: Sequence[str], any_of: Sequence[str] = ()
+) -> tuple[dict[str, np.ndarray], str | None]:
     """Numeric columns of a CSV (``#`` comment lines skipped).
 
     Returns the ``required`` columns and, of ``any_of``, the first present one (its name
@@ -56,8 +57,11 @@ def read_table(path: str, required: Sequence[str], any_of: Sequence[str] = ()
     """
     try:
         with open(path, newline="", encoding="utf-8") as f:
-            lines = [(i + 1, line) for i, line in enumerate(f)
-                     if line.strip() and not line.lstrip().startswith("#")]
+            lines = [
+                (i + 1, line)
+                for i, line in enumerate(f)
+                if line.strip() and not line.lstrip().startswith("#")
+            ]
     except OSError as exc:
         raise CalibrationError(f"{path}: cannot read ({exc.strerror})") from None
     except UnicodeDecodeError:
@@ -68,13 +72,14 @@ def read_table(path: str, required: Sequence[str], any_of: Sequence[str] = ()
     header = [h.strip() for h in rows[0]]
     chosen = next((c for c in any_of if c in header), None)
     if any_of and chosen is None:
-        raise CalibrationError(f"{path}: needs a {' or '.join(repr(c) for c in any_of)} "
-                               f"column (columns: {', '.join(header)})")
+        raise CalibrationError(
+            f"{path}: needs a {' or '.join(repr(c) for c in any_of)} "
+            f"column (columns: {', '.join(header)})"
+        )
     wanted = [*required, *([chosen] if chosen else [])]
     missing = [c for c in wanted if c not in header]
     if missing:
-        raise CalibrationError(f"{path}: no {missing[0]!r} column (columns: "
-                               f"{', '.join(header)})")
+        raise CalibrationError(f"{path}: no {missing[0]!r} column (columns: {', '.join(header)})")
     index = {c: header.index(c) for c in wanted}
     columns: dict[str, list[float]] = {c: [] for c in wanted}
     for (lineno, _), row in zip(lines[1:], rows[1:], strict=True):
@@ -83,19 +88,22 @@ def read_table(path: str, required: Sequence[str], any_of: Sequence[str] = ()
             try:
                 value = float(cell)
             except ValueError:
-                raise CalibrationError(f"{path} line {lineno}: {cell!r} in column {c} is not "
-                                       f"a number") from None
+                raise CalibrationError(
+                    f"{path} line {lineno}: {cell!r} in column {c} is not a number"
+                ) from None
             if not math.isfinite(value):
-                raise CalibrationError(f"{path} line {lineno}: {cell!r} in column {c} is not "
-                                       f"finite")
+                raise CalibrationError(
+                    f"{path} line {lineno}: {cell!r} in column {c} is not finite"
+                )
             columns[c].append(value)
     if not columns[wanted[0]]:
         raise CalibrationError(f"{path}: no data rows")
     return {c: np.asarray(v) for c, v in columns.items()}, chosen
 
 
-def readings_from_bag(bag: str, topic: str, steps_csv: str, kind: str,
-                      supply_v: float) -> tuple[np.ndarray, np.ndarray]:
+def readings_from_bag(
+    bag: str, topic: str, steps_csv: str, kind: str, supply_v: float
+) -> tuple[np.ndarray, np.ndarray]:
     """``(masses_g, mean readings)`` of each mass step of ``steps_csv`` in a bag."""
     from grasp_bag.reader import BagError, open_bag
 
@@ -104,8 +112,10 @@ def readings_from_bag(bag: str, topic: str, steps_csv: str, kind: str,
         reader = open_bag(bag)
         msgtype = reader.topic_info(topic).type
         if msgtype not in ("std_msgs/msg/Float64", "geometry_msgs/msg/WrenchStamped"):
-            raise CalibrationError(f"{bag}: topic {topic} is {msgtype}; use a "
-                                   f"std_msgs/msg/Float64 reading or a WrenchStamped force")
+            raise CalibrationError(
+                f"{bag}: topic {topic} is {msgtype}; use a "
+                f"std_msgs/msg/Float64 reading or a WrenchStamped force"
+            )
         t0 = reader.start_ns
         times, values = [], []
         for _, t_ns, msg in reader.messages([topic]):
@@ -122,12 +132,15 @@ def readings_from_bag(bag: str, topic: str, steps_csv: str, kind: str,
     means = []
     for i, (lo, hi) in enumerate(zip(steps["start_s"], steps["end_s"], strict=True)):
         if not hi > lo:
-            raise CalibrationError(f"{steps_csv}: step {i + 1} ends ({hi:g} s) before it "
-                                   f"starts ({lo:g} s)")
+            raise CalibrationError(
+                f"{steps_csv}: step {i + 1} ends ({hi:g} s) before it starts ({lo:g} s)"
+            )
         sel = (t >= lo) & (t <= hi) & np.isfinite(x)
         if not np.any(sel):
-            raise CalibrationError(f"{steps_csv}: step {i + 1} ({lo:g}-{hi:g} s) holds no "
-                                   f"{topic} message (the bag spans 0-{reader.duration_s:.3g} s)")
+            raise CalibrationError(
+                f"{steps_csv}: step {i + 1} ({lo:g}-{hi:g} s) holds no "
+                f"{topic} message (the bag spans 0-{reader.duration_s:.3g} s)"
+            )
         means.append(float(np.mean(x[sel])))
     return steps["mass_g"], np.asarray(means)
 
@@ -145,8 +158,10 @@ def report(result: CalibrationResult) -> str:
     ]
     for c in result.candidates.values():
         mark = "  <- chosen" if c.model == cal.model else ""
-        lines.append(f"{c.model:8s}{c.rmse_n:10.4f}{c.cv_rmse_n:11.4f}"
-                     f"{c.cv_max_abs_error_n:10.4f}  {'yes' if c.monotonic else 'no'}{mark}")
+        lines.append(
+            f"{c.model:8s}{c.rmse_n:10.4f}{c.cv_rmse_n:11.4f}"
+            f"{c.cv_max_abs_error_n:10.4f}  {'yes' if c.monotonic else 'no'}{mark}"
+        )
     for name, why in result.skipped.items():
         if name not in result.candidates:
             lines.append(f"{name:8s}skipped: {why}")
@@ -154,11 +169,14 @@ def report(result: CalibrationResult) -> str:
     lines.append(f"F = {describe_model(cal.model)} with [{params}]")
     lines.append(f"residuals of {cal.model} (fitted - applied):")
     lines.append(f"{'mass g':>9s}{'reading':>10s}{'force N':>10s}{'resid N':>10s}")
-    for m, x, f, r in zip(result.masses_g, result.readings, result.forces_n,
-                          best.residuals_n, strict=True):
+    for m, x, f, r in zip(
+        result.masses_g, result.readings, result.forces_n, best.residuals_n, strict=True
+    ):
         lines.append(f"{m:9g}{x:10.4f}{f:10.4f}{r:+10.4f}")
-    lines.append(f"max error {best.max_abs_error_n:.4f} N (cross-validated "
-                 f"{best.cv_max_abs_error_n:.4f} N), rmse {best.rmse_n:.4f} N")
+    lines.append(
+        f"max error {best.max_abs_error_n:.4f} N (cross-validated "
+        f"{best.cv_max_abs_error_n:.4f} N), rmse {best.rmse_n:.4f} N"
+    )
     return "\n".join(lines)
 
 
@@ -172,16 +190,23 @@ def plot(result: CalibrationResult, path: str) -> None:
     from fsr_driver.calibration import Calibration
 
     cal = result.calibration
-    fig, (ax, axr) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True,
-                                  gridspec_kw={"height_ratios": [3, 1]})
+    fig, (ax, axr) = plt.subplots(
+        2, 1, figsize=(6.4, 6.4), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    )
     x = np.linspace(0.0, cal.valid_range[1], 300)
     ax.plot(result.readings, result.forces_n, "o", ms=4, color="k", label="applied")
     for c in result.candidates.values():
-        curve = Calibration(c.model, c.parameters, cal.input_kind, cal.supply_v,
-                            cal.valid_range, cal.full_scale_n)
+        curve = Calibration(
+            c.model, c.parameters, cal.input_kind, cal.supply_v, cal.valid_range, cal.full_scale_n
+        )
         style = "-" if c.model == cal.model else "--"
-        ax.plot(x, curve.to_force(x), style, lw=1.5 if style == "-" else 1.0,
-                label=f"{c.model} (cv rmse {c.cv_rmse_n:.3f} N)")
+        ax.plot(
+            x,
+            curve.to_force(x),
+            style,
+            lw=1.5 if style == "-" else 1.0,
+            label=f"{c.model} (cv rmse {c.cv_rmse_n:.3f} N)",
+        )
     ax.set_ylabel("force F, N")
     ax.set_title(f"FSR calibration: {cal.model} chosen")
     ax.legend()
@@ -200,21 +225,38 @@ def plot(result: CalibrationResult, path: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of the calibration tool."""
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog=PROG,
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("csv", nargs="?", help="CSV with mass_g and voltage or ratio columns")
     p.add_argument("--bag", help="bag directory (or .mcap) recorded during calibration")
-    p.add_argument("--topic", default="fsr/raw", help="reading topic in the bag "
-                   "(Float64 or WrenchStamped; default fsr/raw)")
+    p.add_argument(
+        "--topic",
+        default="fsr/raw",
+        help="reading topic in the bag (Float64 or WrenchStamped; default fsr/raw)",
+    )
     p.add_argument("--steps", help="CSV of mass steps: start_s,end_s,mass_g (with --bag)")
-    p.add_argument("--kind", choices=INPUT_KINDS,
-                   help="reading kind (default: from the CSV column; voltage for bags)")
+    p.add_argument(
+        "--kind",
+        choices=INPUT_KINDS,
+        help="reading kind (default: from the CSV column; voltage for bags)",
+    )
     p.add_argument("--supply-v", type=float, default=5.0, help="supply voltage, V (5)")
-    p.add_argument("--model", choices=("auto", *MODELS), default="auto",
-                   help="model to fit (default auto: lowest cross-validated error)")
+    p.add_argument(
+        "--model",
+        choices=("auto", *MODELS),
+        default="auto",
+        help="model to fit (default auto: lowest cross-validated error)",
+    )
     p.add_argument("--g", type=float, default=G, help=f"gravity, m/s^2 ({G})")
-    p.add_argument("-o", "--output", default="fsr_calibration.yaml",
-                   help="calibration YAML to write (default fsr_calibration.yaml)")
+    p.add_argument(
+        "-o",
+        "--output",
+        default="fsr_calibration.yaml",
+        help="calibration YAML to write (default fsr_calibration.yaml)",
+    )
     p.add_argument("--plot", help="PNG of the fit (default: the output name with .png)")
     p.add_argument("--no-plot", action="store_true", help="do not write the PNG")
     return p
@@ -229,8 +271,7 @@ def run(args: argparse.Namespace) -> int:
         if args.csv or not args.steps:
             raise CalibrationError("with --bag give --steps STEPS.csv and no data CSV")
         kind = args.kind or "voltage"
-        masses, readings = readings_from_bag(args.bag, args.topic, args.steps, kind,
-                                             args.supply_v)
+        masses, readings = readings_from_bag(args.bag, args.topic, args.steps, kind, args.supply_v)
         source = os.path.basename(os.path.normpath(args.bag)) + f" ({args.topic})"
     elif args.csv:
         order = (args.kind,) if args.kind else INPUT_KINDS

@@ -91,8 +91,7 @@ def _unit(kind: str) -> str:
 
 def _check_kind(kind: str) -> str:
     if kind not in INPUT_KINDS:
-        raise CalibrationError(f"input kind must be one of {', '.join(INPUT_KINDS)}, "
-                               f"got {kind!r}")
+        raise CalibrationError(f"input kind must be one of {', '.join(INPUT_KINDS)}, got {kind!r}")
     return kind
 
 
@@ -147,13 +146,13 @@ class Calibration:
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
-            raise CalibrationError(f"model must be one of {', '.join(MODELS)}, "
-                                   f"got {self.model!r}")
+            raise CalibrationError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
         _check_kind(self.input_kind)
         params = tuple(float(p) for p in self.parameters)
         if len(params) != N_PARAMS[self.model]:
-            raise CalibrationError(f"model {self.model} needs {N_PARAMS[self.model]} "
-                                   f"parameters, got {len(params)}")
+            raise CalibrationError(
+                f"model {self.model} needs {N_PARAMS[self.model]} parameters, got {len(params)}"
+            )
         if not all(math.isfinite(p) for p in params):
             raise CalibrationError(f"calibration parameters must be finite, got {params}")
         if self.model == "power" and not (params[0] > 0 and params[1] > 0):
@@ -164,8 +163,9 @@ class Calibration:
                 raise CalibrationError(f"{name} must be finite and > 0, got {value!r}")
         lo, hi = (float(v) for v in self.valid_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise CalibrationError(f"valid_range must be two finite increasing readings, got "
-                                   f"{self.valid_range!r}")
+            raise CalibrationError(
+                f"valid_range must be two finite increasing readings, got {self.valid_range!r}"
+            )
         object.__setattr__(self, "parameters", params)
         object.__setattr__(self, "valid_range", (lo, hi))
 
@@ -197,8 +197,10 @@ class Calibration:
             inside = np.clip(x, lo, hi)
             force = _eval_model(self.model, self.parameters, inside)
             f_lo, f_hi = _eval_model(self.model, self.parameters, np.array([lo, hi]))
-            s_lo, s_hi = _slope(self.model, self.parameters, lo), _slope(
-                self.model, self.parameters, hi)
+            s_lo, s_hi = (
+                _slope(self.model, self.parameters, lo),
+                _slope(self.model, self.parameters, hi),
+            )
             force = np.where(x > hi, f_hi + s_hi * (x - hi), force)
             force = np.where(x < lo, f_lo + s_lo * (x - lo), force)
         return np.clip(force, 0.0, self.full_scale_n)
@@ -222,8 +224,11 @@ class Calibration:
             "format": FORMAT,
             "model": self.model,
             "parameters": [float(p) for p in self.parameters],
-            "input": {"kind": self.input_kind, "supply_v": float(self.supply_v),
-                      "valid_range": [float(v) for v in self.valid_range]},
+            "input": {
+                "kind": self.input_kind,
+                "supply_v": float(self.supply_v),
+                "valid_range": [float(v) for v in self.valid_range],
+            },
             "full_scale_n": float(self.full_scale_n),
             "created": self.created,
             "source": self.source,
@@ -238,19 +243,23 @@ class Calibration:
         if not isinstance(doc, dict):
             raise CalibrationError(f"{where}: not a calibration (expected a mapping)")
         if doc.get("format") != FORMAT:
-            raise CalibrationError(f"{where}: format must be {FORMAT!r}, got "
-                                   f"{doc.get('format')!r}")
+            raise CalibrationError(f"{where}: format must be {FORMAT!r}, got {doc.get('format')!r}")
         try:
             inp = doc["input"]
             params = doc["parameters"]
             if not isinstance(inp, dict) or not isinstance(params, list):
                 raise TypeError("'input' must be a mapping and 'parameters' a list")
-            return cls(model=doc["model"], parameters=tuple(float(p) for p in params),
-                       input_kind=inp["kind"], supply_v=float(inp.get("supply_v", 5.0)),
-                       valid_range=tuple(float(v) for v in inp["valid_range"]),
-                       full_scale_n=float(doc.get("full_scale_n", FULL_SCALE_N)),
-                       created=str(doc.get("created", "")), source=str(doc.get("source", "")),
-                       fit_stats=dict(doc.get("fit") or {}))
+            return cls(
+                model=doc["model"],
+                parameters=tuple(float(p) for p in params),
+                input_kind=inp["kind"],
+                supply_v=float(inp.get("supply_v", 5.0)),
+                valid_range=tuple(float(v) for v in inp["valid_range"]),
+                full_scale_n=float(doc.get("full_scale_n", FULL_SCALE_N)),
+                created=str(doc.get("created", "")),
+                source=str(doc.get("source", "")),
+                fit_stats=dict(doc.get("fit") or {}),
+            )
         except CalibrationError as exc:
             raise CalibrationError(f"{where}: {exc}") from None
         except KeyError as exc:
@@ -261,8 +270,7 @@ class Calibration:
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the YAML file."""
         with open(path, "w", encoding="utf-8") as f:
-            f.write(f"# FSR calibration: F = {describe_model(self.model)}, x = "
-                    f"{self.input_kind}\n")
+            f.write(f"# FSR calibration: F = {describe_model(self.model)}, x = {self.input_kind}\n")
             yaml.safe_dump(self.to_dict(), f, sort_keys=False, default_flow_style=None)
 
     @classmethod
@@ -280,8 +288,11 @@ class Calibration:
 
 def describe_model(model: str) -> str:
     """The model's formula as text."""
-    return {"power": "a * x**b", "poly2": "c0 + c1*x + c2*x**2",
-            "poly3": "c0 + c1*x + c2*x**2 + c3*x**3"}[model]
+    return {
+        "power": "a * x**b",
+        "poly2": "c0 + c1*x + c2*x**2",
+        "poly3": "c0 + c1*x + c2*x**2 + c3*x**3",
+    }[model]
 
 
 def nominal(params: FsrParams = NOMINAL_PARAMS, kind: str = "voltage") -> Calibration:
@@ -292,10 +303,16 @@ def nominal(params: FsrParams = NOMINAL_PARAMS, kind: str = "voltage") -> Calibr
     """
     _check_kind(kind)
     b = 1.0 / params.exponent
-    a = params.full_scale_n / params.supply_v ** b if kind == "voltage" else params.full_scale_n
-    return Calibration("power", (a, b), kind, params.supply_v,
-                       (0.0, _rail(kind, params.supply_v)), params.full_scale_n,
-                       source="nominal (fsr_model)")
+    a = params.full_scale_n / params.supply_v**b if kind == "voltage" else params.full_scale_n
+    return Calibration(
+        "power",
+        (a, b),
+        kind,
+        params.supply_v,
+        (0.0, _rail(kind, params.supply_v)),
+        params.full_scale_n,
+        source="nominal (fsr_model)",
+    )
 
 
 # --- fitting -------------------------------------------------------------------------------
@@ -316,7 +333,7 @@ class ModelFit:
     @property
     def rmse_n(self) -> float:
         """Root-mean-square residual of the fit, N."""
-        return float(np.sqrt(np.mean(self.residuals_n ** 2)))
+        return float(np.sqrt(np.mean(self.residuals_n**2)))
 
     @property
     def max_abs_error_n(self) -> float:
@@ -326,7 +343,7 @@ class ModelFit:
     @property
     def cv_rmse_n(self) -> float:
         """Root-mean-square cross-validated error, N."""
-        return float(np.sqrt(np.mean(self.cv_errors_n ** 2)))
+        return float(np.sqrt(np.mean(self.cv_errors_n**2)))
 
     @property
     def cv_max_abs_error_n(self) -> float:
@@ -362,8 +379,14 @@ def _fit_power(x: np.ndarray, f: np.ndarray) -> tuple[float, float]:
     else:
         p0 = (max(float(np.max(f)), 1e-3) / max(float(np.max(x)), 1e-9), 1.0)
     try:
-        popt, _ = curve_fit(lambda xx, a, b: a * np.power(np.maximum(xx, 0.0), b), x, f,
-                            p0=p0, bounds=([1e-12, 0.05], [np.inf, 20.0]), maxfev=5000)
+        popt, _ = curve_fit(
+            lambda xx, a, b: a * np.power(np.maximum(xx, 0.0), b),
+            x,
+            f,
+            p0=p0,
+            bounds=([1e-12, 0.05], [np.inf, 20.0]),
+            maxfev=5000,
+        )
     except (RuntimeError, ValueError) as exc:
         raise CalibrationError(f"power-law fit did not converge ({exc})") from None
     return float(popt[0]), float(popt[1])
@@ -387,8 +410,9 @@ def _is_monotonic(model: str, params: Sequence[float], lo: float, hi: float) -> 
     return bool(np.all(np.diff(_eval_model(model, params, grid)) >= 0))
 
 
-def _validate(masses_g: ArrayLike, readings: ArrayLike, kind: str,
-              supply_v: float) -> tuple[np.ndarray, np.ndarray]:
+def _validate(
+    masses_g: ArrayLike, readings: ArrayLike, kind: str, supply_v: float
+) -> tuple[np.ndarray, np.ndarray]:
     _check_kind(kind)
     if not (math.isfinite(supply_v) and supply_v > 0):
         raise CalibrationError(f"supply voltage must be finite and > 0, got {supply_v!r}")
@@ -413,12 +437,14 @@ def _validate(masses_g: ArrayLike, readings: ArrayLike, kind: str,
         unit = _unit(kind)
         raise CalibrationError(
             f"point {bad + 1}: reading {x[bad]:g}{unit} is outside the {kind} span "
-            f"0..{rail:g}{unit} (wrong column, input kind or supply voltage?)")
+            f"0..{rail:g}{unit} (wrong column, input kind or supply voltage?)"
+        )
     return m, x
 
 
-def check_monotonic(masses_g: np.ndarray, readings: np.ndarray,
-                    tolerance: float = MONOTONIC_TOLERANCE) -> None:
+def check_monotonic(
+    masses_g: np.ndarray, readings: np.ndarray, tolerance: float = MONOTONIC_TOLERANCE
+) -> None:
     """Raise CalibrationError unless mean readings grow with mass (within ``tolerance``)."""
     levels = np.unique(masses_g)
     means = np.array([readings[masses_g == lv].mean() for lv in levels])
@@ -430,13 +456,21 @@ def check_monotonic(masses_g: np.ndarray, readings: np.ndarray,
         i = int(drop[0])
         raise CalibrationError(
             f"readings are not increasing with mass: the mean at {levels[i + 1]:g} g "
-            f"({means[i + 1]:.4g}) is below that at {levels[i]:g} g ({means[i]:.4g})")
+            f"({means[i + 1]:.4g}) is below that at {levels[i]:g} g ({means[i]:.4g})"
+        )
 
 
-def fit(masses_g: ArrayLike, readings: ArrayLike, kind: str = "voltage",
-        supply_v: float = 5.0, models: Sequence[str] = MODELS,
-        full_scale_n: float = FULL_SCALE_N, g: float = G, source: str = "",
-        now: _dt.datetime | None = None) -> CalibrationResult:
+def fit(
+    masses_g: ArrayLike,
+    readings: ArrayLike,
+    kind: str = "voltage",
+    supply_v: float = 5.0,
+    models: Sequence[str] = MODELS,
+    full_scale_n: float = FULL_SCALE_N,
+    g: float = G,
+    source: str = "",
+    now: _dt.datetime | None = None,
+) -> CalibrationResult:
     """Fit the FSR curve to known masses and their readings; pick the model by CV error.
 
     Parameters
@@ -475,8 +509,9 @@ def fit(masses_g: ArrayLike, readings: ArrayLike, kind: str = "voltage",
     m, x = _validate(masses_g, readings, kind, supply_v)
     unknown = [name for name in models if name not in MODELS]
     if unknown or not models:
-        raise CalibrationError(f"models must be chosen from {', '.join(MODELS)}, got "
-                               f"{list(models)}")
+        raise CalibrationError(
+            f"models must be chosen from {', '.join(MODELS)}, got {list(models)}"
+        )
     check_monotonic(m, x)
     f = m * 1e-3 * g
     n_levels = len(np.unique(m))
@@ -487,8 +522,10 @@ def fit(masses_g: ArrayLike, readings: ArrayLike, kind: str = "voltage",
     for name in models:
         k = N_PARAMS[name]
         if m.size < k + 1 or n_levels < k:
-            skipped[name] = (f"needs at least {k + 1} points at {k} or more distinct masses "
-                             f"({m.size} points, {n_levels} masses)")
+            skipped[name] = (
+                f"needs at least {k + 1} points at {k} or more distinct masses "
+                f"({m.size} points, {n_levels} masses)"
+            )
             continue
         params = _fit_model(name, x, f)
         residuals = _eval_model(name, params, x) - f
@@ -502,15 +539,18 @@ def fit(masses_g: ArrayLike, readings: ArrayLike, kind: str = "voltage",
         if np.any(np.isnan(cv)):
             skipped[name] = "too few distinct masses for cross-validation"
             continue
-        candidates[name] = ModelFit(name, params, residuals, cv,
-                                    _is_monotonic(name, params, lo, hi))
+        candidates[name] = ModelFit(
+            name, params, residuals, cv, _is_monotonic(name, params, lo, hi)
+        )
     usable = [c for c in candidates.values() if c.monotonic]
     if not usable:
         if not candidates:
             reasons = "; ".join(f"{k}: {v}" for k, v in skipped.items())
             raise CalibrationError(f"too few calibration points ({m.size}): {reasons}")
-        raise CalibrationError("no candidate model increases monotonically over the "
-                               "calibrated span; add points or use --model power")
+        raise CalibrationError(
+            "no candidate model increases monotonically over the "
+            "calibrated span; add points or use --model power"
+        )
     for c in candidates.values():
         if not c.monotonic:
             skipped[c.model] = "not monotonic over the calibrated span"
@@ -523,23 +563,44 @@ def fit(masses_g: ArrayLike, readings: ArrayLike, kind: str = "voltage",
         "force_range_n": [float(f.min()), float(f.max())],
         "rmse_n": best.rmse_n,
         "max_abs_error_n": best.max_abs_error_n,
-        "cv": {"method": method, "rmse_n": best.cv_rmse_n,
-               "max_abs_error_n": best.cv_max_abs_error_n},
-        "candidates": {c.model: {"parameters": [float(p) for p in c.parameters],
-                                 "rmse_n": c.rmse_n, "cv_rmse_n": c.cv_rmse_n,
-                                 "cv_max_abs_error_n": c.cv_max_abs_error_n,
-                                 "monotonic": c.monotonic}
-                       for c in candidates.values()},
+        "cv": {
+            "method": method,
+            "rmse_n": best.cv_rmse_n,
+            "max_abs_error_n": best.cv_max_abs_error_n,
+        },
+        "candidates": {
+            c.model: {
+                "parameters": [float(p) for p in c.parameters],
+                "rmse_n": c.rmse_n,
+                "cv_rmse_n": c.cv_rmse_n,
+                "cv_max_abs_error_n": c.cv_max_abs_error_n,
+                "monotonic": c.monotonic,
+            }
+            for c in candidates.values()
+        },
     }
-    calibration = Calibration(best.model, best.parameters, kind, float(supply_v), (lo, hi),
-                              float(full_scale_n), stamp, source, stats)
+    calibration = Calibration(
+        best.model,
+        best.parameters,
+        kind,
+        float(supply_v),
+        (lo, hi),
+        float(full_scale_n),
+        stamp,
+        source,
+        stats,
+    )
     return CalibrationResult(calibration, candidates, m, f, x, method, skipped)
 
 
 # --- synthetic data ------------------------------------------------------------------------
-def simulate_readings(masses_g: ArrayLike, kind: str = "voltage",
-                      params: FsrParams = NOMINAL_PARAMS, seed: int | None = 0,
-                      g: float = G) -> np.ndarray:
+def simulate_readings(
+    masses_g: ArrayLike,
+    kind: str = "voltage",
+    params: FsrParams = NOMINAL_PARAMS,
+    seed: int | None = 0,
+    g: float = G,
+) -> np.ndarray:
     """Readings the FSR model (:class:`fsr_driver.fsr_model.FsrModel`: curve, noise, ADC)
     gives for the masses, in ``kind`` units; used for the example data and tests.
     """
@@ -586,8 +647,13 @@ class CalibratedStream:
         Readings kept for :meth:`drain` (oldest dropped first).
     """
 
-    def __init__(self, calibration: Calibration, kind: str = "voltage",
-                 stale_after_s: float = 0.1, keep: int = 256) -> None:
+    def __init__(
+        self,
+        calibration: Calibration,
+        kind: str = "voltage",
+        stale_after_s: float = 0.1,
+        keep: int = 256,
+    ) -> None:
         import threading
         from collections import deque
 
@@ -604,13 +670,20 @@ class CalibratedStream:
         self.saturated = 0
         self.out_of_range = 0
 
-    def push(self, reading: float, t: float, t_device: float | None = None,
-             kind: str | None = None) -> ForceSample:
+    def push(
+        self, reading: float, t: float, t_device: float | None = None, kind: str | None = None
+    ) -> ForceSample:
         """Calibrate one reading (of ``kind``, default the stream's) received at ``t``."""
         x = float(self.calibration.convert(reading, kind or self.kind))
         cal = self.calibration
-        sample = ForceSample(t, float(cal.to_force(x)), x, bool(cal.saturated(x)),
-                             bool(cal.out_of_range(x)), t_device)
+        sample = ForceSample(
+            t,
+            float(cal.to_force(x)),
+            x,
+            bool(cal.saturated(x)),
+            bool(cal.out_of_range(x)),
+            t_device,
+        )
         with self._lock:
             self._queue.append(sample)
             self._latest = sample

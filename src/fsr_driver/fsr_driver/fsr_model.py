@@ -196,10 +196,8 @@ class FsrModel:
         model with the same seed.
     """
 
-    def __init__(self, params: FsrParams = FsrParams(), n: int | None = 1,
-                 seed: int | None = None):
-        if n is not None and (isinstance(n, bool) or not isinstance(n, int | np.integer)
-                              or n < 1):
+    def __init__(self, params: FsrParams = FsrParams(), n: int | None = 1, seed: int | None = None):
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1):
             raise ValueError(f"n must be None or a positive integer, got {n!r}")
         self.params = params
         self.n = None if n is None else int(n)

@@ -43,8 +43,10 @@ def choose_data_interval(requested_ms: int, min_ms: int, max_ms: int) -> tuple[i
     if min_ms <= requested_ms <= max_ms:
         return requested_ms, ""
     chosen = min(max(requested_ms, min_ms), max_ms)
-    return chosen, (f"data interval {requested_ms} ms is outside the device's "
-                    f"{min_ms}..{max_ms} ms; using {chosen} ms")
+    return chosen, (
+        f"data interval {requested_ms} ms is outside the device's "
+        f"{min_ms}..{max_ms} ms; using {chosen} ms"
+    )
 
 
 class PhidgetChannelState:
@@ -60,9 +62,13 @@ class PhidgetChannelState:
         Requested data interval.
     """
 
-    def __init__(self, stream: CalibratedStream, label: str,
-                 data_interval_ms: int = DEFAULT_DATA_INTERVAL_MS,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        stream: CalibratedStream,
+        label: str,
+        data_interval_ms: int = DEFAULT_DATA_INTERVAL_MS,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         if stream.kind != "ratio":
             raise ValueError("a VoltageRatioInput stream must have kind 'ratio'")
         if not 1 <= data_interval_ms <= 60000:
@@ -86,8 +92,7 @@ class PhidgetChannelState:
         self.attaches += 1
         self.device = device
         self.last_error = ""
-        self.interval_ms, self.warning = choose_data_interval(self.requested_ms, min_ms,
-                                                              max_ms)
+        self.interval_ms, self.warning = choose_data_interval(self.requested_ms, min_ms, max_ms)
         return self.interval_ms
 
     def on_detach(self) -> None:
@@ -124,12 +129,19 @@ class PhidgetChannelState:
     def describe(self) -> dict:
         """Key/values for ``/diagnostics``."""
         s = self.stream
-        return {"phidget_channel": self.label, "phidget_device": self.device,
-                "attached": self.attached, "attaches": self.attaches,
-                "detaches": self.detaches, "channel_errors": self.errors,
-                "data_interval_ms": self.interval_ms or 0, "readings": s.readings,
-                "saturated_samples": s.saturated, "out_of_calibrated_range": s.out_of_range,
-                "calibration": s.calibration.source or s.calibration.model}
+        return {
+            "phidget_channel": self.label,
+            "phidget_device": self.device,
+            "attached": self.attached,
+            "attaches": self.attaches,
+            "detaches": self.detaches,
+            "channel_errors": self.errors,
+            "data_interval_ms": self.interval_ms or 0,
+            "readings": s.readings,
+            "saturated_samples": s.saturated,
+            "out_of_calibrated_range": s.out_of_range,
+            "calibration": s.calibration.source or s.calibration.model,
+        }
 
 
 def _load_phidget22():
@@ -142,7 +154,8 @@ def _load_phidget22():
     except (ImportError, OSError) as exc:
         raise PhidgetUnavailableError(
             f"the phidget source needs Phidget22: pip install {PHIDGET_PIN} and the "
-            f"system's libusb-1.0 (apt-get install libusb-1.0-0) ({exc})") from None
+            f"system's libusb-1.0 (apt-get install libusb-1.0-0) ({exc})"
+        ) from None
     return VoltageRatioInput, PhidgetException
 
 
@@ -170,19 +183,28 @@ class PhidgetForceSource:
 
     name = "phidget"
 
-    def __init__(self, calibration: Calibration, channel: int = 0, serial_number: int = -1,
-                 hub_port: int = -1, is_hub_port_device: bool = False,
-                 data_interval_ms: int = DEFAULT_DATA_INTERVAL_MS,
-                 stale_after_s: float | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        calibration: Calibration,
+        channel: int = 0,
+        serial_number: int = -1,
+        hub_port: int = -1,
+        is_hub_port_device: bool = False,
+        data_interval_ms: int = DEFAULT_DATA_INTERVAL_MS,
+        stale_after_s: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         VoltageRatioInput, PhidgetException = _load_phidget22()
         self._exc = PhidgetException
         stale = stale_after_s if stale_after_s is not None else 3e-3 * data_interval_ms
-        label = f"VoltageRatioInput channel {channel}" + (
-            f" of device {serial_number}" if serial_number >= 0 else "") + (
-            f" on hub port {hub_port}" if hub_port >= 0 else "")
-        self.state = PhidgetChannelState(CalibratedStream(calibration, "ratio", stale), label,
-                                         data_interval_ms, clock)
+        label = (
+            f"VoltageRatioInput channel {channel}"
+            + (f" of device {serial_number}" if serial_number >= 0 else "")
+            + (f" on hub port {hub_port}" if hub_port >= 0 else "")
+        )
+        self.state = PhidgetChannelState(
+            CalibratedStream(calibration, "ratio", stale), label, data_interval_ms, clock
+        )
         self._clock = clock
         ch = self._ch = VoltageRatioInput()
         try:

@@ -52,8 +52,16 @@ from grasp_common.threads import PollThread
 
 MAX_LINE_BYTES = 256
 SPAN_MARGIN = 0.05
-_KEYS = {"t": "t", "time": "t", "v": "voltage", "voltage": "voltage", "r": "ratio",
-         "ratio": "ratio", "adc": "adc", "code": "adc"}
+_KEYS = {
+    "t": "t",
+    "time": "t",
+    "v": "voltage",
+    "voltage": "voltage",
+    "r": "ratio",
+    "ratio": "ratio",
+    "adc": "adc",
+    "code": "adc",
+}
 _SPLIT = re.compile(r"[,;\s]+")
 
 
@@ -80,8 +88,9 @@ def _number(text: str, what: str) -> float:
     return value
 
 
-def parse_line(line: str, kind: str = "voltage", supply_v: float = 5.0,
-               adc_bits: int = 10) -> ParsedLine | None:
+def parse_line(
+    line: str, kind: str = "voltage", supply_v: float = 5.0, adc_bits: int = 10
+) -> ParsedLine | None:
     """Parse one line (module table); None for comments and blank lines.
 
     Raises
@@ -120,8 +129,9 @@ def parse_line(line: str, kind: str = "voltage", supply_v: float = 5.0,
         t_device = _number(fields[0], "time")
         value = _number(fields[1], "reading")
     else:
-        raise MalformedLineError(f"{len(fields)} fields; expected a reading, 'time,reading' "
-                                 f"or key=value pairs")
+        raise MalformedLineError(
+            f"{len(fields)} fields; expected a reading, 'time,reading' or key=value pairs"
+        )
     rail = supply_v if kind == "voltage" else 1.0
     if not -SPAN_MARGIN * rail <= value <= (1 + SPAN_MARGIN) * rail:
         raise MalformedLineError(f"{kind} {value:g} is outside 0..{rail:g}")
@@ -139,8 +149,7 @@ class LineParser:
         Span of voltages and of ``adc=`` codes.
     """
 
-    def __init__(self, kind: str = "voltage", supply_v: float = 5.0,
-                 adc_bits: int = 10) -> None:
+    def __init__(self, kind: str = "voltage", supply_v: float = 5.0, adc_bits: int = 10) -> None:
         if kind not in INPUT_KINDS:
             raise ValueError(f"kind must be one of {', '.join(INPUT_KINDS)}, got {kind!r}")
         if not 1 <= adc_bits <= 32:
@@ -173,15 +182,14 @@ class LineParser:
                     self._overlong = True
                 break
             raw = bytes(self._buffer[:end])
-            del self._buffer[:end + 1]
+            del self._buffer[: end + 1]
             self.lines += 1
             if self._overlong or len(raw) > MAX_LINE_BYTES:
                 self._overlong = False
                 self._bad(f"line longer than {MAX_LINE_BYTES} bytes")
                 continue
             try:
-                parsed = parse_line(raw.decode("ascii"), self.kind, self.supply_v,
-                                    self.adc_bits)
+                parsed = parse_line(raw.decode("ascii"), self.kind, self.supply_v, self.adc_bits)
             except UnicodeDecodeError:
                 self._bad("bytes that are not ASCII")
                 continue
@@ -267,9 +275,17 @@ class SerialForceSource:
 
     name = "serial"
 
-    def __init__(self, port: str, calibration: Calibration, kind: str = "voltage",
-                 baudrate: int = 115200, adc_bits: int = 10, stale_after_s: float = 0.1,
-                 retry_s: float = 1.0, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        port: str,
+        calibration: Calibration,
+        kind: str = "voltage",
+        baudrate: int = 115200,
+        adc_bits: int = 10,
+        stale_after_s: float = 0.1,
+        retry_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         if not port:
             raise CalibrationError("the serial source needs a port path")
         if not retry_s > 0:
@@ -316,8 +332,7 @@ class SerialForceSource:
             self._lose(exc.strerror or str(exc))
             return []
         t = self._clock()
-        return [self.stream.push(p.value, t, p.t_device, p.kind)
-                for p in self.parser.feed(data)]
+        return [self.stream.push(p.value, t, p.t_device, p.kind) for p in self.parser.feed(data)]
 
     def _lose(self, reason: str) -> None:
         if self._port is not None:
@@ -357,20 +372,30 @@ class SerialForceSource:
         """``(level, message)``: ERROR while the port is closed, WARN on malformed lines."""
         if self.state != "connected":
             verb = "cannot be opened" if self.state == "searching" else "lost"
-            return 2, f"serial port {self.port} {verb}: {self.reason}; retrying every " \
-                      f"{self.retry_s:g} s"
+            return (
+                2,
+                f"serial port {self.port} {verb}: {self.reason}; retrying every {self.retry_s:g} s",
+            )
         if self.parser.parsed == 0:
             return 1, f"serial port {self.port} open, no reading yet"
         if self.parser.malformed:
-            return 1, (f"{self.parser.malformed} malformed lines skipped (last: "
-                       f"{self.parser.last_error})")
+            return 1, (
+                f"{self.parser.malformed} malformed lines skipped (last: {self.parser.last_error})"
+            )
         return 0, f"reading {self.port}"
 
     def describe(self) -> dict:
         """Key/values for ``/diagnostics``."""
         p, s = self.parser, self.stream
-        return {"port": self.port, "port_state": self.state, "port_opens": self.opens,
-                "lines": p.lines, "readings": p.parsed, "malformed_lines": p.malformed,
-                "ignored_lines": p.ignored, "saturated_samples": s.saturated,
-                "out_of_calibrated_range": s.out_of_range,
-                "calibration": s.calibration.source or s.calibration.model}
+        return {
+            "port": self.port,
+            "port_state": self.state,
+            "port_opens": self.opens,
+            "lines": p.lines,
+            "readings": p.parsed,
+            "malformed_lines": p.malformed,
+            "ignored_lines": p.ignored,
+            "saturated_samples": s.saturated,
+            "out_of_calibrated_range": s.out_of_range,
+            "calibration": s.calibration.source or s.calibration.model,
+        }

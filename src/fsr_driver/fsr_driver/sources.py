@@ -93,9 +93,13 @@ class SimForceSource(ForceSource):
     def __init__(self, node: Node, params: FsrParams, seed: int | None) -> None:
         self._model = FsrModel(params, n=None, seed=seed)
         self.on_samples: Callable[[list[Sample]], None] | None = None
-        self._sub = stamped_subscription(node, contract.SIM_FSR_FORCE.type,
-                                         contract.SIM_FSR_FORCE.name,
-                                         reader_for(contract.SIM_FSR_FORCE), self._on_truth)
+        self._sub = stamped_subscription(
+            node,
+            contract.SIM_FSR_FORCE.type,
+            contract.SIM_FSR_FORCE.name,
+            reader_for(contract.SIM_FSR_FORCE),
+            self._on_truth,
+        )
         self.samples = 0
         self.nonfinite = 0
         self.saturated = 0
@@ -124,8 +128,11 @@ class SimForceSource(ForceSource):
 
     def describe(self) -> dict:
         """Counts of measured, non-finite and saturated true-force samples."""
-        return {"true_force_samples": self.samples, "nonfinite_truth": self.nonfinite,
-                "saturated_samples": self.saturated}
+        return {
+            "true_force_samples": self.samples,
+            "nonfinite_truth": self.nonfinite,
+            "saturated_samples": self.saturated,
+        }
 
 
 class ReplayForceSource(ForceSource):
@@ -136,8 +143,9 @@ class ReplayForceSource(ForceSource):
 
     def __init__(self, node: Node, cfg: ReplayConfig, topic: str) -> None:
         self.cfg = cfg
-        self.replay = BagReplay.load(cfg.bag, [("replay_topic", topic)],
-                                     contract.FSR_FORCE.type, lambda m: m.wrench.force.z)
+        self.replay = BagReplay.load(
+            cfg.bag, [("replay_topic", topic)], contract.FSR_FORCE.type, lambda m: m.wrench.force.z
+        )
         self.timeline = make_timeline(self.replay, cfg, node.get_clock().now().nanoseconds)
         self._now = 0
 
@@ -211,8 +219,7 @@ class HardwareForceSource(ForceSource):
         if self._reads is not None:
             self._reads(0.0)
         mono = self._clock()
-        return [(now_ns - max(0, round((mono - s.t) * 1e9)), s.force_n)
-                for s in self.core.drain()]
+        return [(now_ns - max(0, round((mono - s.t) * 1e9)), s.force_n) for s in self.core.drain()]
 
     def status(self) -> tuple[int, str]:
         """The core's status."""
@@ -234,12 +241,21 @@ def make_serial_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceSo
     from fsr_driver.serial_source import SerialForceSource
 
     if not hw.serial_port:
-        raise ParameterError("parameter 'serial_port' is empty: parameter 'source' = 'serial' "
-                             "needs the port's path (e.g. /dev/ttyUSB0)")
+        raise ParameterError(
+            "parameter 'serial_port' is empty: parameter 'source' = 'serial' "
+            "needs the port's path (e.g. /dev/ttyUSB0)"
+        )
     cal = load_calibration(hw.calibration_file, params, hw.reading_kind)
     try:
-        core = SerialForceSource(hw.serial_port, cal, hw.reading_kind, hw.serial_baudrate,
-                                 hw.adc_bits, retry_s=hw.reconnect_s, clock=time.monotonic)
+        core = SerialForceSource(
+            hw.serial_port,
+            cal,
+            hw.reading_kind,
+            hw.serial_baudrate,
+            hw.adc_bits,
+            retry_s=hw.reconnect_s,
+            clock=time.monotonic,
+        )
     except ValueError as exc:
         raise ParameterError(f"parameter 'source' = 'serial': {exc}") from None
     return HardwareForceSource(core, time.monotonic)
@@ -253,9 +269,14 @@ def make_phidget_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceS
 
     cal = load_calibration(hw.calibration_file, params, "ratio")
     try:
-        core = PhidgetForceSource(cal, hw.phidget_channel, hw.phidget_serial,
-                                  hw.phidget_hub_port, data_interval_ms=hw.data_interval_ms,
-                                  clock=time.monotonic)
+        core = PhidgetForceSource(
+            cal,
+            hw.phidget_channel,
+            hw.phidget_serial,
+            hw.phidget_hub_port,
+            data_interval_ms=hw.data_interval_ms,
+            clock=time.monotonic,
+        )
     except PhidgetUnavailableError as exc:
         raise ParameterError(f"parameter 'source' = 'phidget': {exc}") from None
     except ValueError as exc:
@@ -263,9 +284,15 @@ def make_phidget_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceS
     return HardwareForceSource(core, time.monotonic)
 
 
-def make_source(name: str, node: Node, params: FsrParams, seed: int | None,
-                replay: ReplayConfig | None = None, replay_topic: str = "fsr/force",
-                hardware: HardwareConfig | None = None) -> ForceSource:
+def make_source(
+    name: str,
+    node: Node,
+    params: FsrParams,
+    seed: int | None,
+    replay: ReplayConfig | None = None,
+    replay_topic: str = "fsr/force",
+    hardware: HardwareConfig | None = None,
+) -> ForceSource:
     """The source called ``name``; ParameterError (naming the parameter) if it cannot run."""
     if name == "sim":
         return SimForceSource(node, params, seed)

@@ -36,8 +36,12 @@ def test_nominal_equals_fsr_model_curve():
     assert np.allclose(nominal().to_force(v), voltage_to_force(v), rtol=1e-12, atol=1e-12)
     p = FsrParams(exponent=0.7, supply_v=3.3)
     ratio = np.linspace(0.0, 1.0, 51)
-    assert np.allclose(nominal(p, "ratio").to_force(ratio),
-                       voltage_to_force(ratio * 3.3, p), rtol=1e-12, atol=1e-12)
+    assert np.allclose(
+        nominal(p, "ratio").to_force(ratio),
+        voltage_to_force(ratio * 3.3, p),
+        rtol=1e-12,
+        atol=1e-12,
+    )
 
 
 def test_example_csv_is_the_documented_simulation():
@@ -81,8 +85,7 @@ def test_leave_one_out_errors_are_refits_without_the_point():
     for i in range(x.size):
         keep = np.arange(x.size) != i
         coef = np.polyfit(x[keep], force[keep], 2)
-        assert cand.cv_errors_n[i] == pytest.approx(np.polyval(coef, x[i]) - force[i],
-                                                    abs=1e-9)
+        assert cand.cv_errors_n[i] == pytest.approx(np.polyval(coef, x[i]) - force[i], abs=1e-9)
 
 
 def test_polynomial_extrapolates_along_its_tangent_and_clips():
@@ -117,17 +120,29 @@ def test_yaml_round_trip(tmp_path):
     assert "format: fsr_calibration/1" in path.read_text()
 
 
-@pytest.mark.parametrize("text, message", [
-    ("format: other/1\n", "format must be"),
-    (f"format: {FORMAT}\nmodel: power\nparameters: [1, 1]\n", "missing key 'input'"),
-    (f"format: {FORMAT}\nmodel: spline\nparameters: [1]\ninput: {{kind: voltage, "
-     f"valid_range: [0, 1]}}\n", "model must be one of"),
-    (f"format: {FORMAT}\nmodel: poly2\nparameters: [1, 2]\ninput: {{kind: voltage, "
-     f"valid_range: [0, 1]}}\n", "needs 3 parameters"),
-    (f"format: {FORMAT}\nmodel: power\nparameters: [1, 2]\ninput: {{kind: current, "
-     f"valid_range: [0, 1]}}\n", "input kind"),
-    ("a: [1, 2\n", "not valid YAML"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("format: other/1\n", "format must be"),
+        (f"format: {FORMAT}\nmodel: power\nparameters: [1, 1]\n", "missing key 'input'"),
+        (
+            f"format: {FORMAT}\nmodel: spline\nparameters: [1]\ninput: {{kind: voltage, "
+            f"valid_range: [0, 1]}}\n",
+            "model must be one of",
+        ),
+        (
+            f"format: {FORMAT}\nmodel: poly2\nparameters: [1, 2]\ninput: {{kind: voltage, "
+            f"valid_range: [0, 1]}}\n",
+            "needs 3 parameters",
+        ),
+        (
+            f"format: {FORMAT}\nmodel: power\nparameters: [1, 2]\ninput: {{kind: current, "
+            f"valid_range: [0, 1]}}\n",
+            "input kind",
+        ),
+        ("a: [1, 2\n", "not valid YAML"),
+    ],
+)
 def test_bad_calibration_files_are_rejected_clearly(tmp_path, text, message):
     path = tmp_path / "bad.yaml"
     path.write_text(text)
@@ -137,15 +152,18 @@ def test_bad_calibration_files_are_rejected_clearly(tmp_path, text, message):
         Calibration.load(tmp_path / "missing.yaml")
 
 
-@pytest.mark.parametrize("masses, readings, message", [
-    ([0, 100, -5, 300], [0, 0.1, 0.2, 0.3], "negative mass"),
-    ([0, 100, 200, 300, 400], [0, 0.2, 0.1, 0.05, 0.3], "not increasing"),
-    ([0, 100], [0.0, 0.1], "too few"),
-    ([0, 100, 200, float("nan")], [0, 0.1, 0.2, 0.3], "finite"),
-    ([0, 100, 200, 300], [0, 0.1, 0.2, 7.5], "outside the voltage span"),
-    ([0, 100, 200], [0, 0.1], "3 masses but 2 readings"),
-    ([0, 100, 200, 300], [0.2, 0.2, 0.2, 0.2], "do not change"),
-])
+@pytest.mark.parametrize(
+    "masses, readings, message",
+    [
+        ([0, 100, -5, 300], [0, 0.1, 0.2, 0.3], "negative mass"),
+        ([0, 100, 200, 300, 400], [0, 0.2, 0.1, 0.05, 0.3], "not increasing"),
+        ([0, 100], [0.0, 0.1], "too few"),
+        ([0, 100, 200, float("nan")], [0, 0.1, 0.2, 0.3], "finite"),
+        ([0, 100, 200, 300], [0, 0.1, 0.2, 7.5], "outside the voltage span"),
+        ([0, 100, 200], [0, 0.1], "3 masses but 2 readings"),
+        ([0, 100, 200, 300], [0.2, 0.2, 0.2, 0.2], "do not change"),
+    ],
+)
 def test_bad_fit_input_is_rejected_clearly(masses, readings, message):
     with pytest.raises(CalibrationError, match=message):
         fit(masses, readings, "voltage")
@@ -184,15 +202,18 @@ def test_cli_fits_the_example(tmp_path, capsys):
     assert (tmp_path / "cal.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("body, message", [
-    ("mass,voltage\n0,0\n100,0.1\n", "no 'mass_g' column"),
-    ("mass_g,current\n0,0\n", "'voltage' or 'ratio' column"),
-    ("mass_g,voltage\n0,0\n100,abc\n", "line 3: 'abc' in column voltage is not a number"),
-    ("mass_g,voltage\n0,0\n-100,0.1\n200,0.2\n300,0.3\n", "negative mass"),
-    ("mass_g,voltage\n0,0\n100,0.1\n", "too few"),
-    ("mass_g,ratio\n0,0\n100,0.3\n200,0.1\n300,0.05\n400,0.4\n", "not increasing"),
-    ("mass_g,voltage\n", "no data rows"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("mass,voltage\n0,0\n100,0.1\n", "no 'mass_g' column"),
+        ("mass_g,current\n0,0\n", "'voltage' or 'ratio' column"),
+        ("mass_g,voltage\n0,0\n100,abc\n", "line 3: 'abc' in column voltage is not a number"),
+        ("mass_g,voltage\n0,0\n-100,0.1\n200,0.2\n300,0.3\n", "negative mass"),
+        ("mass_g,voltage\n0,0\n100,0.1\n", "too few"),
+        ("mass_g,ratio\n0,0\n100,0.3\n200,0.1\n300,0.05\n400,0.4\n", "not increasing"),
+        ("mass_g,voltage\n", "no data rows"),
+    ],
+)
 def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, body, message):
     csv_path = tmp_path / "data.csv"
     csv_path.write_text(body)
@@ -203,13 +224,29 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, body, message):
 
 
 def test_console_script_entry_point_runs(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "fsr_driver.calibrate_cli", str(EXAMPLE),
-                           "-o", str(tmp_path / "c.yaml"), "--no-plot", "--model", "poly3"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fsr_driver.calibrate_cli",
+            str(EXAMPLE),
+            "-o",
+            str(tmp_path / "c.yaml"),
+            "--no-plot",
+            "--model",
+            "poly3",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     assert Calibration.load(tmp_path / "c.yaml").model == "poly3"
-    missing = subprocess.run([sys.executable, "-m", "fsr_driver.calibrate_cli",
-                              str(tmp_path / "nope.csv")], capture_output=True, text=True,
-                             timeout=60)
+    missing = subprocess.run(
+        [sys.executable, "-m", "fsr_driver.calibrate_cli", str(tmp_path / "nope.csv")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert missing.returncode == 2 and "cannot read" in missing.stderr
     assert "Traceback" not in missing.stderr

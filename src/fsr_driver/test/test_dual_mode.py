@@ -48,8 +48,9 @@ def _run_array(params, seed, forces):
     readings = [model.measure(f) for f in forces]
     for r in readings:
         assert r.force_n.shape == r.voltage_v.shape == r.saturated.shape == (n,)
-    return tuple(np.array([getattr(r, k) for r in readings])
-                 for k in ("force_n", "voltage_v", "saturated"))
+    return tuple(
+        np.array([getattr(r, k) for r in readings]) for k in ("force_n", "voltage_v", "saturated")
+    )
 
 
 @pytest.mark.parametrize("params", [FsrParams(), NOISE_FREE, FsrParams(noise_std_v=0.05)])

@@ -75,7 +75,7 @@ def test_stale_after_three_intervals():
     st = make_state(clock)
     st.on_attach("kit", 1, 1000)
     s = st.on_ratio(0.2)
-    assert st.stream.latest(0.047) is s      # 3 x 16 ms = 48 ms
+    assert st.stream.latest(0.047) is s  # 3 x 16 ms = 48 ms
     assert st.stream.latest(0.049) is None
 
 

@@ -19,18 +19,21 @@ from fsr_driver.serial_source import (
 )
 
 
-@pytest.mark.parametrize("line, expected", [
-    ("1.234", ParsedLine(1.234, "voltage")),
-    ("  1.234\r", ParsedLine(1.234, "voltage")),
-    ("123.4,1.25", ParsedLine(1.25, "voltage", 123.4)),
-    ("123.4;1.25", ParsedLine(1.25, "voltage", 123.4)),
-    ("123.4\t1.25", ParsedLine(1.25, "voltage", 123.4)),
-    ("t=123.4 v=1.234", ParsedLine(1.234, "voltage", 123.4)),
-    ("time=2,ratio=0.5", ParsedLine(0.5, "ratio", 2.0)),
-    ("r=0.25", ParsedLine(0.25, "ratio")),
-    ("adc=1023", ParsedLine(1.0, "ratio")),
-    ("code=0", ParsedLine(0.0, "ratio")),
-])
+@pytest.mark.parametrize(
+    "line, expected",
+    [
+        ("1.234", ParsedLine(1.234, "voltage")),
+        ("  1.234\r", ParsedLine(1.234, "voltage")),
+        ("123.4,1.25", ParsedLine(1.25, "voltage", 123.4)),
+        ("123.4;1.25", ParsedLine(1.25, "voltage", 123.4)),
+        ("123.4\t1.25", ParsedLine(1.25, "voltage", 123.4)),
+        ("t=123.4 v=1.234", ParsedLine(1.234, "voltage", 123.4)),
+        ("time=2,ratio=0.5", ParsedLine(0.5, "ratio", 2.0)),
+        ("r=0.25", ParsedLine(0.25, "ratio")),
+        ("adc=1023", ParsedLine(1.0, "ratio")),
+        ("code=0", ParsedLine(0.0, "ratio")),
+    ],
+)
 def test_accepted_formats(line, expected):
     assert parse_line(line, "voltage", 5.0, 10) == expected
 
@@ -40,19 +43,22 @@ def test_comments_and_blank_lines_are_ignored(line):
     assert parse_line(line) is None
 
 
-@pytest.mark.parametrize("line, message", [
-    ("abc", "not a number"),
-    ("nan", "not finite"),
-    ("1,2,3", "3 fields"),
-    ("t=1", "exactly one of"),
-    ("v=1 r=0.2", "exactly one of"),
-    ("v=1 v=2", "given twice"),
-    ("x=1", "unknown field"),
-    ("adc=1024", "0..1023"),
-    ("adc=1.5", "not an integer"),
-    ("9.0", "outside 0..5"),
-    ("r=1.2", "outside 0..1"),
-])
+@pytest.mark.parametrize(
+    "line, message",
+    [
+        ("abc", "not a number"),
+        ("nan", "not finite"),
+        ("1,2,3", "3 fields"),
+        ("t=1", "exactly one of"),
+        ("v=1 r=0.2", "exactly one of"),
+        ("v=1 v=2", "given twice"),
+        ("x=1", "unknown field"),
+        ("adc=1024", "0..1023"),
+        ("adc=1.5", "not an integer"),
+        ("9.0", "outside 0..5"),
+        ("r=1.2", "outside 0..1"),
+    ],
+)
 def test_malformed_lines(line, message):
     with pytest.raises(MalformedLineError, match=message):
         parse_line(line, "voltage", 5.0, 10)
@@ -91,8 +97,18 @@ def test_end_to_end_over_a_pty():
         src.poll(0.01)
         assert src.status()[0] == 1 and "no reading yet" in src.status()[1]
         volts = [0.5, 1.0, 2.5, 4.0]
-        lines = ["# adc v1", f"{volts[0]}", "garbage", f"10.0,{volts[1]}", "1,2,3",
-                 f"t=10.5 v={volts[2]}", "", f"r={volts[3] / 5.0}", "nan", "adc=1023"]
+        lines = [
+            "# adc v1",
+            f"{volts[0]}",
+            "garbage",
+            f"10.0,{volts[1]}",
+            "1,2,3",
+            f"t=10.5 v={volts[2]}",
+            "",
+            f"r={volts[3] / 5.0}",
+            "nan",
+            "adc=1023",
+        ]
         os.write(master, ("\n".join(lines) + "\n").encode())
         got = _poll_until(src, lambda g: len(g) >= 5)
         forces = [s.force_n for s in got]

@@ -16,14 +16,16 @@ def bag_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     topics = []
     for name, msgtype in sorted(reader.topics().items()):
         info = reader.topic_info(name)
-        topics.append({
-            "name": name,
-            "type": msgtype,
-            "count": info.count,
-            "rate_hz": info.count / duration if duration > 0 else None,
-            "serialization_format": info.serialization_format,
-            "offered_qos_profiles": info.offered_qos_profiles,
-        })
+        topics.append(
+            {
+                "name": name,
+                "type": msgtype,
+                "count": info.count,
+                "rate_hz": info.count / duration if duration > 0 else None,
+                "serialization_format": info.serialization_format,
+                "offered_qos_profiles": info.offered_qos_profiles,
+            }
+        )
     meta = reader.metadata or {}
     return {
         "path": str(reader.path),
@@ -56,8 +58,10 @@ def _time(ns: int) -> str:
 
 def format_info(info: dict[str, Any]) -> str:
     """The summary as ``ros2 bag info`` lays it out."""
-    rate = {t["name"]: ("-" if t["rate_hz"] is None else f"{t['rate_hz']:.1f} Hz")
-            for t in info["topics"]}
+    rate = {
+        t["name"]: ("-" if t["rate_hz"] is None else f"{t['rate_hz']:.1f} Hz")
+        for t in info["topics"]
+    }
     width = max((len(t["name"]) for t in info["topics"]), default=0)
     twidth = max((len(t["type"]) for t in info["topics"]), default=0)
     lines = [
@@ -73,6 +77,8 @@ def format_info(info: dict[str, Any]) -> str:
         "Topic information:",
     ]
     for t in info["topics"]:
-        lines.append(f"  {t['name']:<{width}}  {t['type']:<{twidth}}  count {t['count']:>8}"
-                     f"  {rate[t['name']]:>10}")
+        lines.append(
+            f"  {t['name']:<{width}}  {t['type']:<{twidth}}  count {t['count']:>8}"
+            f"  {rate[t['name']]:>10}"
+        )
     return "\n".join(lines)

@@ -40,9 +40,11 @@ class PlayStats:
 
     def summary(self) -> str:
         """One line for the terminal."""
-        return (f"published {self.published} messages on {len(self.per_topic)} topics in "
-                f"{self.wall_s:.2f} s ({self.loops} pass{'es' if self.loops != 1 else ''})"
-                + (f", {self.clock_ticks} /clock messages" if self.clock_ticks else ""))
+        return (
+            f"published {self.published} messages on {len(self.per_topic)} topics in "
+            f"{self.wall_s:.2f} s ({self.loops} pass{'es' if self.loops != 1 else ''})"
+            + (f", {self.clock_ticks} /clock messages" if self.clock_ticks else "")
+        )
 
 
 def _absolute(name: str) -> str:
@@ -71,8 +73,9 @@ def select_topics(reader: BagReader, topics: Sequence[str] | None) -> list[str]:
     for name in topics:
         absolute = _absolute(name)
         if absolute not in available:
-            raise BagError(f"{reader.path} has no topic {absolute} "
-                           f"(it has {', '.join(sorted(available))})")
+            raise BagError(
+                f"{reader.path} has no topic {absolute} (it has {', '.join(sorted(available))})"
+            )
         chosen.append(absolute)
     return chosen
 
@@ -95,9 +98,11 @@ def playback_qos(info: TopicInfo):
     if latched:  # keep as many latched samples as the original publisher did
         depth = max([1] + [int(p.get("depth", 1)) for p in profiles])
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 class Player:
@@ -119,9 +124,17 @@ class Player:
         Publish ``/clock`` at this rate (None: no clock).
     """
 
-    def __init__(self, node: Any, reader: BagReader, *, rate: float = 1.0,
-                 start_offset_s: float = 0.0, topics: Sequence[str] | None = None,
-                 remap: dict[str, str] | None = None, clock_hz: float | None = None) -> None:
+    def __init__(
+        self,
+        node: Any,
+        reader: BagReader,
+        *,
+        rate: float = 1.0,
+        start_offset_s: float = 0.0,
+        topics: Sequence[str] | None = None,
+        remap: dict[str, str] | None = None,
+        clock_hz: float | None = None,
+    ) -> None:
         if not rate > 0:
             raise BagError(f"rate must be > 0, not {rate}")
         if start_offset_s < 0:
@@ -141,10 +154,13 @@ class Player:
             try:
                 msg_class = _message_class(info.type)
             except (ImportError, AttributeError, ValueError):
-                raise BagError(f"cannot play {name}: its type {info.type} is not installed "
-                               f"(no Python module for it)") from None
+                raise BagError(
+                    f"cannot play {name}: its type {info.type} is not installed "
+                    f"(no Python module for it)"
+                ) from None
             self.publishers[name] = node.create_publisher(
-                msg_class, remap.get(name, name), playback_qos(info))
+                msg_class, remap.get(name, name), playback_qos(info)
+            )
         self._clock_pub = None
         if clock_hz is not None:
             from rosgraph_msgs.msg import Clock
@@ -160,8 +176,9 @@ class Player:
         """Wait until every publisher has a subscriber; the topics still without one."""
         deadline = time.monotonic() + timeout_s
         while True:
-            missing = [name for name, pub in self.publishers.items()
-                       if pub.get_subscription_count() == 0]
+            missing = [
+                name for name, pub in self.publishers.items() if pub.get_subscription_count() == 0
+            ]
             if not missing or time.monotonic() >= deadline:
                 return missing
             time.sleep(0.02)
@@ -237,11 +254,19 @@ class Player:
             self.stats.published += 1
 
 
-def play(bag: str | os.PathLike[str], *, rate: float = 1.0, start_offset_s: float = 0.0,
-         loop: bool = False, topics: Sequence[str] | None = None,
-         remap: Sequence[str] = (), clock_hz: float | None = None, delay_s: float = 0.0,
-         wait_for_subscribers_s: float | None = None,
-         args: list[str] | None = None) -> PlayStats:
+def play(
+    bag: str | os.PathLike[str],
+    *,
+    rate: float = 1.0,
+    start_offset_s: float = 0.0,
+    loop: bool = False,
+    topics: Sequence[str] | None = None,
+    remap: Sequence[str] = (),
+    clock_hz: float | None = None,
+    delay_s: float = 0.0,
+    wait_for_subscribers_s: float | None = None,
+    args: list[str] | None = None,
+) -> PlayStats:
     """Open ``bag``, init rclpy, play it, shut down; BagError on bad input.
 
     Playback starts after ``delay_s``, and with ``wait_for_subscribers_s`` once every
@@ -264,13 +289,23 @@ def play(bag: str | os.PathLike[str], *, rate: float = 1.0, start_offset_s: floa
     node = Node("grasp_bag_player")
     player: Player | None = None
     try:
-        player = Player(node, reader, rate=rate, start_offset_s=start_offset_s, topics=topics,
-                        remap=remaps, clock_hz=clock_hz)
+        player = Player(
+            node,
+            reader,
+            rate=rate,
+            start_offset_s=start_offset_s,
+            topics=topics,
+            remap=remaps,
+            clock_hz=clock_hz,
+        )
         if wait_for_subscribers_s is not None:
             missing = player.wait_for_subscribers(wait_for_subscribers_s)
             if missing:
-                print(f"grasp_bag play: no subscriber on {', '.join(missing)} after "
-                      f"{wait_for_subscribers_s:g} s; playing anyway", file=sys.stderr)
+                print(
+                    f"grasp_bag play: no subscriber on {', '.join(missing)} after "
+                    f"{wait_for_subscribers_s:g} s; playing anyway",
+                    file=sys.stderr,
+                )
         if delay_s:
             time.sleep(delay_s)
         return player.run(loop=loop)

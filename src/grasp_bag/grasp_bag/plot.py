@@ -22,6 +22,7 @@ from grasp_common.plotting import SERIES, STATE_TOPIC, Series, plot_grasp
 
 __all__ = ["SERIES", "STATE_TOPIC", "Series", "plot_bag", "plot_grasp", "series_from_bag"]
 
+
 def _find_topic(reader: BagReader, relative: str) -> str | None:
     names = reader.topics()
     if "/" + relative in names:
@@ -35,8 +36,9 @@ def _get(msg: Any, path: str) -> float:
     return float(msg)
 
 
-def series_from_bag(reader: BagReader) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]],
-                                                list[tuple[float, str]], list[str]]:
+def series_from_bag(
+    reader: BagReader,
+) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], list[tuple[float, str]], list[str]]:
     """The arrays of :func:`plot_grasp` from a bag (time from the bag start, s)."""
     t0 = reader.start_ns
     wanted: dict[str, list[str]] = {}
@@ -64,10 +66,12 @@ def series_from_bag(reader: BagReader) -> tuple[dict[str, tuple[np.ndarray, np.n
     return series, states, notes
 
 
-def plot_bag(bag: str | os.PathLike[str], out_png: str | os.PathLike[str],
-             title: str | None = None) -> list[str]:
+def plot_bag(
+    bag: str | os.PathLike[str], out_png: str | os.PathLike[str], title: str | None = None
+) -> list[str]:
     """Plot a bag with :func:`plot_grasp`; returns the notes (missing topics)."""
     reader = open_bag(bag)
     series, states, notes = series_from_bag(reader)
-    return plot_grasp(series, states, out_png, title if title is not None else str(reader.path),
-                      notes)
+    return plot_grasp(
+        series, states, out_png, title if title is not None else str(reader.path), notes
+    )

@@ -80,22 +80,29 @@ def _check_mcap_file(path: Path) -> Footer:
     with path.open("rb") as f:
         head = f.read(len(MCAP_MAGIC))
         if head != MCAP_MAGIC:
-            raise BagError(f"{path.name} is not an MCAP file: it does not start with the MCAP "
-                           f"magic bytes (found {head[:8]!r})")
+            raise BagError(
+                f"{path.name} is not an MCAP file: it does not start with the MCAP "
+                f"magic bytes (found {head[:8]!r})"
+            )
         tail_size = _FOOTER_RECORD_SIZE + len(MCAP_MAGIC)
         if size < len(MCAP_MAGIC) + tail_size:
-            raise BagError(f"{path.name} is truncated after byte {size}: no summary section; "
-                           f"run 'grasp_bag recover'")
+            raise BagError(
+                f"{path.name} is truncated after byte {size}: no summary section; "
+                f"run 'grasp_bag recover'"
+            )
         f.seek(size - tail_size)
         tail = f.read(tail_size)
-    if tail[-len(MCAP_MAGIC):] != MCAP_MAGIC or tail[0] != _FOOTER_OPCODE:
-        raise BagError(f"{path.name} is truncated after byte {size}: no summary section; "
-                       f"run 'grasp_bag recover'")
+    if tail[-len(MCAP_MAGIC) :] != MCAP_MAGIC or tail[0] != _FOOTER_OPCODE:
+        raise BagError(
+            f"{path.name} is truncated after byte {size}: no summary section; "
+            f"run 'grasp_bag recover'"
+        )
     summary_start, summary_offset_start, crc = struct.unpack_from("<QQI", tail, 9)
     if summary_start >= size or summary_offset_start >= size:
         raise BagError(f"{path.name} is corrupt: its footer points past the end of the file")
-    return Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
-                  summary_crc=crc)
+    return Footer(
+        summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc
+    )
 
 
 def _read_mcap_summary(path: Path) -> _McapFile:
@@ -106,8 +113,9 @@ def _read_mcap_summary(path: Path) -> _McapFile:
             summary = reader.get_summary() if footer.summary_start else None
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     except (McapError, struct.error, ValueError, EOFError) as exc:
-        raise BagError(f"{path.name} is corrupt: its summary section cannot be read ({exc})"
-                       ) from None
+        raise BagError(
+            f"{path.name} is corrupt: its summary section cannot be read ({exc})"
+        ) from None
     if summary is None:
         return _scan_mcap(path)
     stats = summary.statistics
@@ -116,12 +124,27 @@ def _read_mcap_summary(path: Path) -> _McapFile:
         for _, _, m in _iter_file(path, None):
             counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
     compression = {c.compression or "none" for c in summary.chunk_indexes}
-    start = stats.message_start_time if stats else min(
-        (c.message_start_time for c in summary.chunk_indexes), default=0)
-    end = stats.message_end_time if stats else max(
-        (c.message_end_time for c in summary.chunk_indexes), default=0)
-    return _McapFile(path, dict(summary.channels), dict(summary.schemas), counts, start, end,
-                     len(summary.chunk_indexes), compression, metadata)
+    start = (
+        stats.message_start_time
+        if stats
+        else min((c.message_start_time for c in summary.chunk_indexes), default=0)
+    )
+    end = (
+        stats.message_end_time
+        if stats
+        else max((c.message_end_time for c in summary.chunk_indexes), default=0)
+    )
+    return _McapFile(
+        path,
+        dict(summary.channels),
+        dict(summary.schemas),
+        counts,
+        start,
+        end,
+        len(summary.chunk_indexes),
+        compression,
+        metadata,
+    )
 
 
 def _scan_mcap(path: Path) -> _McapFile:
@@ -143,8 +166,9 @@ def _scan_mcap(path: Path) -> _McapFile:
                     end = max(end, record.log_time)
     except (McapError, struct.error, ValueError, EOFError) as exc:
         raise BagError(f"{path.name} is corrupt ({exc}); run 'grasp_bag recover'") from None
-    return _McapFile(path, channels, schemas, counts, start if counts else 0, end, chunks,
-                     set(), {})
+    return _McapFile(
+        path, channels, schemas, counts, start if counts else 0, end, chunks, set(), {}
+    )
 
 
 def _iter_file(path: Path, topics: set[str] | None):
@@ -156,24 +180,34 @@ def _iter_file(path: Path, topics: set[str] | None):
     with path.open("rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        chunks = sorted(summary.chunk_indexes, key=lambda c: c.message_start_time) \
-            if summary else []
-        if not chunks or any(b.message_start_time < a.message_end_time
-                             for a, b in itertools.pairwise(chunks)):
+        chunks = (
+            sorted(summary.chunk_indexes, key=lambda c: c.message_start_time) if summary else []
+        )
+        if not chunks or any(
+            b.message_start_time < a.message_end_time for a, b in itertools.pairwise(chunks)
+        ):
             yield from reader.iter_messages(
-                topics=sorted(topics) if topics is not None else None, log_time_order=True)
+                topics=sorted(topics) if topics is not None else None, log_time_order=True
+            )
             return
         channels = summary.channels
-        wanted = None if topics is None else {
-            cid for cid, ch in channels.items() if ch.topic in topics}
+        wanted = (
+            None if topics is None else {cid for cid, ch in channels.items() if ch.topic in topics}
+        )
         for index in chunks:
-            if wanted is not None and index.message_index_offsets and not (
-                    wanted & index.message_index_offsets.keys()):
+            if (
+                wanted is not None
+                and index.message_index_offsets
+                and not (wanted & index.message_index_offsets.keys())
+            ):
                 continue
             f.seek(index.chunk_start_offset + 1 + 8)
             chunk = Chunk.read(ReadDataStream(f))
-            messages = [r for r in breakup_chunk(chunk) if isinstance(r, Message)
-                        and (wanted is None or r.channel_id in wanted)]
+            messages = [
+                r
+                for r in breakup_chunk(chunk)
+                if isinstance(r, Message) and (wanted is None or r.channel_id in wanted)
+            ]
             messages.sort(key=_log_time)
             for m in messages:
                 yield None, channels[m.channel_id], m
@@ -187,8 +221,7 @@ def _load_metadata(bag_dir: Path) -> dict[str, Any]:
     meta_path = bag_dir / "metadata.yaml"
     if not meta_path.is_file():
         mcaps = sorted(bag_dir.glob("*.mcap"))
-        hint = (f"; if the recorder was killed, run 'grasp_bag recover {bag_dir}'"
-                if mcaps else "")
+        hint = f"; if the recorder was killed, run 'grasp_bag recover {bag_dir}'" if mcaps else ""
         raise BagError(f"{bag_dir} is not a rosbag2 bag: it has no metadata.yaml{hint}")
     try:
         doc = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
@@ -226,8 +259,9 @@ class BagReader:
     Use :func:`open_bag` to build one.
     """
 
-    def __init__(self, path: Path, files: list[_McapFile], metadata: dict[str, Any] | None,
-                 typestore: Any) -> None:
+    def __init__(
+        self, path: Path, files: list[_McapFile], metadata: dict[str, Any] | None, typestore: Any
+    ) -> None:
         self.path = path
         self.metadata = metadata
         self._files = files
@@ -248,8 +282,7 @@ class BagReader:
                 old = topics.get(ch.topic)
                 count = mf.counts.get(cid, 0) + (old.count if old else 0)
                 qos = meta_qos.get(ch.topic) or _qos_from_channel(ch)
-                topics[ch.topic] = TopicInfo(ch.topic, msgtype, count,
-                                             ch.message_encoding, qos)
+                topics[ch.topic] = TopicInfo(ch.topic, msgtype, count, ch.message_encoding, qos)
         self._topics = topics
 
     # --- summary -------------------------------------------------------------------------
@@ -327,8 +360,10 @@ class BagReader:
             try:
                 msg = deserialize(raw.data, msgtype)
             except Exception as exc:  # rosbags raises several error types on bad CDR
-                raise BagError(f"{self.path}: a message on {raw.topic} at {raw.log_time_ns} ns "
-                               f"cannot be decoded as {msgtype} ({exc})") from None
+                raise BagError(
+                    f"{self.path}: a message on {raw.topic} at {raw.log_time_ns} ns "
+                    f"cannot be decoded as {msgtype} ({exc})"
+                ) from None
             yield raw.topic, raw.log_time_ns, msg
 
     def _select(self, topics: Iterable[str] | None) -> set[str] | None:
@@ -337,8 +372,10 @@ class BagReader:
         wanted = set(topics)
         unknown = wanted - set(self._topics)
         if unknown:
-            raise BagError(f"{self.path} has no topic {', '.join(sorted(unknown))} "
-                           f"(it has {', '.join(sorted(self._topics)) or 'no topics'})")
+            raise BagError(
+                f"{self.path} has no topic {', '.join(sorted(unknown))} "
+                f"(it has {', '.join(sorted(self._topics)) or 'no topics'})"
+            )
         return wanted
 
     def _raw_file(self, path: Path, wanted: set[str] | None) -> Iterator[RawMessage]:
@@ -372,14 +409,18 @@ def make_typestore(files: list[_McapFile], source: str | os.PathLike[str] = "") 
                 continue
             if schema is None or schema.encoding != "ros2msg" or not schema.data:
                 what = f"type '{msgtype}'" if msgtype else "no type"
-                raise BagError(f"{mf.path.name}: topic {ch.topic} has {what} and no message "
-                               f"definition in the bag, and it is not a known ROS 2 Jazzy type")
+                raise BagError(
+                    f"{mf.path.name}: topic {ch.topic} has {what} and no message "
+                    f"definition in the bag, and it is not a known ROS 2 Jazzy type"
+                )
             try:
                 defs = get_types_from_msg(schema.data.decode("utf-8"), msgtype)
                 store.register({k: v for k, v in defs.items() if k not in store.fielddefs})
             except Exception as exc:  # rosbags raises its own parser errors
-                raise BagError(f"{mf.path.name}: the message definition of {msgtype} (topic "
-                               f"{ch.topic}) cannot be parsed ({exc})") from None
+                raise BagError(
+                    f"{mf.path.name}: the message definition of {msgtype} (topic "
+                    f"{ch.topic}) cannot be parsed ({exc})"
+                ) from None
     return store
 
 

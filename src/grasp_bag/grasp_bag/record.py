@@ -62,12 +62,17 @@ class RecordStats:
 
     def summary(self) -> str:
         """One line for the terminal."""
-        text = (f"wrote {self.written} messages on "
-                f"{sum(1 for t in self.topics if t.received)} topics to {self.path}")
+        text = (
+            f"wrote {self.written} messages on "
+            f"{sum(1 for t in self.topics if t.received)} topics to {self.path}"
+        )
         if self.dropped:
             worst = sorted(self.topics, key=lambda t: -t.dropped)[:3]
-            text += (f"; DROPPED {self.dropped} messages (queue full: "
-                     + ", ".join(f"{t.name} {t.dropped}" for t in worst if t.dropped) + ")")
+            text += (
+                f"; DROPPED {self.dropped} messages (queue full: "
+                + ", ".join(f"{t.name} {t.dropped}" for t in worst if t.dropped)
+                + ")"
+            )
         else:
             text += "; 0 dropped"
         if self.error:
@@ -78,11 +83,23 @@ class RecordStats:
 class _Topic:
     """State of one recorded topic (shared by the executor and the writer thread)."""
 
-    __slots__ = ("channel_id", "contract_qos", "dropped", "has_header", "msg_class", "name",
-                 "offered", "qos_key", "received", "subscription", "type")
+    __slots__ = (
+        "channel_id",
+        "contract_qos",
+        "dropped",
+        "has_header",
+        "msg_class",
+        "name",
+        "offered",
+        "qos_key",
+        "received",
+        "subscription",
+        "type",
+    )
 
-    def __init__(self, name: str, msgtype: str, msg_class: Any, contract_qos: str | None,
-                 has_header: bool) -> None:
+    def __init__(
+        self, name: str, msgtype: str, msg_class: Any, contract_qos: str | None, has_header: bool
+    ) -> None:
         self.name = name
         self.type = msgtype
         self.msg_class = msg_class
@@ -145,8 +162,14 @@ def _find_msgdef(msgtype: str, typestore: Any) -> bool:
         if name in typestore.fielddefs or name in found:
             continue
         pkg, kind, base = name.split("/")
-        path = next((Path(p) / "share" / pkg / kind / f"{base}.msg" for p in prefixes
-                     if (Path(p) / "share" / pkg / kind / f"{base}.msg").is_file()), None)
+        path = next(
+            (
+                Path(p) / "share" / pkg / kind / f"{base}.msg"
+                for p in prefixes
+                if (Path(p) / "share" / pkg / kind / f"{base}.msg").is_file()
+            ),
+            None,
+        )
         if path is None:
             return False
         defs = get_types_from_msg(path.read_text(encoding="utf-8"), name)
@@ -200,12 +223,22 @@ class Recorder:
         graph's topics, so 0.25 s costs about 0.2 % of a core).
     """
 
-    def __init__(self, node: Any | None, out_dir: str | os.PathLike[str],
-                 topics: Sequence[str] | None = None, *, all_topics: bool = False,
-                 compression: str = "none", chunk_size: int = 1 << 20,
-                 chunk_duration_s: float = 1.0, queue_size: int = 50_000,
-                 use_header_stamp: bool = False, depth: int = 1000,
-                 discovery_period_s: float = 0.25, diagnostics_rate_hz: float = 1.0) -> None:
+    def __init__(
+        self,
+        node: Any | None,
+        out_dir: str | os.PathLike[str],
+        topics: Sequence[str] | None = None,
+        *,
+        all_topics: bool = False,
+        compression: str = "none",
+        chunk_size: int = 1 << 20,
+        chunk_duration_s: float = 1.0,
+        queue_size: int = 50_000,
+        use_header_stamp: bool = False,
+        depth: int = 1000,
+        discovery_period_s: float = 0.25,
+        diagnostics_rate_hz: float = 1.0,
+    ) -> None:
         if queue_size < 1:
             raise BagWriteError(f"queue size must be >= 1, not {queue_size}")
         if depth < 1:
@@ -216,8 +249,12 @@ class Recorder:
 
             node = Node("grasp_bag_recorder")
         self.node = node
-        self._writer = BagWriter(out_dir, compression=compression, chunk_size=chunk_size,
-                                 chunk_duration_s=chunk_duration_s)
+        self._writer = BagWriter(
+            out_dir,
+            compression=compression,
+            chunk_size=chunk_size,
+            chunk_duration_s=chunk_duration_s,
+        )
         self.path = self._writer.path
         self._queue: collections.deque = collections.deque()
         self._queue_size = int(queue_size)
@@ -231,8 +268,9 @@ class Recorder:
         self.error: str | None = None
         self._stop = threading.Event()
         self._closed = False
-        use_sim_time = (node.has_parameter("use_sim_time")
-                        and node.get_parameter("use_sim_time").value)
+        use_sim_time = (
+            node.has_parameter("use_sim_time") and node.get_parameter("use_sim_time").value
+        )
         clock = node.get_clock()
         self._now = (lambda: clock.now().nanoseconds) if use_sim_time else time.time_ns
 
@@ -246,15 +284,17 @@ class Recorder:
             entry = _contract_entry(name)
             if entry is not None:
                 self._subscribe(resolved, entry.type, entry.qos)
-        self._thread = threading.Thread(target=self._write_loop, name="grasp_bag_writer",
-                                        daemon=True)
+        self._thread = threading.Thread(
+            target=self._write_loop, name="grasp_bag_writer", daemon=True
+        )
         self._thread.start()
         self._discover()
         self._timer = node.create_timer(discovery_period_s, self._discover)
         from grasp_common.runtime import Health
 
-        self._health = Health(node, self._report, rate_hz=diagnostics_rate_hz,
-                              hardware_id="grasp_bag")
+        self._health = Health(
+            node, self._report, rate_hz=diagnostics_rate_hz, hardware_id="grasp_bag"
+        )
 
     # --- subscriptions -------------------------------------------------------------------
     def _subscription_qos(self, topic: _Topic, publishers: list[Any]):
@@ -269,19 +309,23 @@ class Recorder:
             reliable, latched = True, True
         if publishers:  # never ask more than every publisher offers
             reliable = reliable and all(
-                p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
+                p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers
+            )
             latched = latched and all(
-                p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                for p in publishers)
+                p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers
+            )
         elif topic.contract_qos is None:
             latched = False
-        key = ("reliable" if reliable else "best_effort",
-               "transient_local" if latched else "volatile")
+        key = (
+            "reliable" if reliable else "best_effort",
+            "transient_local" if latched else "volatile",
+        )
         profile = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self._depth,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                        else DurabilityPolicy.VOLATILE))
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE),
+        )
         return key, profile
 
     def _subscribe(self, name: str, msgtype: str, contract_qos: str | None) -> None:
@@ -310,7 +354,8 @@ class Recorder:
             self.node.destroy_subscription(topic.subscription)
         topic.qos_key = key
         topic.subscription = self.node.create_subscription(
-            topic.msg_class, topic.name, self._callback(topic), profile, raw=True)
+            topic.msg_class, topic.name, self._callback(topic), profile, raw=True
+        )
 
     def _callback(self, topic: _Topic):
         queue = self._queue
@@ -335,9 +380,11 @@ class Recorder:
             infos = self.node.get_publishers_info_by_topic(topic.name)
         except Exception:  # graph query during shutdown
             infos = []
-        profiles = [qos_to_dict(i.qos_profile) for i in infos
-                    if i.node_name != self.node.get_name()
-                    or i.node_namespace != self.node.get_namespace()]
+        profiles = [
+            qos_to_dict(i.qos_profile)
+            for i in infos
+            if i.node_name != self.node.get_name() or i.node_namespace != self.node.get_namespace()
+        ]
         if not profiles and topic.contract_qos is not None:
             profiles = [dict(CONTRACT_QOS[topic.contract_qos])]
         return profiles
@@ -354,8 +401,9 @@ class Recorder:
             if name in self._topics or name in self._failed or not types:
                 continue
             hidden = any(part.startswith("_") for part in name.split("/"))
-            if name in self._wanted or (self._all and not hidden
-                                        and name not in EXCLUDED_BY_DEFAULT):
+            if name in self._wanted or (
+                self._all and not hidden and name not in EXCLUDED_BY_DEFAULT
+            ):
                 if len(types) > 1:
                     self._warn(f"{name} has several types {types}; recording {types[0]}")
                 entry = _contract_entry(name)
@@ -364,8 +412,10 @@ class Recorder:
             publishers = self.node.get_publishers_info_by_topic(topic.name)
             key, _ = self._subscription_qos(topic, publishers)
             if key != topic.qos_key:
-                self._warn(f"{topic.name}: publishers offer {key[0]}/{key[1]}; "
-                           f"re-subscribing with that QoS")
+                self._warn(
+                    f"{topic.name}: publishers offer {key[0]}/{key[1]}; "
+                    f"re-subscribing with that QoS"
+                )
                 self._create_subscription(topic, publishers)
 
     # --- writer thread -------------------------------------------------------------------
@@ -384,8 +434,7 @@ class Recorder:
                     time.sleep(0.002)
                     continue
                 if topic.channel_id is None:
-                    topic.channel_id = writer.add_topic(
-                        topic.name, topic.type, topic.offered or [])
+                    topic.channel_id = writer.add_topic(topic.name, topic.type, topic.offered or [])
                 log_time = stamp
                 if header and topic.has_header:
                     log_time = _header_stamp(data) or stamp
@@ -400,10 +449,17 @@ class Recorder:
     @property
     def stats(self) -> RecordStats:
         """Counts so far."""
-        topics = [TopicCounters(t.name, t.type, t.received, t.dropped)
-                  for t in self._topics.values()]
-        return RecordStats(self.path, sum(t.received for t in topics), self._written,
-                           sum(t.dropped for t in topics), topics, self.error)
+        topics = [
+            TopicCounters(t.name, t.type, t.received, t.dropped) for t in self._topics.values()
+        ]
+        return RecordStats(
+            self.path,
+            sum(t.received for t in topics),
+            self._written,
+            sum(t.dropped for t in topics),
+            topics,
+            self.error,
+        )
 
     def _report(self) -> tuple[int, str, dict[str, Any]]:
         s = self.stats
@@ -412,9 +468,15 @@ class Recorder:
             level, message = 1, f"dropped {s.dropped} messages (writer queue full)"
         if s.error:
             level, message = 2, f"writer stopped: {s.error}"
-        values = {"bag": str(self.path), "topics": len(self._topics), "received": s.received,
-                  "written": s.written, "dropped": s.dropped, "queued": len(self._queue),
-                  "chunks": self._writer.chunk_count}
+        values = {
+            "bag": str(self.path),
+            "topics": len(self._topics),
+            "received": s.received,
+            "written": s.written,
+            "dropped": s.dropped,
+            "queued": len(self._queue),
+            "chunks": self._writer.chunk_count,
+        }
         values.update({f"received {t.name}": t.received for t in s.topics})
         values.update({f"dropped {t.name}": t.dropped for t in s.topics if t.dropped})
         return level, message, values
@@ -460,9 +522,14 @@ def _header_stamp(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec if sec >= 0 else 0
 
 
-def record(out_dir: str | os.PathLike[str], topics: Sequence[str] | None = None, *,
-           duration_s: float | None = None, args: list[str] | None = None,
-           **options: Any) -> RecordStats:
+def record(
+    out_dir: str | os.PathLike[str],
+    topics: Sequence[str] | None = None,
+    *,
+    duration_s: float | None = None,
+    args: list[str] | None = None,
+    **options: Any,
+) -> RecordStats:
     """Init rclpy, record until SIGINT/SIGTERM or ``duration_s``, close the bag, shut down.
 
     ``options`` are the keyword arguments of :class:`Recorder`.
@@ -481,8 +548,11 @@ def record(out_dir: str | os.PathLike[str], topics: Sequence[str] | None = None,
         stop.spinning()
 
         def done() -> bool:
-            return stop.requested or recorder.error is not None or (
-                deadline is not None and time.monotonic() >= deadline)
+            return (
+                stop.requested
+                or recorder.error is not None
+                or (deadline is not None and time.monotonic() >= deadline)
+            )
 
         # The project's spin loop (EventsExecutor; it runs the diagnostics' periodic
         # task): at the graph's ~7 kHz of messages the recorder needs about 30 % of a

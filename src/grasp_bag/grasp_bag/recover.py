@@ -29,8 +29,15 @@ from grasp_bag.reader import MCAP_MAGIC, BagError
 
 from .writer import BagWriter
 
-_READ_ERRORS = (McapError, EOFError, struct.error, ValueError, KeyError, UnicodeDecodeError,
-                MemoryError)
+_READ_ERRORS = (
+    McapError,
+    EOFError,
+    struct.error,
+    ValueError,
+    KeyError,
+    UnicodeDecodeError,
+    MemoryError,
+)
 
 
 @dataclass
@@ -49,12 +56,17 @@ class RecoverReport:
 
     def summary(self) -> str:
         """One paragraph for the terminal."""
-        state = ("the file was complete" if self.was_complete
-                 else f"reading stopped at byte {self.bytes_kept} of {self.bytes_total}: "
-                      f"{self.stop_reason}")
-        return (f"recovered {self.messages} messages on {self.topics} topics from "
-                f"{self.chunks} complete chunks of {self.source.name} into {self.bag} "
-                f"({state})")
+        state = (
+            "the file was complete"
+            if self.was_complete
+            else f"reading stopped at byte {self.bytes_kept} of {self.bytes_total}: "
+            f"{self.stop_reason}"
+        )
+        return (
+            f"recovered {self.messages} messages on {self.topics} topics from "
+            f"{self.chunks} complete chunks of {self.source.name} into {self.bag} "
+            f"({state})"
+        )
 
 
 def _find_source(path: Path) -> tuple[Path, Path]:
@@ -75,8 +87,10 @@ def _find_source(path: Path) -> tuple[Path, Path]:
     if not candidates:
         raise BagError(f"{path} holds no .mcap file to recover")
     if len(candidates) > 1:
-        raise BagError(f"{path} holds several .mcap files ({', '.join(c.name for c in candidates)})"
-                       f"; recover them one at a time")
+        raise BagError(
+            f"{path} holds several .mcap files ({', '.join(c.name for c in candidates)})"
+            f"; recover them one at a time"
+        )
     return path, candidates[0]
 
 
@@ -86,16 +100,23 @@ ORIG_SUFFIX = ".orig"
 def _check_in_place(source: Path, backup: Path) -> None:
     """Refuse an in-place recovery that would lose an original (BagError)."""
     if source.name.endswith(ORIG_SUFFIX):
-        raise BagError(f"{source.name} is the original kept by an earlier recovery; recover "
-                       f"it into a new bag with -o OUT")
+        raise BagError(
+            f"{source.name} is the original kept by an earlier recovery; recover "
+            f"it into a new bag with -o OUT"
+        )
     if backup.exists():
-        raise BagError(f"{backup.name} exists: an earlier in-place recovery kept the original "
-                       f"there and a second one would replace it; recover into a new bag with "
-                       f"-o OUT, or move {backup.name} away first")
+        raise BagError(
+            f"{backup.name} exists: an earlier in-place recovery kept the original "
+            f"there and a second one would replace it; recover into a new bag with "
+            f"-o OUT, or move {backup.name} away first"
+        )
 
 
-def recover(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None,
-            chunk_size: int = 1 << 20) -> RecoverReport:
+def recover(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    chunk_size: int = 1 << 20,
+) -> RecoverReport:
     """Rewrite the complete part of a damaged bag as a valid bag.
 
     Parameters
@@ -121,8 +142,10 @@ def recover(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = N
         _check_in_place(source, backup)
     with source.open("rb") as f:
         if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise BagError(f"{source.name} is not an MCAP file: it does not start with the "
-                           f"MCAP magic bytes; nothing can be recovered")
+            raise BagError(
+                f"{source.name} is not an MCAP file: it does not start with the "
+                f"MCAP magic bytes; nothing can be recovered"
+            )
     total = source.stat().st_size
     target = Path(out) if out is not None else bag_dir / ".grasp_bag_recover"
     if out is None and target.exists():
@@ -138,9 +161,13 @@ def recover(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = N
     def write_messages(messages: list[Message]) -> None:
         nonlocal writer
         if writer is None:
-            writer = BagWriter(target, compression=compression, chunk_size=chunk_size,
-                               chunk_duration_s=None,
-                               file_name=source.name if out is None else None)
+            writer = BagWriter(
+                target,
+                compression=compression,
+                chunk_size=chunk_size,
+                chunk_duration_s=None,
+                file_name=source.name if out is None else None,
+            )
         for m in messages:
             cid = mapping.get(m.channel_id)
             if cid is None:
@@ -149,9 +176,13 @@ def recover(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = N
                 if schema is None:
                     raise BagError(f"{source.name}: channel {ch.topic} has no schema")
                 qos = yaml.safe_load(ch.metadata.get("offered_qos_profiles") or "[]") or []
-                cid = writer.add_topic(ch.topic, schema.name, qos,
-                                       msgdef=schema.data.decode("utf-8"),
-                                       type_hash=ch.metadata.get("topic_type_hash"))
+                cid = writer.add_topic(
+                    ch.topic,
+                    schema.name,
+                    qos,
+                    msgdef=schema.data.decode("utf-8"),
+                    type_hash=ch.metadata.get("topic_type_hash"),
+                )
                 mapping[m.channel_id] = cid
             writer.write(cid, m.log_time, m.data, m.publish_time)
 
@@ -204,8 +235,10 @@ def recover(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = N
     if writer is None:
         if out is None and target.exists():
             shutil.rmtree(target)
-        raise BagError(f"{source.name} holds no complete chunk (stopped at byte {kept} of "
-                       f"{total}: {reason}); nothing can be recovered")
+        raise BagError(
+            f"{source.name} holds no complete chunk (stopped at byte {kept} of "
+            f"{total}: {reason}); nothing can be recovered"
+        )
     summary = writer.close()
     if out is None:  # swap the rewritten file in, keep the original beside it
         try:
@@ -220,6 +253,14 @@ def recover(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = N
         result_dir = bag_dir
     else:
         result_dir = summary.path
-    return RecoverReport(source, result_dir, summary.message_count, chunks,
-                         len(summary.topics), kept if not complete else total, total, complete,
-                         reason)
+    return RecoverReport(
+        source,
+        result_dir,
+        summary.message_count,
+        chunks,
+        len(summary.topics),
+        kept if not complete else total,
+        total,
+        complete,
+        reason,
+    )

@@ -66,8 +66,14 @@ class BagReplay:
     unpaired: int
 
     @classmethod
-    def load(cls, path: str, topics: Sequence[tuple[str, str]], msg_type: str,
-             value: Callable[[Any], float], bag_param: str = "bag") -> BagReplay:
+    def load(
+        cls,
+        path: str,
+        topics: Sequence[tuple[str, str]],
+        msg_type: str,
+        value: Callable[[Any], float],
+        bag_param: str = "bag",
+    ) -> BagReplay:
         """Read ``topics`` (pairs of parameter name and topic name) of the bag at ``path``.
 
         Raises
@@ -78,8 +84,10 @@ class BagReplay:
         """
         where = f"parameter '{bag_param}' = {path!r}"
         if not path:
-            raise ParameterError(f"parameter '{bag_param}' is empty: parameter 'source' = "
-                                 f"'replay' needs a bag directory or .mcap file")
+            raise ParameterError(
+                f"parameter '{bag_param}' is empty: parameter 'source' = "
+                f"'replay' needs a bag directory or .mcap file"
+            )
         try:
             bag = open_bag(path)
         except BagError as exc:
@@ -89,14 +97,19 @@ class BagReplay:
         for param, topic in topics:
             name = _bag_topic(available, topic)
             if name is None:
-                raise ParameterError(f"parameter '{param}' = {topic!r}: the bag {path} has "
-                                     f"no such topic (it has {', '.join(sorted(available))})")
+                raise ParameterError(
+                    f"parameter '{param}' = {topic!r}: the bag {path} has "
+                    f"no such topic (it has {', '.join(sorted(available))})"
+                )
             if available[name] != msg_type:
-                raise ParameterError(f"parameter '{param}' = {topic!r}: the bag's topic is "
-                                     f"{available[name]}, not {msg_type}")
+                raise ParameterError(
+                    f"parameter '{param}' = {topic!r}: the bag's topic is "
+                    f"{available[name]}, not {msg_type}"
+                )
             if bag.count(name) == 0:
-                raise ParameterError(f"parameter '{param}' = {topic!r}: the bag has no "
-                                     f"messages on it")
+                raise ParameterError(
+                    f"parameter '{param}' = {topic!r}: the bag has no messages on it"
+                )
             names.append(name)
         column = {name: j for j, name in enumerate(names)}
         stamps: list[list[int]] = [[] for _ in names]
@@ -110,13 +123,21 @@ class BagReplay:
                 vals[j].append(float(value(msg)))
         except BagError as exc:
             raise ParameterError(f"{where}: {exc}") from None
-        return cls._pair(path, tuple(names), stamps, logs, vals, bag.start_ns,
-                         [p for p, _ in topics])
+        return cls._pair(
+            path, tuple(names), stamps, logs, vals, bag.start_ns, [p for p, _ in topics]
+        )
 
     @classmethod
-    def _pair(cls, path: str, names: tuple[str, ...], stamps: list[list[int]],
-              logs: list[list[int]], vals: list[list[float]], bag_start_ns: int,
-              params: list[str]) -> BagReplay:
+    def _pair(
+        cls,
+        path: str,
+        names: tuple[str, ...],
+        stamps: list[list[int]],
+        logs: list[list[int]],
+        vals: list[list[float]],
+        bag_start_ns: int,
+        params: list[str],
+    ) -> BagReplay:
         uniq = []
         for s in stamps:
             u, first = np.unique(np.asarray(s, dtype=np.int64), return_index=True)
@@ -125,8 +146,10 @@ class BagReplay:
         for u, _ in uniq[1:]:
             common = np.intersect1d(common, u, assume_unique=True)
         if common.size == 0:
-            raise ParameterError(f"parameters {', '.join(repr(p) for p in params)}: no "
-                                 f"header stamp is shared by all of {', '.join(names)}")
+            raise ParameterError(
+                f"parameters {', '.join(repr(p) for p in params)}: no "
+                f"header stamp is shared by all of {', '.join(names)}"
+            )
         n = common.size
         values = np.empty((n, len(names)))
         log = np.full(n, np.iinfo(np.int64).max)
@@ -173,17 +196,24 @@ class ReplayTimeline:
         A rate that is not > 0, or a start offset beyond the last sample.
     """
 
-    def __init__(self, positions_ns: np.ndarray, rate: float = 1.0,
-                 start_offset_s: float = 0.0, loop: bool = False) -> None:
+    def __init__(
+        self,
+        positions_ns: np.ndarray,
+        rate: float = 1.0,
+        start_offset_s: float = 0.0,
+        loop: bool = False,
+    ) -> None:
         if not (math.isfinite(rate) and rate > 0):
             raise ValueError(f"rate must be > 0, got {rate!r}")
         pos = np.asarray(positions_ns, dtype=np.int64)
         offset = self.offset_ns = round(start_offset_s * 1e9)
         self.first = int(np.searchsorted(pos, offset))
         if self.first >= pos.size:
-            raise ValueError(f"start offset {start_offset_s:g} s is beyond the last sample "
-                             f"({pos[-1] * 1e-9 if pos.size else 0.0:.3f} s)")
-        rel = pos[self.first:] - offset
+            raise ValueError(
+                f"start offset {start_offset_s:g} s is beyond the last sample "
+                f"({pos[-1] * 1e-9 if pos.size else 0.0:.3f} s)"
+            )
+        rel = pos[self.first :] - offset
         self._delay = rel if rate == 1.0 else np.round(rel / rate).astype(np.int64)
         step = int(np.median(np.diff(rel))) if rel.size > 1 else 1_000_000
         self._pass_ns = int(self._delay[-1]) + max(1, round(step / rate))
@@ -236,7 +266,7 @@ class ReplayTimeline:
             if end > self._cursor:
                 room -= end - self._cursor
                 idx.append(np.arange(self._cursor, end) + self.first)
-                stamps.append(self._due[self._cursor:end])
+                stamps.append(self._due[self._cursor : end])
                 self.published += end - self._cursor
                 self._cursor = end
                 self.lag_ns = max(0, now_ns - int(self._due[end - 1]))
@@ -273,19 +303,33 @@ class ReplayConfig:
 REPLAY_PARAMS = (
     ParamSpec("bag", "", "replay: bag directory or .mcap file", read_only=True),
     ParamSpec("rate", 1.0, "replay: playback speed factor", 0.01, 100.0, read_only=True),
-    ParamSpec("start_offset", 0.0, "replay: bag time to start from, after its first "
-              "message", 0.0, 1e6, unit="s", read_only=True),
-    ParamSpec("start_time", 0.0, "replay: node-clock time at which start_offset plays "
-              "(0: at start-up)", 0.0, 1e10,
-              unit="s", read_only=True),
+    ParamSpec(
+        "start_offset",
+        0.0,
+        "replay: bag time to start from, after its first message",
+        0.0,
+        1e6,
+        unit="s",
+        read_only=True,
+    ),
+    ParamSpec(
+        "start_time",
+        0.0,
+        "replay: node-clock time at which start_offset plays (0: at start-up)",
+        0.0,
+        1e10,
+        unit="s",
+        read_only=True,
+    ),
     ParamSpec("loop", False, "replay: play the bag again and again", read_only=True),
 )
 
 
 def replay_config(values: dict) -> ReplayConfig:
     """The :class:`ReplayConfig` of a node's parameter snapshot."""
-    return ReplayConfig(values["bag"], values["rate"], values["start_offset"],
-                        values["start_time"], values["loop"])
+    return ReplayConfig(
+        values["bag"], values["rate"], values["start_offset"], values["start_time"], values["loop"]
+    )
 
 
 def make_timeline(replay: BagReplay, cfg: ReplayConfig, now_ns: int) -> ReplayTimeline:
@@ -293,8 +337,7 @@ def make_timeline(replay: BagReplay, cfg: ReplayConfig, now_ns: int) -> ReplayTi
     try:
         timeline = ReplayTimeline(replay.positions_ns, cfg.rate, cfg.start_offset, cfg.loop)
     except ValueError as exc:
-        raise ParameterError(f"parameter 'start_offset' = {cfg.start_offset!r}: {exc}"
-                             ) from None
+        raise ParameterError(f"parameter 'start_offset' = {cfg.start_offset!r}: {exc}") from None
     t0 = now_ns if cfg.start_time <= 0 else round(cfg.start_time * 1e9)
     timeline.start(t0, now_ns)
     return timeline
@@ -304,8 +347,10 @@ def replay_status(timeline: ReplayTimeline, replay: BagReplay, now_ns: int) -> t
     """``(level, message)`` of a replay: waiting, playing or at the end of the bag."""
     name = Path(replay.path).name
     if timeline.finished:
-        return 1, (f"end of bag {name}: {timeline.published} samples replayed, publishing "
-                   f"stopped (loop:=true repeats it)")
+        return 1, (
+            f"end of bag {name}: {timeline.published} samples replayed, publishing "
+            f"stopped (loop:=true repeats it)"
+        )
     nxt = timeline.next_due_ns()
     if timeline.published == 0 and nxt is not None and nxt > now_ns:
         return 1, f"replay of {name} starts in {(nxt - now_ns) * 1e-9:.1f} s"
@@ -314,14 +359,21 @@ def replay_status(timeline: ReplayTimeline, replay: BagReplay, now_ns: int) -> t
 
 def replay_describe(timeline: ReplayTimeline, replay: BagReplay) -> dict:
     """Key/values of a replay for ``/diagnostics``."""
-    out = {"bag": replay.path, "bag_topics": ",".join(replay.topics),
-           "bag_samples": len(replay), "bag_duration_s": replay.duration_s,
-           "replayed": timeline.published, "skipped_late_start": timeline.skipped,
-           "lag_ms": timeline.lag_ns * 1e-6,
-           "unpaired_in_bag": replay.unpaired, "loops": timeline.passes,
-           "end_of_bag": timeline.finished}
+    out = {
+        "bag": replay.path,
+        "bag_topics": ",".join(replay.topics),
+        "bag_samples": len(replay),
+        "bag_duration_s": replay.duration_s,
+        "replayed": timeline.published,
+        "skipped_late_start": timeline.skipped,
+        "lag_ms": timeline.lag_ns * 1e-6,
+        "unpaired_in_bag": replay.unpaired,
+        "loops": timeline.passes,
+        "end_of_bag": timeline.finished,
+    }
     if timeline.t0_ns is not None and timeline.rate == 1.0:
         # this pass's replayed stamp = recorded stamp + stamp_offset_ns, exactly
-        out["stamp_offset_ns"] = int(timeline.t0_ns - timeline.offset_ns
-                                     + replay.positions_ns[0] - replay.stamps_ns[0])
+        out["stamp_offset_ns"] = int(
+            timeline.t0_ns - timeline.offset_ns + replay.positions_ns[0] - replay.stamps_ns[0]
+        )
     return out

@@ -27,16 +27,20 @@ from rosbags.typesys import Stores, get_typestore
 BAG_FORMAT_VERSION = 9
 INFINITE_DURATION = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
 _MESSAGE_RECORD_OVERHEAD = 31  # opcode, length, channel id, sequence, log and publish time
-COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD,
-                "lz4": CompressionType.LZ4}
+COMPRESSIONS = {
+    "none": CompressionType.NONE,
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+}
 
 
 class BagWriteError(Exception):
     """The bag cannot be written (target exists, unknown type, bad option)."""
 
 
-def qos_profile(reliability: str, durability: str, depth: int,
-                history: str = "keep_last") -> dict[str, Any]:
+def qos_profile(
+    reliability: str, durability: str, depth: int, history: str = "keep_last"
+) -> dict[str, Any]:
     """A QoS profile as rosbag2 format 9 stores it in ``offered_qos_profiles``."""
     return {
         "history": history,
@@ -97,8 +101,13 @@ class BagSummary:
     chunk_count: int = 0
 
 
-def build_metadata(file_name: str, topics: Sequence[TopicRecord], start_ns: int, end_ns: int,
-                   ros_distro: str = "jazzy") -> dict[str, Any]:
+def build_metadata(
+    file_name: str,
+    topics: Sequence[TopicRecord],
+    start_ns: int,
+    end_ns: int,
+    ros_distro: str = "jazzy",
+) -> dict[str, Any]:
     """The ``rosbag2_bagfile_information`` of ``metadata.yaml`` in format version 9."""
     count = sum(t.count for t in topics)
     start = start_ns if count else 0
@@ -125,12 +134,14 @@ def build_metadata(file_name: str, topics: Sequence[TopicRecord], start_ns: int,
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [file_name],
-        "files": [{
-            "path": file_name,
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "duration": {"nanoseconds": duration},
-            "message_count": count,
-        }],
+        "files": [
+            {
+                "path": file_name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": duration},
+                "message_count": count,
+            }
+        ],
         "custom_data": None,
         "ros_distro": ros_distro,
     }
@@ -140,8 +151,12 @@ def write_metadata_yaml(bag_dir: Path, info: dict[str, Any]) -> Path:
     """Write ``metadata.yaml`` atomically (temporary file, then rename)."""
     path = bag_dir / "metadata.yaml"
     tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False,
-                                  default_flow_style=False), encoding="utf-8")
+    tmp.write_text(
+        yaml.safe_dump(
+            {"rosbag2_bagfile_information": info}, sort_keys=False, default_flow_style=False
+        ),
+        encoding="utf-8",
+    )
     tmp.replace(path)
     return path
 
@@ -166,14 +181,22 @@ class BagWriter:
         Name of the MCAP file inside ``out_dir`` (``<dir name>_0.mcap`` as ros2 bag does).
     """
 
-    def __init__(self, out_dir: str | os.PathLike[str], *, compression: str = "none",
-                 chunk_size: int = 1 << 20, chunk_duration_s: float | None = 1.0,
-                 typestore: Any = None, ros_distro: str = "jazzy",
-                 file_name: str | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        out_dir: str | os.PathLike[str],
+        *,
+        compression: str = "none",
+        chunk_size: int = 1 << 20,
+        chunk_duration_s: float | None = 1.0,
+        typestore: Any = None,
+        ros_distro: str = "jazzy",
+        file_name: str | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         if compression not in COMPRESSIONS:
-            raise BagWriteError(f"compression must be one of {', '.join(COMPRESSIONS)}, "
-                                f"not '{compression}'")
+            raise BagWriteError(
+                f"compression must be one of {', '.join(COMPRESSIONS)}, not '{compression}'"
+            )
         if chunk_size < 1024:
             raise BagWriteError(f"chunk size must be at least 1024 bytes, not {chunk_size}")
         if chunk_duration_s is not None and chunk_duration_s <= 0:
@@ -190,8 +213,9 @@ class BagWriter:
         self.mcap_path = self.path / (file_name or f"{self.path.name}_0.mcap")
         self._clock = clock
         self._stream = self.mcap_path.open("wb")
-        self._writer = Writer(self._stream, chunk_size=1 << 62,
-                              compression=COMPRESSIONS[compression])
+        self._writer = Writer(
+            self._stream, chunk_size=1 << 62, compression=COMPRESSIONS[compression]
+        )
         self._writer.start(profile="ros2", library=_library())
         self._schemas: dict[str, int] = {}
         self._topics: dict[int, TopicRecord] = {}
@@ -205,9 +229,14 @@ class BagWriter:
         self._closed = False
 
     # --- topics --------------------------------------------------------------------------
-    def add_topic(self, name: str, msgtype: str,
-                  offered_qos_profiles: Sequence[dict[str, Any]] = (),
-                  msgdef: str | None = None, type_hash: str | None = None) -> int:
+    def add_topic(
+        self,
+        name: str,
+        msgtype: str,
+        offered_qos_profiles: Sequence[dict[str, Any]] = (),
+        msgdef: str | None = None,
+        type_hash: str | None = None,
+    ) -> int:
         """Register a topic (channel) and, once per type, its schema; return the channel id.
 
         ``msgdef``/``type_hash`` are needed only for types the typestore does not know.
@@ -219,16 +248,20 @@ class BagWriter:
                 raise BagWriteError(f"no message definition for type '{msgtype}' of {name}")
             msgdef, _ = self.typestore.generate_msgdef(msgtype, ros_version=2)
         if type_hash is None:
-            type_hash = (self.typestore.hash_rihs01(msgtype)
-                         if msgtype in self.typestore.fielddefs else "")
+            type_hash = (
+                self.typestore.hash_rihs01(msgtype) if msgtype in self.typestore.fielddefs else ""
+            )
         schema_id = self._schemas.get(msgtype)
         if schema_id is None:
             schema_id = self._writer.register_schema(msgtype, "ros2msg", msgdef.encode())
             self._schemas[msgtype] = schema_id
         qos = [dict(p) for p in offered_qos_profiles]
         channel_id = self._writer.register_channel(
-            name, "cdr", schema_id,
-            {"offered_qos_profiles": qos_yaml(qos), "topic_type_hash": type_hash})
+            name,
+            "cdr",
+            schema_id,
+            {"offered_qos_profiles": qos_yaml(qos), "topic_type_hash": type_hash},
+        )
         record = TopicRecord(name, msgtype, channel_id, qos, type_hash)
         self._topics[channel_id] = record
         self._by_name[name] = record
@@ -240,12 +273,17 @@ class BagWriter:
         return list(self._topics.values())
 
     # --- messages ------------------------------------------------------------------------
-    def write(self, channel_id: int, log_time_ns: int, data: bytes,
-              publish_time_ns: int | None = None) -> None:
+    def write(
+        self, channel_id: int, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
+    ) -> None:
         """Append one serialised message (log time = time of reception, ns)."""
         self._topics[channel_id].count += 1
-        self._writer.add_message(channel_id, log_time_ns, data,
-                                 log_time_ns if publish_time_ns is None else publish_time_ns)
+        self._writer.add_message(
+            channel_id,
+            log_time_ns,
+            data,
+            log_time_ns if publish_time_ns is None else publish_time_ns,
+        )
         self.message_count += 1
         if log_time_ns < self.start_ns:
             self.start_ns = log_time_ns
@@ -259,8 +297,11 @@ class BagWriter:
 
     def poll(self) -> None:
         """Close the open chunk if it is older than ``chunk_duration_s`` (call when idle)."""
-        if (self.chunk_duration_s is not None and self._chunk_opened is not None
-                and self._clock() - self._chunk_opened >= self.chunk_duration_s):
+        if (
+            self.chunk_duration_s is not None
+            and self._chunk_opened is not None
+            and self._clock() - self._chunk_opened >= self.chunk_duration_s
+        ):
             self.flush_chunk()
 
     def flush_chunk(self) -> None:
@@ -278,17 +319,30 @@ class BagWriter:
         if self._closed:
             raise BagWriteError(f"{self.path} is closed already")
         self.flush_chunk()
-        info = build_metadata(self.mcap_path.name, self.topics, self.start_ns, self.end_ns,
-                              self.ros_distro)
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
-            info, sort_keys=False, default_flow_style=False)})
+        info = build_metadata(
+            self.mcap_path.name, self.topics, self.start_ns, self.end_ns, self.ros_distro
+        )
+        self._writer.add_metadata(
+            "rosbag2",
+            {
+                "serialized_metadata": yaml.safe_dump(
+                    info, sort_keys=False, default_flow_style=False
+                )
+            },
+        )
         self._writer.finish()
         self._stream.close()
         self._closed = True
         write_metadata_yaml(self.path, info)
-        return BagSummary(self.path, self.mcap_path, self.message_count,
-                          self.start_ns if self.message_count else 0, self.end_ns,
-                          self.topics, self.chunk_count)
+        return BagSummary(
+            self.path,
+            self.mcap_path,
+            self.message_count,
+            self.start_ns if self.message_count else 0,
+            self.end_ns,
+            self.topics,
+            self.chunk_count,
+        )
 
     def abort(self) -> None:
         """Close the file without summary (used on errors; the bag can be recovered)."""

@@ -34,16 +34,22 @@ N = 300  # messages per topic
 def twist(i: int) -> bytes:
     msg = T["geometry_msgs/msg/TwistStamped"](
         T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](i, 7), f"f{i}"),
-        T["geometry_msgs/msg/Twist"](T["geometry_msgs/msg/Vector3"](0.0, 1e-3 * i, 0.0),
-                                     T["geometry_msgs/msg/Vector3"](0.0, 0.0, -0.01 * i)))
+        T["geometry_msgs/msg/Twist"](
+            T["geometry_msgs/msg/Vector3"](0.0, 1e-3 * i, 0.0),
+            T["geometry_msgs/msg/Vector3"](0.0, 0.0, -0.01 * i),
+        ),
+    )
     return bytes(STORE.serialize_cdr(msg, "geometry_msgs/msg/TwistStamped"))
 
 
 def wrench(z: float) -> bytes:
     msg = T["geometry_msgs/msg/WrenchStamped"](
         T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](0, 0), ""),
-        T["geometry_msgs/msg/Wrench"](T["geometry_msgs/msg/Vector3"](0.0, 0.0, z),
-                                      T["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0)))
+        T["geometry_msgs/msg/Wrench"](
+            T["geometry_msgs/msg/Vector3"](0.0, 0.0, z),
+            T["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0),
+        ),
+    )
     return bytes(STORE.serialize_cdr(msg, "geometry_msgs/msg/WrenchStamped"))
 
 
@@ -54,8 +60,11 @@ def string(text: str) -> bytes:
 def write_bag(path: Path, compression: str = "none", chunk_size: int = 4096) -> Path:
     """/slip/velocity and /grasp/state, N messages each 1 ms apart; chunks of 4 KiB."""
     w = BagWriter(path, compression=compression, chunk_size=chunk_size)
-    vel = w.add_topic("/slip/velocity", "geometry_msgs/msg/TwistStamped",
-                      [qos_profile("best_effort", "volatile", 5)])
+    vel = w.add_topic(
+        "/slip/velocity",
+        "geometry_msgs/msg/TwistStamped",
+        [qos_profile("best_effort", "volatile", 5)],
+    )
     state = w.add_topic("/grasp/state", "std_msgs/msg/String", [CONTRACT_QOS["transient_local"]])
     for i in range(N):
         w.write(vel, T0 + i * 1_000_000, twist(i))
@@ -84,7 +93,8 @@ def test_writer_output_is_a_rosbag2_v9_mcap_bag(tmp_path: Path, compression: str
     assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
     assert len(summary.chunk_indexes) > 5  # 4 KiB chunks
     assert {c.compression for c in summary.chunk_indexes} == {
-        "" if compression == "none" else "zstd"}
+        "" if compression == "none" else "zstd"
+    }
     with Reader(bag) as r:  # rosbags parses the QoS and counts
         assert r.message_count == 2 * N
         qos = {c.topic: c.ext.offered_qos_profiles[0] for c in r.connections}
@@ -104,8 +114,7 @@ def test_writer_refuses_existing_bag_and_bad_options(tmp_path: Path) -> None:
 
 def test_writer_closes_chunks_by_age(tmp_path: Path) -> None:
     now = [0.0]
-    w = BagWriter(tmp_path / "aged", chunk_size=1 << 30, chunk_duration_s=0.5,
-                  clock=lambda: now[0])
+    w = BagWriter(tmp_path / "aged", chunk_size=1 << 30, chunk_duration_s=0.5, clock=lambda: now[0])
     ch = w.add_topic("/slip/velocity", "geometry_msgs/msg/TwistStamped")
     for i in range(10):  # one message every 0.2 s -> a chunk every 3 messages
         w.write(ch, T0 + i, twist(i))
@@ -120,8 +129,10 @@ def test_reader_topics_counts_and_decoded_messages(tmp_path: Path) -> None:
     bag = write_bag(tmp_path / "b", "zstd")
     for target in (bag, bag / "b_0.mcap"):
         reader = open_bag(target)
-        assert reader.topics() == {"/slip/velocity": "geometry_msgs/msg/TwistStamped",
-                                   "/grasp/state": "std_msgs/msg/String"}
+        assert reader.topics() == {
+            "/slip/velocity": "geometry_msgs/msg/TwistStamped",
+            "/grasp/state": "std_msgs/msg/String",
+        }
         assert reader.count("/slip/velocity") == N and reader.count() == 2 * N
         assert reader.duration_s == pytest.approx(((N - 1) * 1_000_000 + 1) * 1e-9)
         msgs = list(reader.messages(["/slip/velocity"]))
@@ -137,11 +148,12 @@ def test_reader_topics_counts_and_decoded_messages(tmp_path: Path) -> None:
 
 def test_reader_registers_types_defined_only_in_the_bag(tmp_path: Path) -> None:
     w = BagWriter(tmp_path / "custom")
-    ch = w.add_topic("/custom", "my_msgs/msg/Pair", msgdef="float64 a\nint32 b\n",
-                     type_hash="RIHS01_" + "0" * 64)
+    ch = w.add_topic(
+        "/custom", "my_msgs/msg/Pair", msgdef="float64 a\nint32 b\n", type_hash="RIHS01_" + "0" * 64
+    )
     w.write(ch, T0, struct.pack("<4sdi", b"\x00\x01\x00\x00", 2.5, -3))
     w.close()
-    (_, _, msg), = open_bag(tmp_path / "custom").messages()
+    ((_, _, msg),) = open_bag(tmp_path / "custom").messages()
     assert (msg.a, msg.b) == (2.5, -3)
 
 
@@ -174,13 +186,22 @@ def _unknown_type(tmp_path: Path) -> Path:
 
 
 BAD_BAGS = {
-    "truncated": (_truncated, r"cut_0\.mcap is truncated after byte \d+: no summary section; "
-                              r"run 'grasp_bag recover'"),
+    "truncated": (
+        _truncated,
+        r"cut_0\.mcap is truncated after byte \d+: no summary section; "
+        r"run 'grasp_bag recover'",
+    ),
     "random_bytes": (_random_bytes, r"noise\.mcap is not an MCAP file"),
-    "missing_metadata": (_no_metadata, r"has no metadata\.yaml; if the recorder was killed, "
-                                       r"run 'grasp_bag recover"),
-    "unknown_type": (_unknown_type, r"topic /mystery has type 'mystery_msgs/msg/Thing' and no "
-                                    r"message definition"),
+    "missing_metadata": (
+        _no_metadata,
+        r"has no metadata\.yaml; if the recorder was killed, "
+        r"run 'grasp_bag recover",
+    ),
+    "unknown_type": (
+        _unknown_type,
+        r"topic /mystery has type 'mystery_msgs/msg/Thing' and no "
+        r"message definition",
+    ),
 }
 
 
@@ -198,8 +219,16 @@ def test_reader_missing_path_and_bad_metadata(tmp_path: Path) -> None:
     (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed")
     with pytest.raises(BagError, match="not valid YAML"):
         open_bag(bag)
-    (bag / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": {
-        "storage_identifier": "sqlite3", "relative_file_paths": ["b_0.db3"]}}))
+    (bag / "metadata.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "rosbag2_bagfile_information": {
+                    "storage_identifier": "sqlite3",
+                    "relative_file_paths": ["b_0.db3"],
+                }
+            }
+        )
+    )
     with pytest.raises(BagError, match="storage 'sqlite3' is not supported"):
         open_bag(bag)
 
@@ -239,9 +268,10 @@ def test_recover_keeps_every_complete_chunk(tmp_path: Path, compression: str) ->
     assert (broken / "broken_0.mcap.orig").read_bytes() == data[:cut]
     meta = yaml.safe_load((broken / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["message_count"] == len(kept)
-    assert {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"][0][
-        "durability"] for t in meta["topics_with_message_count"]} == {
-        "/slip/velocity": "volatile", "/grasp/state": "transient_local"}
+    assert {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"][0]["durability"]
+        for t in meta["topics_with_message_count"]
+    } == {"/slip/velocity": "volatile", "/grasp/state": "transient_local"}
 
 
 def test_recover_in_place_twice_never_loses_the_original(tmp_path: Path) -> None:
@@ -255,8 +285,9 @@ def test_recover_in_place_twice_never_loses_the_original(tmp_path: Path) -> None
     assert (bag / "twice_0.mcap.orig").read_bytes() == cut
     with pytest.raises(BagError, match=r"twice_0\.mcap\.orig exists: .* -o OUT"):
         recover(bag)
-    run = subprocess.run([GRASP_BAG, "recover", str(bag)], capture_output=True, text=True,
-                         timeout=60)
+    run = subprocess.run(
+        [GRASP_BAG, "recover", str(bag)], capture_output=True, text=True, timeout=60
+    )
     assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
     assert run.stderr.startswith("grasp_bag recover: error: twice_0.mcap.orig exists")
     assert len(run.stderr.strip().splitlines()) == 1, run.stderr
@@ -266,7 +297,10 @@ def test_recover_in_place_twice_never_loses_the_original(tmp_path: Path) -> None
     assert (bag / "twice_0.mcap.orig").read_bytes() == cut
     assert mcap.read_bytes() == recovered
     assert sorted(p.name for p in bag.iterdir()) == [
-        "metadata.yaml", "twice_0.mcap", "twice_0.mcap.orig"]
+        "metadata.yaml",
+        "twice_0.mcap",
+        "twice_0.mcap.orig",
+    ]
     assert open_bag(bag).count() == first.messages
     # the original can still be recovered elsewhere
     again = recover(bag / "twice_0.mcap.orig", tmp_path / "copy")
@@ -296,8 +330,12 @@ def _png_size(path: Path) -> tuple[int, int]:
 
 def test_plot_grasp_draws_all_panels_and_notes_missing(tmp_path: Path) -> None:
     t = np.linspace(0.0, 6.0, 600)
-    series = {"F_a": (t, np.minimum(5.0, t)), "F_d": (t, np.full_like(t, 5.0)),
-              "v": (t, np.exp(-t) * 3.0), "w": (t, np.zeros_like(t))}
+    series = {
+        "F_a": (t, np.minimum(5.0, t)),
+        "F_d": (t, np.full_like(t, 5.0)),
+        "v": (t, np.exp(-t) * 3.0),
+        "w": (t, np.zeros_like(t)),
+    }
     states = [(0.0, "CLOSE"), (2.0, "LIFT"), (3.0, "REGRASP"), (5.0, "HOLD")]
     out = tmp_path / "fig.png"
     notes = bag_plot.plot_grasp(series, states, out, "synthetic")
@@ -341,8 +379,9 @@ def test_cli_bad_input_exits_2_with_the_reason(tmp_path: Path, case: str, comman
     make, pattern = BAD_BAGS[case]
     path = make(tmp_path)
     extra = ["-o", str(tmp_path / "x.png")] if command == "plot" else []
-    run = subprocess.run([GRASP_BAG, command, str(path), *extra], capture_output=True,
-                         text=True, timeout=60)
+    run = subprocess.run(
+        [GRASP_BAG, command, str(path), *extra], capture_output=True, text=True, timeout=60
+    )
     assert run.returncode == 2, (run.returncode, run.stdout, run.stderr)
     assert re.search(pattern, run.stderr), run.stderr
     assert run.stderr.startswith(f"grasp_bag {command}: error: ")
@@ -352,19 +391,24 @@ def test_cli_bad_input_exits_2_with_the_reason(tmp_path: Path, case: str, comman
 
 def test_cli_info_text_and_json_agree(tmp_path: Path) -> None:
     bag = write_bag(tmp_path / "b", "zstd")
-    text = subprocess.run([GRASP_BAG, "info", str(bag)], capture_output=True, text=True,
-                          timeout=60)
+    text = subprocess.run([GRASP_BAG, "info", str(bag)], capture_output=True, text=True, timeout=60)
     assert text.returncode == 0, text.stderr
     assert "Compression:       zstd" in text.stdout
     duration = ((N - 1) * 1_000_000 + 1) * 1e-9
-    assert re.search(r"/slip/velocity\s+geometry_msgs/msg/TwistStamped\s+count\s+300\s+"
-                     + re.escape(f"{N / duration:.1f} Hz"), text.stdout), text.stdout
-    js = subprocess.run([GRASP_BAG, "info", str(bag), "--json"], capture_output=True,
-                        text=True, timeout=60)
+    assert re.search(
+        r"/slip/velocity\s+geometry_msgs/msg/TwistStamped\s+count\s+300\s+"
+        + re.escape(f"{N / duration:.1f} Hz"),
+        text.stdout,
+    ), text.stdout
+    js = subprocess.run(
+        [GRASP_BAG, "info", str(bag), "--json"], capture_output=True, text=True, timeout=60
+    )
     info = json.loads(js.stdout)
     assert info["message_count"] == 2 * N and info["version"] == 9
-    assert {t["name"]: t["count"] for t in info["topics"]} == {"/slip/velocity": N,
-                                                               "/grasp/state": N}
+    assert {t["name"]: t["count"] for t in info["topics"]} == {
+        "/slip/velocity": N,
+        "/grasp/state": N,
+    }
     rate = next(t["rate_hz"] for t in info["topics"] if t["name"] == "/slip/velocity")
     assert rate == pytest.approx(N / info["duration_s"])
 

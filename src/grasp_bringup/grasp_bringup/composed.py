@@ -62,10 +62,14 @@ def parse_spec(text: str) -> list[dict[str, Any]]:
     spec = json.loads(text)
     nodes = spec.get("nodes") if isinstance(spec, dict) else None
     if not isinstance(nodes, list) or not nodes:
-        raise ValueError("spec must be {\"nodes\": [...]} with at least one node")
+        raise ValueError('spec must be {"nodes": [...]} with at least one node')
     for n in nodes:
-        if not (isinstance(n, dict) and isinstance(n.get("name"), str)
-                and isinstance(n.get("plugin"), str) and isinstance(n.get("cli_args"), list)):
+        if not (
+            isinstance(n, dict)
+            and isinstance(n.get("name"), str)
+            and isinstance(n.get("plugin"), str)
+            and isinstance(n.get("cli_args"), list)
+        ):
             raise ValueError(f"bad node entry {n!r}: needs name, plugin, cli_args")
     return nodes
 
@@ -77,8 +81,10 @@ def _optional(factory: Any, name: str) -> Any:
     try:
         return factory()
     except Exception as exc:  # any start-up failure of an optional node
-        print(f"{PROG}: node '{name}' (not required) did not start: {exc}; the other nodes "
-              "run on", file=sys.stderr)
+        print(
+            f"{PROG}: node '{name}' (not required) did not start: {exc}; the other nodes run on",
+            file=sys.stderr,
+        )
         return None
 
 
@@ -86,8 +92,10 @@ def main(argv: list[str] | None = None) -> int:
     """Build every node of the spec and spin them together; return the exit code."""
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1 or argv[0] in ("-h", "--help"):
-        print(f"usage: python -m grasp_bringup.composed '<json spec>'\n\n{__doc__}",
-              file=sys.stderr if argv[:1] != ["--help"] else sys.stdout)
+        print(
+            f"usage: python -m grasp_bringup.composed '<json spec>'\n\n{__doc__}",
+            file=sys.stderr if argv[:1] != ["--help"] else sys.stdout,
+        )
         return 0 if argv[:1] in (["-h"], ["--help"]) else 2
     try:
         nodes = parse_spec(argv[0])

@@ -83,21 +83,28 @@ def start_when_ready(call, timeout: float = 15.0):
     deadline = time.monotonic() + timeout
     while True:
         resp = call()
-        if resp.success or not resp.message.startswith(NOT_READY) or \
-                time.monotonic() > deadline:
+        if resp.success or not resp.message.startswith(NOT_READY) or time.monotonic() > deadline:
             return resp
         time.sleep(0.2)
 
 
 # The simulator steps in lockstep with the graph (see gripper_sim.sim_node): the others
 # run on its /clock. The loop delay is then one step whatever the machine's load.
-LOCKSTEP_SETS = [("*", "use_sim_time", "true"), ("gripper_sim", "use_sim_time", "false"),
-                 ("gripper_sim", "publish_clock", "true"), ("gripper_sim", "lockstep", "true")]
+LOCKSTEP_SETS = [
+    ("*", "use_sim_time", "true"),
+    ("gripper_sim", "use_sim_time", "false"),
+    ("gripper_sim", "publish_clock", "true"),
+    ("gripper_sim", "lockstep", "true"),
+]
 
 
-def experiment_overrides(obj: GraspObject, lift_mode: str = "arm", lift_speed: float = 0.005,
-                         law: str | None = None, lockstep: bool = True,
-                         ) -> tuple[list[tuple[str, str, str]], str]:
+def experiment_overrides(
+    obj: GraspObject,
+    lift_mode: str = "arm",
+    lift_speed: float = 0.005,
+    law: str | None = None,
+    lockstep: bool = True,
+) -> tuple[list[tuple[str, str, str]], str]:
     """The ``--set`` overrides of one experiment and the control law they select.
 
     Parameters
@@ -122,15 +129,21 @@ def experiment_overrides(obj: GraspObject, lift_mode: str = "arm", lift_speed: f
     ch2 = is_chapter2(obj)
     law = law or (CH2_LAW if ch2 else CH3_LAW)
     contact = CH2_CONTACT_FORCE_N if ch2 else max(CH3_MIN_CONTACT_FORCE_N, obj.initial_force_n)
-    sets = [*(LOCKSTEP_SETS if lockstep else []),
-            ("gripper_sim", "object", obj.name), ("gripper_sim", "lift_mode", lift_mode),
-            ("gripper_sim", "lift_speed", repr(float(lift_speed))),
-            ("grasp_controller", "law", law),
-            ("grasp_controller", "roll", repr(float(obj.roll_rad))),
-            ("grasp_supervisor", "contact_force_n", repr(float(contact))),
-            # the supervisor's not-lifted and dropped tests need the arm's lift speed
-            ("grasp_supervisor", "lift_speed_m_s",
-             repr(float(lift_speed) if lift_mode == "arm" else 0.0))]
+    sets = [
+        *(LOCKSTEP_SETS if lockstep else []),
+        ("gripper_sim", "object", obj.name),
+        ("gripper_sim", "lift_mode", lift_mode),
+        ("gripper_sim", "lift_speed", repr(float(lift_speed))),
+        ("grasp_controller", "law", law),
+        ("grasp_controller", "roll", repr(float(obj.roll_rad))),
+        ("grasp_supervisor", "contact_force_n", repr(float(contact))),
+        # the supervisor's not-lifted and dropped tests need the arm's lift speed
+        (
+            "grasp_supervisor",
+            "lift_speed_m_s",
+            repr(float(lift_speed) if lift_mode == "arm" else 0.0),
+        ),
+    ]
     return sets, law
 
 
@@ -147,11 +160,16 @@ def prepare_bag_dir(path: Path) -> bool:
     entries = list(path.iterdir())
     if not entries:
         return False
-    foreign = [e.name for e in entries
-               if not e.is_file() or not (e.name == "metadata.yaml" or e.suffix == ".mcap")]
+    foreign = [
+        e.name
+        for e in entries
+        if not e.is_file() or not (e.name == "metadata.yaml" or e.suffix == ".mcap")
+    ]
     if foreign:
-        raise ValueError(f"--record {path}: exists and holds more than a bag "
-                         f"({', '.join(sorted(foreign)[:3])}); choose another directory")
+        raise ValueError(
+            f"--record {path}: exists and holds more than a bag "
+            f"({', '.join(sorted(foreign)[:3])}); choose another directory"
+        )
     shutil.rmtree(path)
     return True
 
@@ -163,9 +181,11 @@ def bag_summary(path: Path) -> str:
     info = bag_info(path)
     size = info["size_bytes"]
     size_text = f"{size / 2**20:.1f} MiB" if size >= 2**20 else f"{size / 2**10:.0f} KiB"
-    return (f"{info['path']}: rosbag2 MCAP ({info['compression']}), "
-            f"{info['duration_s']:.1f} s, {info['message_count']} messages on "
-            f"{len(info['topics'])} topics, {size_text}")
+    return (
+        f"{info['path']}: rosbag2 MCAP ({info['compression']}), "
+        f"{info['duration_s']:.1f} s, {info['message_count']} messages on "
+        f"{len(info['topics'])} topics, {size_text}"
+    )
 
 
 class _Client:
@@ -183,11 +203,14 @@ class _Client:
         use_project_profile()
         self.context = Context()
         kwargs = {} if domain_id is None else {"domain_id": domain_id}
-        rclpy.init(args=[], context=self.context,
-                   signal_handler_options=SignalHandlerOptions.NO, **kwargs)
+        rclpy.init(
+            args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO, **kwargs
+        )
         self.node = rclpy.create_node(
-            "grasp_demo", context=self.context,
-            parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
+            "grasp_demo",
+            context=self.context,
+            parameter_overrides=[Parameter("use_sim_time", value=sim_time)],
+        )
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._stop = threading.Event()
@@ -236,8 +259,19 @@ class _Client:
         self.context.try_shutdown()
 
 
-SIGNALS = ("F_a", "F_d", "F_d^v", "F_d^w", "v", "w", "F_true", "distance", "height",
-           "v_true", "w_true")
+SIGNALS = (
+    "F_a",
+    "F_d",
+    "F_d^v",
+    "F_d^w",
+    "v",
+    "w",
+    "F_true",
+    "distance",
+    "height",
+    "v_true",
+    "w_true",
+)
 SIM_HARDWARE_ID = "sim"  # the simulator's /diagnostics status
 TRUTH_KEYS = ("crushed", "lost", "lifted_off", "on_base", "slip_angle_rad")
 
@@ -251,7 +285,8 @@ class Recording:
     """
 
     series: dict[str, tuple[list[float], list[float]]] = field(
-        default_factory=lambda: {k: ([], []) for k in SIGNALS})
+        default_factory=lambda: {k: ([], []) for k in SIGNALS}
+    )
     states: list[tuple[float, str]] = field(default_factory=list)
     events: list[tuple[float, str]] = field(default_factory=list)
     truth: list[tuple[float, dict]] = field(default_factory=list)
@@ -289,8 +324,11 @@ class _Signals(Recording):
         from grasp_common.qos import for_topic
 
         # Every state change, not just the newest: a deep transient-local reader.
-        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = QoSProfile(
+            depth=100,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
 
         self.lock = threading.Condition()
         self.object_info: dict = {}
@@ -311,10 +349,13 @@ class _Signals(Recording):
         # period instead of one per message, so watching does not load the machine.
         deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
         streams = []
-        for key, topic in (("F_a", contract.FSR_FORCE), ("F_d", contract.DESIRED_FORCE),
-                           ("F_d^v", contract.DESIRED_FORCE_V),
-                           ("F_d^w", contract.DESIRED_FORCE_W),
-                           ("F_true", contract.SIM_CONTACT_FORCE)):
+        for key, topic in (
+            ("F_a", contract.FSR_FORCE),
+            ("F_d", contract.DESIRED_FORCE),
+            ("F_d^v", contract.DESIRED_FORCE_V),
+            ("F_d^w", contract.DESIRED_FORCE_W),
+            ("F_true", contract.SIM_CONTACT_FORCE),
+        ):
             streams.append((LatestSample(node, WrenchStamped, topic.name, deep), wrench(key)))
 
         def on_slip(m) -> None:
@@ -330,9 +371,12 @@ class _Signals(Recording):
 
         streams += [
             (LatestSample(node, TwistStamped, contract.SLIP_VELOCITY.name, deep), on_slip),
-            (LatestSample(node, PointStamped, contract.SLIP_DISTANCE.name, deep),
-             lambda m: add("distance", stamp(m), m.point.y)),
-            (LatestSample(node, TwistStamped, contract.SIM_SLIP.name, deep), on_truth)]
+            (
+                LatestSample(node, PointStamped, contract.SLIP_DISTANCE.name, deep),
+                lambda m: add("distance", stamp(m), m.point.y),
+            ),
+            (LatestSample(node, TwistStamped, contract.SIM_SLIP.name, deep), on_truth),
+        ]
 
         def drain() -> None:
             for sample, handler in streams:
@@ -359,12 +403,21 @@ class _Signals(Recording):
                         self.lock.notify_all()
 
         node.create_subscription(String, contract.GRASP_STATE.name, on_state, latched)
-        node.create_subscription(String, contract.GRASP_EVENT.name,
-                                 lambda m: self.events.append((client.now(), m.data)), latched)
-        node.create_subscription(String, contract.SIM_OBJECT.name, on_object,
-                                 for_topic(contract.SIM_OBJECT))
-        node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS.name, on_diagnostics,
-                                 QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(
+            String,
+            contract.GRASP_EVENT.name,
+            lambda m: self.events.append((client.now(), m.data)),
+            latched,
+        )
+        node.create_subscription(
+            String, contract.SIM_OBJECT.name, on_object, for_topic(contract.SIM_OBJECT)
+        )
+        node.create_subscription(
+            DiagnosticArray,
+            contract.DIAGNOSTICS.name,
+            on_diagnostics,
+            QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE),
+        )
 
     def wait_state(self, names: Sequence[str], timeout: float, after: float = 0.0) -> str | None:
         """The first state in ``names`` entered after graph time ``after``, or None."""
@@ -408,8 +461,11 @@ def _settling(rec: Recording, t0: float, t_final: float) -> tuple[float, float, 
     """
     w_threshold = outcomes.motion_threshold_rad_s(SENSOR_SEPARATION_M)
     (ts, vs), (_, ws) = rec.series["v_true"], rec.series["w_true"]
-    window = [(t, v > outcomes.MOTION_THRESHOLD_M_S or w > w_threshold)
-              for t, v, w in zip(ts, vs, ws, strict=False) if t0 <= t <= t_final]
+    window = [
+        (t, v > outcomes.MOTION_THRESHOLD_M_S or w > w_threshold)
+        for t, v, w in zip(ts, vs, ws, strict=False)
+        if t0 <= t <= t_final
+    ]
     moving = [t for t, m in window if m]
     if not moving:
         return math.nan, math.nan, math.nan
@@ -417,8 +473,9 @@ def _settling(rec: Recording, t0: float, t_final: float) -> tuple[float, float, 
     return moving[0], moving[-1], outcomes.settling_time(moving[0], moving[-1], still_moving)
 
 
-def summarise(rec: Recording, obj: GraspObject, t0: float, t_end: float,
-              hold_s: float = 1.0) -> tuple[dict, list[str]]:
+def summarise(
+    rec: Recording, obj: GraspObject, t0: float, t_end: float, hold_s: float = 1.0
+) -> tuple[dict, list[str]]:
     """Key figures of the run and the printed lines.
 
     Forces are taken ``hold_s`` after ``hold`` (or at ``t_end``, the graph time before the
@@ -431,13 +488,15 @@ def summarise(rec: Recording, obj: GraspObject, t0: float, t_end: float,
     f_true = _value_at(rec.series["F_true"], t_final)
     f_fsr = _value_at(rec.series["F_a"], t_final)
     f_d = _value_at(rec.series["F_d"], t_final)
-    settling_supervisor = (t_hold - t_regrasp) if t_hold is not None and \
-        t_regrasp is not None else math.nan
+    settling_supervisor = (
+        (t_hold - t_regrasp) if t_hold is not None and t_regrasp is not None else math.nan
+    )
     start, stop, settling = _settling(rec, t0, t_final)
     slip = math.nan
     if t_regrasp is not None:
-        slip = _value_at(rec.series["distance"], t_final) - _value_at(rec.series["distance"],
-                                                                         t_regrasp)
+        slip = _value_at(rec.series["distance"], t_final) - _value_at(
+            rec.series["distance"], t_regrasp
+        )
     peak = max(rec.series["F_true"][1], default=math.nan)
     height = _value_at(rec.series["height"], t_final)
     # The supervisor's conclusion, and the ground truth of the simulator.
@@ -446,29 +505,53 @@ def summarise(rec: Recording, obj: GraspObject, t0: float, t_end: float,
     known = {s.value for s in State}
     visited = [State(s) for _, s in run_states if s in known]
     concluded = outcomes.supervisor_outcome(
-        State(final_state) if final_state in known else State.IDLE, visited)
+        State(final_state) if final_state in known else State.IDLE, visited
+    )
     truth = rec.truth_at(t_end)
     f_gt = obj.f_gt_n
     f_gt_final = math.nan
     if truth is None:
         outcome = None
     else:
-        outcome = outcomes.classify(concluded, crushed=truth["crushed"], lost=truth["lost"],
-                                    lifted_off=truth["lifted_off"], on_base=truth["on_base"])
-        f_gt_final = outcomes.minimal_force_final(obj.f_translational_n, obj.f_rotational_n,
-                                                  truth["slip_angle_rad"])
+        outcome = outcomes.classify(
+            concluded,
+            crushed=truth["crushed"],
+            lost=truth["lost"],
+            lifted_off=truth["lifted_off"],
+            on_base=truth["on_base"],
+        )
+        f_gt_final = outcomes.minimal_force_final(
+            obj.f_translational_n, obj.f_rotational_n, truth["slip_angle_rad"]
+        )
     disagrees = outcome is not None and outcomes.supervisor_disagrees(concluded, outcome)
-    figures = {"object": obj.name, "f_gt_n": f_gt, "f_gt_final_n": f_gt_final,
-               "final_force_n": f_true, "final_fsr_force_n": f_fsr, "final_f_d_n": f_d,
-               "pct_f_dev": outcomes.pct_f_dev(f_true, f_gt),
-               "pct_f_dev_final": outcomes.pct_f_dev(f_true, f_gt_final),
-               "settling_s": settling, "settling_supervisor_s": settling_supervisor,
-               "motion_start_s": start - t0, "motion_end_s": stop - t0,
-               "slip_distance_m": slip, "peak_force_n": peak, "object_height_m": height,
-               "final_state": final_state, "supervisor_outcome": concluded,
-               "outcome": outcome, "supervisor_disagrees": disagrees, "ground_truth": truth}
-    said = "" if outcome == concluded else f" (supervisor: {concluded}" + (
-        ", contradicted by the ground truth)" if disagrees else ")")
+    figures = {
+        "object": obj.name,
+        "f_gt_n": f_gt,
+        "f_gt_final_n": f_gt_final,
+        "final_force_n": f_true,
+        "final_fsr_force_n": f_fsr,
+        "final_f_d_n": f_d,
+        "pct_f_dev": outcomes.pct_f_dev(f_true, f_gt),
+        "pct_f_dev_final": outcomes.pct_f_dev(f_true, f_gt_final),
+        "settling_s": settling,
+        "settling_supervisor_s": settling_supervisor,
+        "motion_start_s": start - t0,
+        "motion_end_s": stop - t0,
+        "slip_distance_m": slip,
+        "peak_force_n": peak,
+        "object_height_m": height,
+        "final_state": final_state,
+        "supervisor_outcome": concluded,
+        "outcome": outcome,
+        "supervisor_disagrees": disagrees,
+        "ground_truth": truth,
+    }
+    said = (
+        ""
+        if outcome == concluded
+        else f" (supervisor: {concluded}"
+        + (", contradicted by the ground truth)" if disagrees else ")")
+    )
     threshold = f"true slip > {outcomes.MOTION_THRESHOLD_M_S * 1e3:g} mm/s"
     lines = [
         f"object            {obj.name}",
@@ -491,8 +574,9 @@ def summarise(rec: Recording, obj: GraspObject, t0: float, t_end: float,
     return figures, lines
 
 
-def _crop(series: dict, states: list[tuple[float, str]], t_end: float
-          ) -> tuple[dict, list[tuple[float, str]]]:
+def _crop(
+    series: dict, states: list[tuple[float, str]], t_end: float
+) -> tuple[dict, list[tuple[float, str]]]:
     """Keep ``0 <= t <= t_end`` (times relative to the click); the state at 0 starts at 0."""
     cropped = {}
     for key, (ts, ys) in series.items():
@@ -504,8 +588,15 @@ def _crop(series: dict, states: list[tuple[float, str]], t_end: float
     return cropped, kept
 
 
-def _plot(rec: _Signals, figures: dict, t0: float, t_end: float, out_png: Path,
-          notes: list[str], bag: Path | None) -> str:
+def _plot(
+    rec: _Signals,
+    figures: dict,
+    t0: float,
+    t_end: float,
+    out_png: Path,
+    notes: list[str],
+    bag: Path | None,
+) -> str:
     """The figure from the bag (if recorded) or from the collected series."""
     from grasp_common.plotting import SERIES, plot_grasp
 
@@ -520,12 +611,13 @@ def _plot(rec: _Signals, figures: dict, t0: float, t_end: float, out_png: Path,
         states = [(t + shift, s) for t, s in raw_states]
         notes = [*notes, *bag_notes]
     else:
-        series = {k: ([t - t0 for t in rec.series[k][0]], list(rec.series[k][1]))
-                  for k in SERIES}
+        series = {k: ([t - t0 for t in rec.series[k][0]], list(rec.series[k][1])) for k in SERIES}
         states = [(t - t0, s) for t, s in rec.states]
     series, states = _crop(series, states, t_end - t0)
-    title = (f"{figures['object']}: F_gt {figures['f_gt_n']:.2f} N, final "
-             f"{figures['final_force_n']:.2f} N ({figures['pct_f_dev']:+.1f} %)")
+    title = (
+        f"{figures['object']}: F_gt {figures['f_gt_n']:.2f} N, final "
+        f"{figures['final_force_n']:.2f} N ({figures['pct_f_dev']:+.1f} %)"
+    )
     plot_grasp(series, states, out_png, title=title, notes=notes)
     return f"plot: {out_png}" + (f" (from the bag {bag})" if bag is not None else "")
 
@@ -533,36 +625,82 @@ def _plot(rec: _Signals, figures: dict, t0: float, t_end: float, out_png: Path,
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of the demo."""
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
-    p.add_argument("--object", default="box1", choices=sorted(CATALOG),
-                   help="object of the catalog (default box1)")
+    p.add_argument(
+        "--object",
+        default="box1",
+        choices=sorted(CATALOG),
+        help="object of the catalog (default box1)",
+    )
     p.add_argument("--out", default="out/demo", help="directory for the plot and summary")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--composed", dest="composed", action="store_true", default=True,
-                      help="all nodes in one process (default)")
-    mode.add_argument("--processes", dest="composed", action="store_false",
-                      help="one process per node")
-    p.add_argument("--executor", choices=("events", "single"), default="events",
-                   help="rclpy executor of the nodes (default events)")
-    p.add_argument("--timeout", type=float, default=40.0,
-                   help="seconds to wait for the grasp to finish (default 40)")
-    p.add_argument("--lockstep", action="store_true",
-                   help="run the simulator in lockstep with the graph (reproducible, as the "
-                        "sample bags) instead of in real time")
+    mode.add_argument(
+        "--composed",
+        dest="composed",
+        action="store_true",
+        default=True,
+        help="all nodes in one process (default)",
+    )
+    mode.add_argument(
+        "--processes", dest="composed", action="store_false", help="one process per node"
+    )
+    p.add_argument(
+        "--executor",
+        choices=("events", "single"),
+        default="events",
+        help="rclpy executor of the nodes (default events)",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=40.0,
+        help="seconds to wait for the grasp to finish (default 40)",
+    )
+    p.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="run the simulator in lockstep with the graph (reproducible, as the "
+        "sample bags) instead of in real time",
+    )
     p.add_argument("--lift-mode", choices=("arm", "remove_base"), default="arm")
     p.add_argument("--lift-speed", type=float, default=0.005, help="arm lift speed, m/s")
-    p.add_argument("--law", default=None, choices=LAWS,
-                   help="control law (default: nested for the chapter-2 bottles, else switched)")
-    p.add_argument("--hold", type=float, default=1.0, metavar="S",
-                   help="seconds of hold before the release (default 1)")
-    p.add_argument("--no-release", dest="release", action="store_false",
-                   help="stop the graph while holding (the bag ends in hold)")
-    p.add_argument("--record", metavar="DIR", type=Path,
-                   help="record the run to the rosbag2 MCAP bag DIR (replaces a bag there)")
+    p.add_argument(
+        "--law",
+        default=None,
+        choices=LAWS,
+        help="control law (default: nested for the chapter-2 bottles, else switched)",
+    )
+    p.add_argument(
+        "--hold",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="seconds of hold before the release (default 1)",
+    )
+    p.add_argument(
+        "--no-release",
+        dest="release",
+        action="store_false",
+        help="stop the graph while holding (the bag ends in hold)",
+    )
+    p.add_argument(
+        "--record",
+        metavar="DIR",
+        type=Path,
+        help="record the run to the rosbag2 MCAP bag DIR (replaces a bag there)",
+    )
     p.add_argument("--record-zstd", action="store_true", help="zstd-compress the bag")
-    p.add_argument("--foxglove", action="store_true",
-                   help="run the Foxglove bridge beside the graph and print where to connect")
-    p.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
-                   help="TCP port of the Foxglove bridge (with --foxglove; default 8765)")
+    p.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="run the Foxglove bridge beside the graph and print where to connect",
+    )
+    p.add_argument(
+        "--foxglove-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="TCP port of the Foxglove bridge (with --foxglove; default 8765)",
+    )
     return p
 
 
@@ -593,8 +731,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     obj = get_object(args.object)
     out_dir = Path(args.out)
-    sets, law = experiment_overrides(obj, args.lift_mode, args.lift_speed, args.law,
-                                     lockstep=args.lockstep)
+    sets, law = experiment_overrides(
+        obj, args.lift_mode, args.lift_speed, args.law, lockstep=args.lockstep
+    )
     env = dict(os.environ, GRASP_EXECUTOR=args.executor)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     domain = int(env["ROS_DOMAIN_ID"]) if env.get("ROS_DOMAIN_ID", "").isdigit() else None
@@ -607,20 +746,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.record is not None:
             if prepare_bag_dir(args.record):
                 print(f"{PROG}: replacing the previous bag in {args.record}")
-            recorders = [recorder_process(args.record,
-                                          compression="zstd" if args.record_zstd else "none",
-                                          use_sim_time=args.lockstep)]
+            recorders = [
+                recorder_process(
+                    args.record,
+                    compression="zstd" if args.record_zstd else "none",
+                    use_sim_time=args.lockstep,
+                )
+            ]
     except (OSError, ValueError, GraphError) as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
     mode = "composed" if args.composed else "one process per node"
     lift = f"lift {args.lift_mode} at {args.lift_speed * 1e3:g} mm/s"
-    print(f"{PROG}: {obj.name} ({obj.source}); graph sim_grasp, {mode}, "
-          f"{args.executor} executor; {law} law, {lift}")
+    print(
+        f"{PROG}: {obj.name} ({obj.source}); graph sim_grasp, {mode}, "
+        f"{args.executor} executor; {law} law, {lift}"
+    )
     try:
-        graph = start_graph("sim_grasp", composed=args.composed, env=env,
-                            overrides={"sets": sets}, recorders=recorders,
-                            extra_processes=bridges)
+        graph = start_graph(
+            "sim_grasp",
+            composed=args.composed,
+            env=env,
+            overrides={"sets": sets},
+            recorders=recorders,
+            extra_processes=bridges,
+        )
     except GraphError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
@@ -628,8 +778,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from grasp_bringup.foxglove_bridge import DEFAULT_PORT, layout_path
 
         port = DEFAULT_PORT if args.foxglove_port is None else args.foxglove_port
-        print(f"{PROG}: Foxglove: open a connection to ws://127.0.0.1:{port} in the Foxglove "
-              f"app and import the layout {layout_path()}")
+        print(
+            f"{PROG}: Foxglove: open a connection to ws://127.0.0.1:{port} in the Foxglove "
+            f"app and import the layout {layout_path()}"
+        )
     client = rec = None
     code = 0
     t0 = t_end = 0.0
@@ -637,7 +789,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         client = _Client(domain, sim_time=args.lockstep)
         rec = _Signals(client)
         if rec.wait_state(("idle",), timeout=30.0) is None or not all(
-                graph.alive(p) for p in graph.pids if p != FOXGLOVE):
+            graph.alive(p) for p in graph.pids if p != FOXGLOVE
+        ):
             raise RuntimeError("the graph did not come up (no grasp/state 'idle' in 30 s)")
         if bridges and not graph.alive(FOXGLOVE):
             tail = "\n".join(f"  {line}" for line in graph.output(FOXGLOVE)[-5:])
@@ -655,8 +808,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         client.sleep(args.hold)  # the hold in the figure (graph time)
         # The ground truth after the hold, before the release lets the object go.
         if not rec.wait_truth(after=client.now(), timeout=2.0):
-            print(f"{PROG}: no fresh ground truth from gripper_sim's diagnostics",
-                  file=sys.stderr)
+            print(f"{PROG}: no fresh ground truth from gripper_sim's diagnostics", file=sys.stderr)
         t_end = client.now()
         if args.release:
             t_rel = client.now()
@@ -677,15 +829,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name, exit_code in codes.items():
             if exit_code != 0:
                 tail = "\n".join(f"  [{name}] {line}" for line in graph.output(name)[-15:])
-                print(f"{PROG}: {name} exited with {exit_code}; its last output:\n{tail}",
-                      file=sys.stderr)
+                print(
+                    f"{PROG}: {name} exited with {exit_code}; its last output:\n{tail}",
+                    file=sys.stderr,
+                )
     if rec is None or code == 130:
         return code
     return _report(args, obj, rec, graph, t0, t_end, lift, law, code)
 
 
-def _report(args: argparse.Namespace, obj: GraspObject, rec: _Signals, graph, t0: float,
-            t_end: float, lift: str, law: str, code: int) -> int:
+def _report(
+    args: argparse.Namespace,
+    obj: GraspObject,
+    rec: _Signals,
+    graph,
+    t0: float,
+    t_end: float,
+    lift: str,
+    law: str,
+    code: int,
+) -> int:
     """Print the summary and the bag line, write the figure and the JSON; the exit code."""
     from grasp_bag.reader import BagError
 
@@ -704,11 +867,21 @@ def _report(args: argparse.Namespace, obj: GraspObject, rec: _Signals, graph, t0
         except BagError as exc:
             print(f"{PROG}: the bag cannot be read: {exc}", file=sys.stderr)
             code = 1
-    print(_plot(rec, figures, t0, t_end, out_dir / f"grasp_{obj.name}.png", [f"{law} law",
-                                                                              lift], bag))
-    (out_dir / f"grasp_{obj.name}.json").write_text(json.dumps(
-        {**figures, "lift": lift, "law": law, "bag": str(bag) if bag else None,
-         "states": [(t - t0, s) for t, s in rec.states]}, indent=2))
+    print(
+        _plot(rec, figures, t0, t_end, out_dir / f"grasp_{obj.name}.png", [f"{law} law", lift], bag)
+    )
+    (out_dir / f"grasp_{obj.name}.json").write_text(
+        json.dumps(
+            {
+                **figures,
+                "lift": lift,
+                "law": law,
+                "bag": str(bag) if bag else None,
+                "states": [(t - t0, s) for t, s in rec.states],
+            },
+            indent=2,
+        )
+    )
     return code
 
 

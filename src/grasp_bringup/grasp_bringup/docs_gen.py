@@ -49,8 +49,11 @@ FILES: dict[str, tuple[str, ...]] = {
     "docs/foxglove.md": ("parameters foxglove_bridge",),
 }
 
-MARKER = re.compile(r"(<!-- generated: (?P<name>[^>]*?) -->\n)(?P<body>.*?)"
-                    r"(<!-- end generated -->)", re.S)
+MARKER = re.compile(
+    r"(<!-- generated: (?P<name>[^>]*?) -->\n)(?P<body>.*?)"
+    r"(<!-- end generated -->)",
+    re.S,
+)
 
 
 class DocsError(RuntimeError):
@@ -112,21 +115,45 @@ def qos_rows() -> list[tuple[str, str, object, list[str]]]:
     rows = []
     for key, profile in qos.BY_NAME.items():
         names = users(key)
-        what = (f"{len(names)} topics: the streams" if len(names) > 6
-                else ", ".join(f"`{n}`" for n in names))
+        what = (
+            f"{len(names)} topics: the streams"
+            if len(names) > 6
+            else ", ".join(f"`{n}`" for n in names)
+        )
         rows.append((f"`{key}`", f"`grasp_common.qos.{_const(qos, profile)}`", profile, what))
-    rows.append(("reader of the streams", "`grasp_common.qos.SENSOR_DATA`", qos.SENSOR_DATA,
-                 "the graph's own readers of the `stream` topics (`grasp_common.qos.reader_for`)"
-                 " and the recorder: no acknowledgements at 1 kHz, no late repairs"))
-    rows.append(("writer of `grasp/state`", "`grasp_common.qos.STATE_PUBLISHER`",
-                 qos.STATE_PUBLISHER, "the supervisor's state publisher: every transition "
-                 "reaches a reader that fell behind"))
-    rows.append(("writer of `grasp/event`", "`adaptive_grasp.supervisor_node.EVENT_PUBLISHER`",
-                 supervisor_node.EVENT_PUBLISHER, "the supervisor's event publisher: the last "
-                 "transitions for late joiners"))
-    rows.append(("services", "`grasp_common.qos.SERVICE`", qos.SERVICE,
-                 "every service of the graph: requests queued, responses kept until "
-                 "delivered"))
+    rows.append(
+        (
+            "reader of the streams",
+            "`grasp_common.qos.SENSOR_DATA`",
+            qos.SENSOR_DATA,
+            "the graph's own readers of the `stream` topics (`grasp_common.qos.reader_for`)"
+            " and the recorder: no acknowledgements at 1 kHz, no late repairs",
+        )
+    )
+    rows.append(
+        (
+            "writer of `grasp/state`",
+            "`grasp_common.qos.STATE_PUBLISHER`",
+            qos.STATE_PUBLISHER,
+            "the supervisor's state publisher: every transition reaches a reader that fell behind",
+        )
+    )
+    rows.append(
+        (
+            "writer of `grasp/event`",
+            "`adaptive_grasp.supervisor_node.EVENT_PUBLISHER`",
+            supervisor_node.EVENT_PUBLISHER,
+            "the supervisor's event publisher: the last transitions for late joiners",
+        )
+    )
+    rows.append(
+        (
+            "services",
+            "`grasp_common.qos.SERVICE`",
+            qos.SERVICE,
+            "every service of the graph: requests queued, responses kept until delivered",
+        )
+    )
     return rows
 
 
@@ -142,32 +169,49 @@ def contract_tables() -> str:
     from grasp_common import contract
 
     listed = {id(t) for t in (*contract.TOPICS, *contract.EXTRA_TOPICS)}
-    unlisted = [name for name, value in vars(contract).items()
-                if isinstance(value, contract.Topic) and id(value) not in listed]
+    unlisted = [
+        name
+        for name, value in vars(contract).items()
+        if isinstance(value, contract.Topic) and id(value) not in listed
+    ]
     if unlisted:
-        raise DocsError(f"grasp_common.contract defines topics in neither TOPICS nor "
-                        f"EXTRA_TOPICS: {unlisted}")
+        raise DocsError(
+            f"grasp_common.contract defines topics in neither TOPICS nor EXTRA_TOPICS: {unlisted}"
+        )
 
     out = ["### QoS profiles", ""]
-    out += _table(("QoS", "defined as", "reliability", "durability", "history", "used by"),
-                  ((name, where, _policy(p.reliability), _policy(p.durability),
-                    f"{_policy(p.history)} {p.depth}", what)
-                   for name, where, p, what in qos_rows()))
+    out += _table(
+        ("QoS", "defined as", "reliability", "durability", "history", "used by"),
+        (
+            (
+                name,
+                where,
+                _policy(p.reliability),
+                _policy(p.durability),
+                f"{_policy(p.history)} {p.depth}",
+                what,
+            )
+            for name, where, p, what in qos_rows()
+        ),
+    )
 
     header = ("topic", "type", "rate", "QoS", "publisher", "fields, units")
 
     def topic_rows(topics):
-        return ((f"`{t.name}`", t.type, _rate(t.rate_hz), f"`{t.qos}`", t.publisher,
-                 t.meaning) for t in topics)
+        return (
+            (f"`{t.name}`", t.type, _rate(t.rate_hz), f"`{t.qos}`", t.publisher, t.meaning)
+            for t in topics
+        )
 
     out += ["", "### Topics (`contract.TOPICS`)", ""]
     out += _table(header, topic_rows(contract.TOPICS))
     out += ["", "### Other topics (`contract.EXTRA_TOPICS`)", ""]
     out += _table(header, topic_rows(contract.EXTRA_TOPICS))
     out += ["", "### Services (`contract.SERVICES`)", ""]
-    out += _table(("service", "type", "QoS", "server", "meaning"),
-                  ((f"`{s.name}`", s.type, "services", s.server, s.meaning)
-                   for s in contract.SERVICES))
+    out += _table(
+        ("service", "type", "QoS", "server", "meaning"),
+        ((f"`{s.name}`", s.type, "services", s.server, s.meaning) for s in contract.SERVICES),
+    )
     return "\n".join(out) + "\n"
 
 
@@ -192,10 +236,19 @@ def param_table(exe: str) -> str:
     rows = []
     for spec in node_params(module, cls):
         ro = " (read-only)" if spec.read_only else ""
-        rows.append((f"`{spec.name}`", f"`{spec.default!r}`", _range(spec), spec.unit,
-                     f"{spec.description}{ro}"))
-    return "\n".join(_table(("parameter", "default", "range / choices", "unit", "meaning"),
-                            rows)) + "\n"
+        rows.append(
+            (
+                f"`{spec.name}`",
+                f"`{spec.default!r}`",
+                _range(spec),
+                spec.unit,
+                f"{spec.description}{ro}",
+            )
+        )
+    return (
+        "\n".join(_table(("parameter", "default", "range / choices", "unit", "meaning"), rows))
+        + "\n"
+    )
 
 
 def parameter_tables() -> str:
@@ -211,8 +264,10 @@ def parameter_tables() -> str:
 
 def block(name: str) -> str:
     """The generated text of the part called ``name``."""
-    renderers: dict[str, Callable[[], str]] = {"contract": contract_tables,
-                                               "parameters": parameter_tables}
+    renderers: dict[str, Callable[[], str]] = {
+        "contract": contract_tables,
+        "parameters": parameter_tables,
+    }
     if name in renderers:
         return renderers[name]()
     kind, _, arg = name.partition(" ")
@@ -225,9 +280,11 @@ def render(text: str, path: str = "<text>", expected: Sequence[str] | None = Non
     """``text`` with every generated part rendered anew."""
     names = [m["name"] for m in MARKER.finditer(text)]
     if expected is not None and sorted(names) != sorted(expected):
-        raise DocsError(f"{path}: expected the generated parts {list(expected)} between "
-                        f"'<!-- generated: NAME -->' and '<!-- end generated -->', found "
-                        f"{names}")
+        raise DocsError(
+            f"{path}: expected the generated parts {list(expected)} between "
+            f"'<!-- generated: NAME -->' and '<!-- end generated -->', found "
+            f"{names}"
+        )
     return MARKER.sub(lambda m: m[1] + block(m["name"]) + m[4], text)
 
 
@@ -256,10 +313,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     date, 2: error).
     """
     parser = argparse.ArgumentParser(prog=COMMAND.split()[-1], description=__doc__.split("\n")[0])
-    parser.add_argument("--check", action="store_true",
-                        help="write nothing; exit 1 if a file differs from what it would be")
-    parser.add_argument("--root", type=Path, default=None,
-                        help="repository root (default: the one this module is in)")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="write nothing; exit 1 if a file differs from what it would be",
+    )
+    parser.add_argument(
+        "--root",
+        type=Path,
+        default=None,
+        help="repository root (default: the one this module is in)",
+    )
     ns = parser.parse_args(argv)
     root = ns.root or default_root()
     try:
@@ -269,12 +333,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if ns.check:
         for rel, (current, wanted) in stale.items():
-            diff = difflib.unified_diff(current.splitlines(), wanted.splitlines(), rel,
-                                        f"{rel} (generated)", lineterm="", n=1)
+            diff = difflib.unified_diff(
+                current.splitlines(),
+                wanted.splitlines(),
+                rel,
+                f"{rel} (generated)",
+                lineterm="",
+                n=1,
+            )
             print("\n".join(list(diff)[:40]))
         if stale:
-            print(f"docs_gen: out of date: {', '.join(stale)}; run '{COMMAND}'",
-                  file=sys.stderr)
+            print(f"docs_gen: out of date: {', '.join(stale)}; run '{COMMAND}'", file=sys.stderr)
             return 1
         return 0
     for rel, (_, wanted) in stale.items():

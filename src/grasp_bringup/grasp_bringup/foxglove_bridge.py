@@ -119,7 +119,7 @@ def service_definitions(srv_type: str = TRIGGER_TYPE) -> tuple[str, str]:
             cut = next((i for i, line in enumerate(lines) if line.strip() == "---"), None)
             if cut is None:
                 raise KeyError(f"{path} has no '---' between request and response")
-            return "\n".join(lines[:cut]).strip(), "\n".join(lines[cut + 1:]).strip()
+            return "\n".join(lines[:cut]).strip(), "\n".join(lines[cut + 1 :]).strip()
     raise KeyError(f"no service definition found for {srv_type}")
 
 
@@ -132,11 +132,15 @@ def subscription_qos(publishers: list[Any], depth: int) -> tuple[bool, QoSProfil
     """
     latched = bool(publishers) and all(
         p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-        and p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+        and p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        for p in publishers
+    )
     profile = QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if latched else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
     return latched, profile
 
 
@@ -201,8 +205,18 @@ def valid_cdr_request(payload: bytes) -> bool:
 class _Topic:
     """One advertised topic: its channel and, while a client subscribes, its raw reader."""
 
-    __slots__ = ("channel", "forwarded", "latched", "msg_class", "name", "pending",
-                 "publishers", "subscription", "tap", "type")
+    __slots__ = (
+        "channel",
+        "forwarded",
+        "latched",
+        "msg_class",
+        "name",
+        "pending",
+        "publishers",
+        "subscription",
+        "tap",
+        "type",
+    )
 
     def __init__(self, name: str, msgtype: str, msg_class: type, channel: Channel) -> None:
         self.name = name
@@ -259,29 +273,87 @@ class FoxgloveBridgeNode(Node):
     """A Foxglove WebSocket server for the graph's topics and its Trigger services."""
 
     PARAMS: ClassVar[list[ParamSpec]] = [
-        ParamSpec("host", DEFAULT_HOST, "address the WebSocket server listens on "
-                  "(0.0.0.0: every interface)", read_only=True),
-        ParamSpec("port", DEFAULT_PORT, "TCP port of the WebSocket server (0: any free port)",
-                  0, 65535, read_only=True),
-        ParamSpec("services", [contract.GRASP_START, contract.GRASP_RELEASE],
-                  "std_srvs/Trigger services offered to the clients", read_only=True),
-        ParamSpec("exclude_topics", ["/parameter_events"],
-                  "topics never advertised (hidden topics never are)", read_only=True),
-        ParamSpec("flush_rate_hz", 50.0, "rate at which received messages are handed to "
-                  "the server", 1.0, 1000.0, unit="Hz", read_only=True),
-        ParamSpec("discovery_period_s", 1.0, "period of the poll for new topics", 0.05, 60.0,
-                  unit="s", read_only=True),
-        ParamSpec("depth", 200, "history depth of each reader (messages kept between two "
-                  "flushes)", 1, 100000, read_only=True),
-        ParamSpec("service_timeout_s", 5.0, "a forwarded service call fails after this long",
-                  0.1, 600.0, unit="s", read_only=True),
-        ParamSpec("nice", 0, "niceness added to the whole process at start-up (in a process "
-                  "of its own: when the CPU is short the graph's nodes run first and the "
-                  "viewer lags; leave 0 when composed with the nodes)", 0, 19, read_only=True),
-        ParamSpec("server_nice", 10, "niceness added to the WebSocket server's threads (the "
-                  "SDK's) on top of the process's: composed with the nodes, sending to the "
-                  "viewer waits when the CPU is short, the nodes do not", 0, 19,
-                  read_only=True),
+        ParamSpec(
+            "host",
+            DEFAULT_HOST,
+            "address the WebSocket server listens on (0.0.0.0: every interface)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "port",
+            DEFAULT_PORT,
+            "TCP port of the WebSocket server (0: any free port)",
+            0,
+            65535,
+            read_only=True,
+        ),
+        ParamSpec(
+            "services",
+            [contract.GRASP_START, contract.GRASP_RELEASE],
+            "std_srvs/Trigger services offered to the clients",
+            read_only=True,
+        ),
+        ParamSpec(
+            "exclude_topics",
+            ["/parameter_events"],
+            "topics never advertised (hidden topics never are)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "flush_rate_hz",
+            50.0,
+            "rate at which received messages are handed to the server",
+            1.0,
+            1000.0,
+            unit="Hz",
+            read_only=True,
+        ),
+        ParamSpec(
+            "discovery_period_s",
+            1.0,
+            "period of the poll for new topics",
+            0.05,
+            60.0,
+            unit="s",
+            read_only=True,
+        ),
+        ParamSpec(
+            "depth",
+            200,
+            "history depth of each reader (messages kept between two flushes)",
+            1,
+            100000,
+            read_only=True,
+        ),
+        ParamSpec(
+            "service_timeout_s",
+            5.0,
+            "a forwarded service call fails after this long",
+            0.1,
+            600.0,
+            unit="s",
+            read_only=True,
+        ),
+        ParamSpec(
+            "nice",
+            0,
+            "niceness added to the whole process at start-up (in a process "
+            "of its own: when the CPU is short the graph's nodes run first and the "
+            "viewer lags; leave 0 when composed with the nodes)",
+            0,
+            19,
+            read_only=True,
+        ),
+        ParamSpec(
+            "server_nice",
+            10,
+            "niceness added to the WebSocket server's threads (the "
+            "SDK's) on top of the process's: composed with the nodes, sending to the "
+            "viewer waits when the CPU is short, the nodes do not",
+            0,
+            19,
+            read_only=True,
+        ),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
@@ -305,9 +377,15 @@ class FoxgloveBridgeNode(Node):
         self.service_failures = 0
         self._closed = False
         # Raw readers on a node that no executor spins: the flush takes their messages.
-        self._reader = Node(f"{self.get_name()}_reader", namespace=self.get_namespace(),
-                            context=self.context, cli_args=[], use_global_arguments=False,
-                            enable_rosout=False, start_parameter_services=False)
+        self._reader = Node(
+            f"{self.get_name()}_reader",
+            namespace=self.get_namespace(),
+            context=self.context,
+            cli_args=[],
+            use_global_arguments=False,
+            enable_rosout=False,
+            start_parameter_services=False,
+        )
         self._clock_reader: Any = None
         self._graph_time = GraphTime()
         self._clients_of = _ClientSubscriptions()
@@ -317,15 +395,22 @@ class FoxgloveBridgeNode(Node):
         threads_before = _thread_ids()
         try:
             self.server = foxglove.start_server(
-                name=self.get_fully_qualified_name(), host=self.params["host"],
-                port=self.params["port"], capabilities=[Capability.Services, Capability.Time],
-                server_listener=self._clients_of, supported_encodings=["cdr"],
-                services=services, context=self._fox_context)
+                name=self.get_fully_qualified_name(),
+                host=self.params["host"],
+                port=self.params["port"],
+                capabilities=[Capability.Services, Capability.Time],
+                server_listener=self._clients_of,
+                supported_encodings=["cdr"],
+                services=services,
+                context=self._fox_context,
+            )
         except Exception as exc:  # address in use, bad host: a start-up error, said plainly
             self._reader.destroy_node()
             self.destroy_node()  # composed, the other nodes run on without it
-            raise ParameterError(f"parameters 'host'/'port': cannot listen on "
-                                 f"{self.params['host']}:{self.params['port']}: {exc}") from None
+            raise ParameterError(
+                f"parameters 'host'/'port': cannot listen on "
+                f"{self.params['host']}:{self.params['port']}: {exc}"
+            ) from None
         self.server_threads = _renice(_thread_ids() - threads_before, self.params["server_nice"])
         self._discover()
         # On the process's grid of periodic tasks (grasp_common.runtime.every): composed
@@ -336,7 +421,8 @@ class FoxgloveBridgeNode(Node):
         self.health = Health(self, self._report, rate_hz=1.0, hardware_id="foxglove_bridge")
         self.get_logger().info(
             f"Foxglove WebSocket server on {self.url} ({SUBPROTOCOL}); services "
-            f"{', '.join(s.name for s in services) or 'none'}; layout {layout_path()}")
+            f"{', '.join(s.name for s in services) or 'none'}; layout {layout_path()}"
+        )
 
     @property
     def url(self) -> str:
@@ -353,15 +439,24 @@ class FoxgloveBridgeNode(Node):
         except Exception:  # the context is shutting down
             return
         for name, types in graph:
-            if (name in self._advertised or name in self._failed or not types or is_hidden(name)
-                    or name in self._excluded or self.count_publishers(name) == 0):
+            if (
+                name in self._advertised
+                or name in self._failed
+                or not types
+                or is_hidden(name)
+                or name in self._excluded
+                or self.count_publishers(name) == 0
+            ):
                 continue
             self._advertise(name, types[0])
         if self._clock_reader is None and self.count_publishers(CLOCK_TOPIC) > 0:
             self._clock_reader = self._reader.create_subscription(
-                Clock, CLOCK_TOPIC, _never_called,
+                Clock,
+                CLOCK_TOPIC,
+                _never_called,
                 QoSProfile(depth=CLOCK_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT),
-                raw=True)
+                raw=True,
+            )
         for topic in self._active:
             # Only a topic whose publishers changed in number is looked at again (the
             # publishers' QoS is a query of ~30 us per topic; their count ~4 us).
@@ -388,8 +483,12 @@ class FoxgloveBridgeNode(Node):
             self.get_logger().warning(f"not advertising {name} ({msgtype}): {exc}")
             self._failed.add(name)
             return
-        channel = Channel(name, message_encoding="cdr", context=self._fox_context,
-                          schema=Schema(name=msgtype, encoding="ros2msg", data=msgdef.encode()))
+        channel = Channel(
+            name,
+            message_encoding="cdr",
+            context=self._fox_context,
+            schema=Schema(name=msgtype, encoding="ros2msg", data=msgdef.encode()),
+        )
         topic = _Topic(name, msgtype, msg_class, channel)
         self._advertised[name] = topic
         self._by_channel[channel.id()] = topic
@@ -414,7 +513,8 @@ class FoxgloveBridgeNode(Node):
         topic.publishers = len(publishers)
         topic.latched, profile = subscription_qos(publishers, self.params["depth"])
         topic.subscription = self._reader.create_subscription(
-            topic.msg_class, topic.name, _never_called, profile, raw=True)
+            topic.msg_class, topic.name, _never_called, profile, raw=True
+        )
 
     def _unsubscribe(self, topic: _Topic) -> None:
         if topic.subscription is not None:
@@ -539,11 +639,19 @@ class FoxgloveBridgeNode(Node):
             return []
         schema = ServiceSchema(
             TRIGGER_TYPE,
-            request=MessageSchema(encoding="cdr", schema=Schema(
-                name=f"{TRIGGER_TYPE}_Request", encoding="ros2msg", data=request_def.encode())),
-            response=MessageSchema(encoding="cdr", schema=Schema(
-                name=f"{TRIGGER_TYPE}_Response", encoding="ros2msg",
-                data=response_def.encode())))
+            request=MessageSchema(
+                encoding="cdr",
+                schema=Schema(
+                    name=f"{TRIGGER_TYPE}_Request", encoding="ros2msg", data=request_def.encode()
+                ),
+            ),
+            response=MessageSchema(
+                encoding="cdr",
+                schema=Schema(
+                    name=f"{TRIGGER_TYPE}_Response", encoding="ros2msg", data=response_def.encode()
+                ),
+            ),
+        )
         services = []
         for name in names:
             resolved = self.resolve_service_name(name)
@@ -560,26 +668,27 @@ class FoxgloveBridgeNode(Node):
             self.service_calls += 1
             try:
                 if request.encoding != "cdr" or not valid_cdr_request(request.payload):
-                    raise ValueError(f"{request.service_name}: expected a CDR-encoded "
-                                     "std_srvs/Trigger request")
+                    raise ValueError(
+                        f"{request.service_name}: expected a CDR-encoded std_srvs/Trigger request"
+                    )
                 if not client.service_is_ready():
-                    raise RuntimeError(f"{request.service_name}: the ROS service is not "
-                                       "available")
+                    raise RuntimeError(f"{request.service_name}: the ROS service is not available")
                 done = threading.Event()
                 future = client.call_async(Trigger.Request())
                 future.add_done_callback(lambda _f: done.set())
                 if not done.wait(timeout):
                     future.cancel()
-                    raise TimeoutError(f"{request.service_name}: no answer within "
-                                       f"{timeout:g} s")
+                    raise TimeoutError(f"{request.service_name}: no answer within {timeout:g} s")
                 response = future.result()
                 if response is None:
                     raise RuntimeError(f"{request.service_name}: the call failed")
             except Exception:
                 self.service_failures += 1
                 raise
-            self.get_logger().info(f"{request.service_name} (client {request.client_id}): "
-                                   f"success={response.success}, {response.message!r}")
+            self.get_logger().info(
+                f"{request.service_name} (client {request.client_id}): "
+                f"success={response.success}, {response.message!r}"
+            )
             return serialize_message(response)
 
         return handle
@@ -587,11 +696,15 @@ class FoxgloveBridgeNode(Node):
     # ------------------------------------------------------------------ status
     def _report(self) -> tuple[int, str, dict[str, Any]]:
         values: dict[str, Any] = {
-            "url": self.url, "advertised": len(self._advertised), "forwarding": len(self._active),
+            "url": self.url,
+            "advertised": len(self._advertised),
+            "forwarding": len(self._active),
             "in_process": sum(t.tap is not None for t in self._active),
             "subscribing_clients": self._clients_of.clients(),
             "forwarded": sum(t.forwarded for t in self._advertised.values()),
-            "service_calls": self.service_calls, "service_failures": self.service_failures}
+            "service_calls": self.service_calls,
+            "service_failures": self.service_failures,
+        }
         values.update({f"forwarded {t.name}": t.forwarded for t in self._active})
         return 0, f"{len(self._active)} of {len(self._advertised)} topics forwarded", values
 

@@ -42,8 +42,17 @@ from typing import Any
 import yaml
 
 TOP_KEYS = {"description", "namespace", "parameters", "nodes"}
-NODE_KEYS = {"name", "package", "executable", "plugin", "namespace", "parameters",
-             "remappings", "required", "args"}
+NODE_KEYS = {
+    "name",
+    "package",
+    "executable",
+    "plugin",
+    "namespace",
+    "parameters",
+    "remappings",
+    "required",
+    "args",
+}
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _NS_TOKEN_RE = re.compile(r"^[A-Za-z_~][A-Za-z0-9_]*$")
 _MODULE_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
@@ -141,8 +150,10 @@ def _check_param_file(path: Path, where: str) -> None:
     except (OSError, yaml.YAMLError) as exc:
         raise GraphError(f"{where}: parameter file {path} is not valid YAML: {exc}") from None
     if not isinstance(data, dict) or not data:
-        raise GraphError(f"{where}: parameter file {path} must map node names "
-                         "(or /**) to {{ros__parameters: {{...}}}}")
+        raise GraphError(
+            f"{where}: parameter file {path} must map node names "
+            "(or /**) to {{ros__parameters: {{...}}}}"
+        )
 
 
 # --------------------------------------------------------------------------- the model
@@ -214,8 +225,9 @@ class Graph:
         return cls.from_dict(data, name=path.stem, base_dir=path.parent, path=path)
 
     @classmethod
-    def from_dict(cls, data: Any, name: str = "graph", base_dir: Path | None = None,
-                  path: Path | None = None) -> Graph:
+    def from_dict(
+        cls, data: Any, name: str = "graph", base_dir: Path | None = None, path: Path | None = None
+    ) -> Graph:
         """Build a graph from parsed YAML (a mapping with ``nodes``, or a list of nodes)."""
         base = (base_dir or Path.cwd()).resolve()
         where = f"graph '{name}'"
@@ -240,8 +252,9 @@ class Graph:
         description = data.get("description", "")
         if not isinstance(description, str):
             raise GraphError(f"{where}: 'description' must be a string")
-        return cls(name=name, path=path, nodes=tuple(nodes), namespace=namespace,
-                   description=description)
+        return cls(
+            name=name, path=path, nodes=tuple(nodes), namespace=namespace, description=description
+        )
 
     def node(self, name: str) -> NodeSpec:
         """The node called ``name`` (raises GraphError naming the known nodes)."""
@@ -251,9 +264,13 @@ class Graph:
         known = ", ".join(n.name for n in self.nodes)
         raise GraphError(f"graph '{self.name}' has no node '{name}'; nodes: {known}")
 
-    def with_overrides(self, namespace: str | None = None, only: Sequence[str] = (),
-                       param_files: Iterable[tuple[str, str]] = (),
-                       sets: Iterable[tuple[str, str, str]] = ()) -> Graph:
+    def with_overrides(
+        self,
+        namespace: str | None = None,
+        only: Sequence[str] = (),
+        param_files: Iterable[tuple[str, str]] = (),
+        sets: Iterable[tuple[str, str, str]] = (),
+    ) -> Graph:
         """A copy with command-line overrides applied.
 
         ``param_files`` are ``(node, file)``; ``sets`` are ``(node, param, yaml_text)``;
@@ -269,16 +286,15 @@ class Graph:
             local = Path(file).expanduser()
             f = find_param_file(str(local.resolve()) if local.is_file() else file, base, where)
             for target in self._targets(node):
-                nodes[target] = replace(nodes[target],
-                                        parameters=(*nodes[target].parameters, f))
+                nodes[target] = replace(nodes[target], parameters=(*nodes[target].parameters, f))
         for node, param, text in sets:
             if not param:
                 raise GraphError(f"--set {node}.{param}=...: empty parameter name")
             value = parse_value(text)
             for target in self._targets(node):
-                nodes[target] = replace(nodes[target],
-                                        parameters=(*nodes[target].parameters,
-                                                    (param, value)))
+                nodes[target] = replace(
+                    nodes[target], parameters=(*nodes[target].parameters, (param, value))
+                )
         selected = tuple(nodes[n.name] for n in self.nodes if not only or n.name in only)
         ns = self.namespace if namespace is None else _namespace(namespace, "--namespace")
         return replace(self, nodes=selected, namespace=ns)
@@ -346,15 +362,17 @@ def resolve_executable(node: NodeSpec) -> list[str]:
     if sibling.is_file() and os.access(sibling, os.X_OK):
         return [str(sibling)]
     pkg = f" of package '{node.package}'" if node.package else ""
-    raise GraphError(f"node '{node.name}': executable '{exe}'{pkg} not found; looked in: "
-                     + ", ".join(looked))
+    raise GraphError(
+        f"node '{node.name}': executable '{exe}'{pkg} not found; looked in: " + ", ".join(looked)
+    )
 
 
 def _no_unknown_keys(data: dict, allowed: set[str], where: str) -> None:
     unknown = sorted(str(k) for k in data if k not in allowed)
     if unknown:
-        raise GraphError(f"{where}: unknown key(s) {', '.join(unknown)}; "
-                         f"allowed: {', '.join(sorted(allowed))}")
+        raise GraphError(
+            f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}"
+        )
 
 
 def _namespace(value: Any, where: str) -> str:
@@ -385,12 +403,15 @@ def _parameters(value: Any, base: Path, where: str) -> tuple[Path | tuple[str, A
                 if not isinstance(key, str) or not key:
                     raise GraphError(f"{where}: parameter names must be strings, got {key!r}")
                 if isinstance(v, dict):
-                    raise GraphError(f"{where}: parameter '{key}': nested mappings are not "
-                                     "parameter values (use dotted names, e.g. 'a.b: 1')")
+                    raise GraphError(
+                        f"{where}: parameter '{key}': nested mappings are not "
+                        "parameter values (use dotted names, e.g. 'a.b: 1')"
+                    )
                 sources.append((key, v))
         else:
-            raise GraphError(f"{where}: 'parameters' entries must be file names or mappings, "
-                             f"got {item!r}")
+            raise GraphError(
+                f"{where}: 'parameters' entries must be file names or mappings, got {item!r}"
+            )
     return tuple(sources)
 
 
@@ -401,8 +422,9 @@ def _node(raw: Any, index: int, base: Path, graph_where: str) -> NodeSpec:
     where = f"{graph_where}, node '{name}'" if name else f"{graph_where}, node #{index + 1}"
     _no_unknown_keys(raw, NODE_KEYS, where)
     if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise GraphError(f"{where}: 'name' must be a ROS node name "
-                         f"([A-Za-z_][A-Za-z0-9_]*), got {name!r}")
+        raise GraphError(
+            f"{where}: 'name' must be a ROS node name ([A-Za-z_][A-Za-z0-9_]*), got {name!r}"
+        )
     executable = raw.get("executable")
     if not isinstance(executable, str) or not executable:
         raise GraphError(f"{where}: missing 'executable'")
@@ -414,26 +436,38 @@ def _node(raw: Any, index: int, base: Path, graph_where: str) -> NodeSpec:
         plugin = _plugin(plugin, base, where)
     remap = raw.get("remappings", {}) or {}
     if not isinstance(remap, dict) or not all(
-            isinstance(k, str) and isinstance(v, str) and k and v for k, v in remap.items()):
+        isinstance(k, str) and isinstance(v, str) and k and v for k, v in remap.items()
+    ):
         raise GraphError(f"{where}: 'remappings' must map topic/service names to names")
     required = raw.get("required", True)
     if not isinstance(required, bool):
         raise GraphError(f"{where}: 'required' must be true or false, got {required!r}")
     args = raw.get("args", []) or []
-    if isinstance(args, str) or not isinstance(args, list) or not all(
-            isinstance(a, (str, int, float)) for a in args):
+    if (
+        isinstance(args, str)
+        or not isinstance(args, list)
+        or not all(isinstance(a, (str, int, float)) for a in args)
+    ):
         raise GraphError(f"{where}: 'args' must be a list of strings")
-    return NodeSpec(name=name, executable=executable, package=package, plugin=plugin,
-                    namespace=_namespace(raw.get("namespace", ""), where),
-                    parameters=_parameters(raw.get("parameters", []), base, where),
-                    remappings=tuple(remap.items()),
-                    required=required, args=tuple(str(a) for a in args), base_dir=base)
+    return NodeSpec(
+        name=name,
+        executable=executable,
+        package=package,
+        plugin=plugin,
+        namespace=_namespace(raw.get("namespace", ""), where),
+        parameters=_parameters(raw.get("parameters", []), base, where),
+        remappings=tuple(remap.items()),
+        required=required,
+        args=tuple(str(a) for a in args),
+        base_dir=base,
+    )
 
 
 def _plugin(value: Any, base: Path, where: str) -> str:
     if not isinstance(value, str) or value.count(":") != 1:
-        raise GraphError(f"{where}: 'plugin' must be 'module:Class' or 'file.py:Class', "
-                         f"got {value!r}")
+        raise GraphError(
+            f"{where}: 'plugin' must be 'module:Class' or 'file.py:Class', got {value!r}"
+        )
     target, cls = value.split(":")
     if not _NAME_RE.match(cls):
         raise GraphError(f"{where}: plugin class {cls!r} is not a Python name")

@@ -92,9 +92,23 @@ FOXGLOVE_NICE = 10
 DEFAULT_GRACE_S = 5.0
 RECORD_COMPRESSIONS = ("none", "zstd", "lz4")
 
-__all__ = ["FOXGLOVE", "FOXGLOVE_NICE", "RECORDER", "Graph", "GraphError", "GraphProcess",
-           "ProcessSpec", "RecorderSpec", "build_processes", "foxglove_node", "foxglove_process",
-           "main", "recorder_process", "start_graph", "with_foxglove"]
+__all__ = [
+    "FOXGLOVE",
+    "FOXGLOVE_NICE",
+    "RECORDER",
+    "Graph",
+    "GraphError",
+    "GraphProcess",
+    "ProcessSpec",
+    "RecorderSpec",
+    "build_processes",
+    "foxglove_node",
+    "foxglove_process",
+    "main",
+    "recorder_process",
+    "start_graph",
+    "with_foxglove",
+]
 
 
 # --------------------------------------------------------------------------- commands
@@ -107,11 +121,21 @@ def composed_command(graph: Graph) -> list[str]:
     """The command that runs every node of ``graph`` in one process."""
     missing = [n.name for n in graph.nodes if not n.plugin]
     if missing:
-        raise GraphError(f"graph '{graph.name}': node(s) {', '.join(missing)} have no "
-                         "'plugin'; cannot run --composed")
-    spec = {"nodes": [{"name": n.name, "plugin": n.plugin,
-                       "cli_args": n.cli_args(graph.namespace),
-                       **({} if n.required else {"required": False})} for n in graph.nodes]}
+        raise GraphError(
+            f"graph '{graph.name}': node(s) {', '.join(missing)} have no "
+            "'plugin'; cannot run --composed"
+        )
+    spec = {
+        "nodes": [
+            {
+                "name": n.name,
+                "plugin": n.plugin,
+                "cli_args": n.cli_args(graph.namespace),
+                **({} if n.required else {"required": False}),
+            }
+            for n in graph.nodes
+        ]
+    }
     return [sys.executable, "-m", "grasp_bringup.composed", json.dumps(spec)]
 
 
@@ -119,8 +143,10 @@ def build_processes(graph: Graph, composed: bool = False) -> list[ProcessSpec]:
     """The processes that run ``graph`` (raises GraphError if an executable is missing)."""
     if composed:
         return [ProcessSpec(COMPOSED, composed_command(graph), required=True)]
-    return [ProcessSpec(n.name, node_command(n, graph.namespace), required=n.required)
-            for n in graph.nodes]
+    return [
+        ProcessSpec(n.name, node_command(n, graph.namespace), required=n.required)
+        for n in graph.nodes
+    ]
 
 
 RECORDER_READY_TIMEOUT_S = 30.0
@@ -137,9 +163,13 @@ class RecorderSpec(ProcessSpec):
         return any(Path(self.out_dir).glob("*.mcap"))
 
 
-def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
-                     compression: str = "none", name: str = RECORDER,
-                     use_sim_time: bool = False) -> RecorderSpec:
+def recorder_process(
+    out_dir: str | os.PathLike[str],
+    namespace: str = "",
+    compression: str = "none",
+    name: str = RECORDER,
+    use_sim_time: bool = False,
+) -> RecorderSpec:
     """The bag recorder of a graph: ``grasp_bag record -o DIR --all`` as a process spec.
 
     It records every contract topic and every other topic that appears (``--all``), in
@@ -156,13 +186,14 @@ def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
         ``grasp_bag`` executable is not installed.
     """
     if compression not in RECORD_COMPRESSIONS:
-        raise GraphError(f"recording compression must be one of "
-                         f"{', '.join(RECORD_COMPRESSIONS)}, not {compression!r}")
+        raise GraphError(
+            f"recording compression must be one of "
+            f"{', '.join(RECORD_COMPRESSIONS)}, not {compression!r}"
+        )
     out = Path(out_dir)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise GraphError(f"cannot record to {out}: it exists and is not an empty directory")
-    exe = resolve_executable(NodeSpec(name=name, executable="grasp_bag",
-                                      package="grasp_bringup"))
+    exe = resolve_executable(NodeSpec(name=name, executable="grasp_bag", package="grasp_bringup"))
     cmd = [*exe, "record", "-o", str(out), "--all"]
     if compression != "none":
         cmd += ["--compression", compression]
@@ -177,8 +208,9 @@ def recorder_process(out_dir: str | os.PathLike[str], namespace: str = "",
     return RecorderSpec(name, cmd, required=False, out_dir=str(out))
 
 
-def foxglove_node(port: int | None = None, host: str | None = None, nice: int = 0,
-                  name: str = FOXGLOVE) -> NodeSpec:
+def foxglove_node(
+    port: int | None = None, host: str | None = None, nice: int = 0, name: str = FOXGLOVE
+) -> NodeSpec:
     """The Foxglove bridge as a node of a graph (not required), listening on ``host:port``
     (None: the bridge's defaults) at niceness ``nice`` (0: composed with the nodes, where
     it must not lower theirs). Raises GraphError for a bad port or niceness.
@@ -192,13 +224,19 @@ def foxglove_node(port: int | None = None, host: str | None = None, nice: int = 
         params.append(("host", host))
     if port is not None:
         params.append(("port", int(port)))
-    return NodeSpec(name=name, executable=FOXGLOVE, package="grasp_bringup",
-                    plugin="grasp_bringup.foxglove_bridge:FoxgloveBridgeNode",
-                    parameters=tuple(params), required=False)
+    return NodeSpec(
+        name=name,
+        executable=FOXGLOVE,
+        package="grasp_bringup",
+        plugin="grasp_bringup.foxglove_bridge:FoxgloveBridgeNode",
+        parameters=tuple(params),
+        required=False,
+    )
 
 
-def with_foxglove(graph: Graph, port: int | None = None, host: str | None = None,
-                  name: str = FOXGLOVE) -> Graph:
+def with_foxglove(
+    graph: Graph, port: int | None = None, host: str | None = None, name: str = FOXGLOVE
+) -> Graph:
     """``graph`` with the Foxglove bridge as one more node (not required), for
     ``--composed``: in the nodes' process it takes their in-process hops through taps
     (no DDS reception for them, see :mod:`grasp_bringup.foxglove_bridge`); a bridge that
@@ -209,8 +247,13 @@ def with_foxglove(graph: Graph, port: int | None = None, host: str | None = None
     return replace(graph, nodes=(*graph.nodes, foxglove_node(port, host, nice=0, name=name)))
 
 
-def foxglove_process(namespace: str = "", port: int | None = None, host: str | None = None,
-                     nice: int = FOXGLOVE_NICE, name: str = FOXGLOVE) -> ProcessSpec:
+def foxglove_process(
+    namespace: str = "",
+    port: int | None = None,
+    host: str | None = None,
+    nice: int = FOXGLOVE_NICE,
+    name: str = FOXGLOVE,
+) -> ProcessSpec:
     """The Foxglove bridge of a graph (``foxglove_bridge``) as a process spec.
 
     It runs in ``namespace`` (the graph's, so ``grasp/start`` resolves like the nodes'
@@ -249,9 +292,16 @@ class GraphProcess:
         Names of the processes stopped last (bag recorders).
     """
 
-    def __init__(self, graph: Graph, processes: Sequence[ManagedProcess], composed: bool,
-                 sink: LineSink | None = None, grace: float = DEFAULT_GRACE_S,
-                 recorders: Sequence[str] = (), shm_before: set[str] | None = None) -> None:
+    def __init__(
+        self,
+        graph: Graph,
+        processes: Sequence[ManagedProcess],
+        composed: bool,
+        sink: LineSink | None = None,
+        grace: float = DEFAULT_GRACE_S,
+        recorders: Sequence[str] = (),
+        shm_before: set[str] | None = None,
+    ) -> None:
         self.graph = graph
         self._shm_before = fastdds_files() if shm_before is None else set(shm_before)
         self.shm_removed: list[str] = []
@@ -304,15 +354,19 @@ class GraphProcess:
             if p.required:
                 if code != 0:
                     self.failure = (p.name, code)
-                    self._say(f"required node '{p.name}' exited with {describe_exit(code)}; "
-                              "stopping the graph")
+                    self._say(
+                        f"required node '{p.name}' exited with {describe_exit(code)}; "
+                        "stopping the graph"
+                    )
                 else:
                     self._say(f"required node '{p.name}' exited with code 0; stopping the graph")
                 self.status = 1 if code != 0 else 0
                 self.stop()
                 return self.status
-            self._say(f"node '{p.name}' exited with {describe_exit(code)} "
-                      "(not required; the graph keeps running)")
+            self._say(
+                f"node '{p.name}' exited with {describe_exit(code)} "
+                "(not required; the graph keeps running)"
+            )
         if all(p.returncode is not None for p in self.processes):
             self.status = 0 if all(p.returncode == 0 for p in self.processes) else 1
             self.stop()
@@ -330,8 +384,9 @@ class GraphProcess:
                 return None
             time.sleep(interval)
 
-    def stop(self, timeout: float | None = None,
-             abort: threading.Event | None = None) -> dict[str, int]:
+    def stop(
+        self, timeout: float | None = None, abort: threading.Event | None = None
+    ) -> dict[str, int]:
         """Stop every process and return the exit codes.
 
         SIGINT first, SIGTERM after ``timeout`` s (default: :attr:`grace`), then SIGKILL;
@@ -351,8 +406,9 @@ class GraphProcess:
         self.exit_codes = {p.name: codes[p.name] for p in self.processes}
         failed = [n for n, c in self.exit_codes.items() if c != 0]
         if failed:
-            self.clean_shm(", ".join(f"'{n}' ({describe_exit(self.exit_codes[n])})"
-                                     for n in failed))
+            self.clean_shm(
+                ", ".join(f"'{n}' ({describe_exit(self.exit_codes[n])})" for n in failed)
+            )
         return dict(self.exit_codes)
 
     def clean_shm(self, who: str = "the graph") -> list[str]:
@@ -366,8 +422,9 @@ class GraphProcess:
             return []
         if removed:
             self.shm_removed.extend(removed)
-            self._say(f"removed {len(removed)} Fast DDS shared-memory file(s) in /dev/shm "
-                      f"left by {who}")
+            self._say(
+                f"removed {len(removed)} Fast DDS shared-memory file(s) in /dev/shm left by {who}"
+            )
         return removed
 
     def __enter__(self) -> GraphProcess:
@@ -387,13 +444,17 @@ class GraphProcess:
             self._sink(PROG, text)
 
 
-def start_graph(graph: Graph | str, composed: bool = False,
-                env: Mapping[str, str] | None = None,
-                overrides: Mapping[str, Any] | None = None,
-                extra_processes: Sequence[ProcessSpec] = (),
-                sink: LineSink | None = None, buffer_lines: int = 5000,
-                grace: float = DEFAULT_GRACE_S,
-                recorders: Sequence[ProcessSpec] = ()) -> GraphProcess:
+def start_graph(
+    graph: Graph | str,
+    composed: bool = False,
+    env: Mapping[str, str] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    extra_processes: Sequence[ProcessSpec] = (),
+    sink: LineSink | None = None,
+    buffer_lines: int = 5000,
+    grace: float = DEFAULT_GRACE_S,
+    recorders: Sequence[ProcessSpec] = (),
+) -> GraphProcess:
     """Start ``graph`` and return its handle.
 
     Parameters
@@ -434,15 +495,23 @@ def start_graph(graph: Graph | str, composed: bool = False,
     started: list[ManagedProcess] = []
     try:
         for spec in specs:
-            started.append(ManagedProcess(spec, env=child_env, sink=sink,
-                                          buffer_lines=buffer_lines))
+            started.append(
+                ManagedProcess(spec, env=child_env, sink=sink, buffer_lines=buffer_lines)
+            )
             if len(started) == len(recorders):
                 _wait_until_ready(started, sink)
     except OSError as exc:
         stop_all(started, grace=2.0)
         raise GraphError(f"cannot start {spec.name}: {exc}") from None
-    return GraphProcess(graph, started, composed, sink=sink, grace=grace,
-                        recorders=[r.name for r in recorders], shm_before=shm_before)
+    return GraphProcess(
+        graph,
+        started,
+        composed,
+        sink=sink,
+        grace=grace,
+        recorders=[r.name for r in recorders],
+        shm_before=shm_before,
+    )
 
 
 def _wait_until_ready(procs: Sequence[ManagedProcess], sink: LineSink | None) -> None:
@@ -454,50 +523,96 @@ def _wait_until_ready(procs: Sequence[ManagedProcess], sink: LineSink | None) ->
         time.sleep(0.02)
     for p in waiting:
         if sink is not None:
-            sink(PROG, f"recorder '{p.name}' not ready after {RECORDER_READY_TIMEOUT_S:g} s; "
-                       "starting the nodes anyway")
+            sink(
+                PROG,
+                f"recorder '{p.name}' not ready after {RECORDER_READY_TIMEOUT_S:g} s; "
+                "starting the nodes anyway",
+            )
 
 
 # --------------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser (further options, e.g. recording, plug in here)."""
     parser = argparse.ArgumentParser(
-        prog=PROG, formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog=PROG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Run a graph description: every node in its own process (default) "
-                    "or all nodes composed in one process.",
+        "or all nodes composed in one process.",
         epilog="GRAPH is a path or a name searched in $GRASP_GRAPH_PATH, ./ros2_ws/graphs, "
-               "the source tree's ros2_ws/graphs and share/grasp_bringup/graphs under "
-               "AMENT_PREFIX_PATH.\nExit codes: 0 stopped on request or after --duration, "
-               "1 a required node failed, 2 bad description or usage.")
+        "the source tree's ros2_ws/graphs and share/grasp_bringup/graphs under "
+        "AMENT_PREFIX_PATH.\nExit codes: 0 stopped on request or after --duration, "
+        "1 a required node failed, 2 bad description or usage.",
+    )
     parser.add_argument("graph", nargs="?", metavar="GRAPH", help="graph description")
-    parser.add_argument("--composed", action="store_true",
-                        help="run all nodes in one process (uses each node's 'plugin')")
-    parser.add_argument("--namespace", metavar="NS",
-                        help="namespace of the graph (replaces the description's)")
-    parser.add_argument("--set", dest="sets", action="append", default=[],
-                        metavar="NODE.PARAM=VALUE",
-                        help="set a parameter (VALUE is YAML; NODE '*' = every node)")
-    parser.add_argument("--param-file", dest="param_files", action="append", default=[],
-                        metavar="NODE=FILE", help="add a parameter file to a node ('*' = all)")
-    parser.add_argument("--only", action="append", nargs="+", default=[], metavar="NODE",
-                        help="run only these nodes")
-    parser.add_argument("--duration", type=_positive_float, metavar="S",
-                        help="stop cleanly after S seconds")
-    parser.add_argument("--grace", type=_positive_float, default=DEFAULT_GRACE_S, metavar="S",
-                        help=f"SIGINT-to-SIGTERM grace period (default {DEFAULT_GRACE_S:g} s)")
-    parser.add_argument("--record", metavar="DIR",
-                        help="record every topic to a new rosbag2 MCAP bag DIR (the recorder "
-                             "starts before the nodes and stops after them)")
-    parser.add_argument("--record-zstd", action="store_true",
-                        help="zstd-compress the recorded bag's chunks")
-    parser.add_argument("--foxglove", action="store_true",
-                        help="also run the Foxglove bridge, a WebSocket server for the "
-                             "Foxglove app, ws://127.0.0.1:8765 by default (with --composed "
-                             "composed with the nodes, else its own process)")
-    parser.add_argument("--foxglove-port", type=int, metavar="PORT",
-                        help="TCP port of the Foxglove bridge (with --foxglove; default 8765)")
-    parser.add_argument("--list", action="store_true",
-                        help="list the graph's nodes (or, without GRAPH, the known graphs)")
+    parser.add_argument(
+        "--composed",
+        action="store_true",
+        help="run all nodes in one process (uses each node's 'plugin')",
+    )
+    parser.add_argument(
+        "--namespace", metavar="NS", help="namespace of the graph (replaces the description's)"
+    )
+    parser.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="NODE.PARAM=VALUE",
+        help="set a parameter (VALUE is YAML; NODE '*' = every node)",
+    )
+    parser.add_argument(
+        "--param-file",
+        dest="param_files",
+        action="append",
+        default=[],
+        metavar="NODE=FILE",
+        help="add a parameter file to a node ('*' = all)",
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        nargs="+",
+        default=[],
+        metavar="NODE",
+        help="run only these nodes",
+    )
+    parser.add_argument(
+        "--duration", type=_positive_float, metavar="S", help="stop cleanly after S seconds"
+    )
+    parser.add_argument(
+        "--grace",
+        type=_positive_float,
+        default=DEFAULT_GRACE_S,
+        metavar="S",
+        help=f"SIGINT-to-SIGTERM grace period (default {DEFAULT_GRACE_S:g} s)",
+    )
+    parser.add_argument(
+        "--record",
+        metavar="DIR",
+        help="record every topic to a new rosbag2 MCAP bag DIR (the recorder "
+        "starts before the nodes and stops after them)",
+    )
+    parser.add_argument(
+        "--record-zstd", action="store_true", help="zstd-compress the recorded bag's chunks"
+    )
+    parser.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="also run the Foxglove bridge, a WebSocket server for the "
+        "Foxglove app, ws://127.0.0.1:8765 by default (with --composed "
+        "composed with the nodes, else its own process)",
+    )
+    parser.add_argument(
+        "--foxglove-port",
+        type=int,
+        metavar="PORT",
+        help="TCP port of the Foxglove bridge (with --foxglove; default 8765)",
+    )
+    parser.add_argument(
+        "--list",
+        action="store_true",
+        help="list the graph's nodes (or, without GRAPH, the known graphs)",
+    )
     parser.add_argument("--dry-run", action="store_true", help="print the commands and exit")
     return parser
 
@@ -512,8 +627,11 @@ def extra_processes_from_args(args: argparse.Namespace, graph: Graph) -> list[Pr
         if args.record_zstd:
             raise GraphError("--record-zstd needs --record DIR")
         return []
-    return [recorder_process(args.record, graph.namespace,
-                             compression="zstd" if args.record_zstd else "none")]
+    return [
+        recorder_process(
+            args.record, graph.namespace, compression="zstd" if args.record_zstd else "none"
+        )
+    ]
 
 
 def foxglove_from_args(args: argparse.Namespace, graph: Graph) -> list[ProcessSpec]:
@@ -591,24 +709,33 @@ def _print_list(graph: Graph) -> None:
         except GraphError:
             where = "(executable not found)"
         flags = "" if n.required else " [not required]"
-        print(f"  {n.name}{flags}: package {n.package or '-'}, executable {n.executable} "
-              f"-> {where}, plugin {n.plugin or '-'}")
+        print(
+            f"  {n.name}{flags}: package {n.package or '-'}, executable {n.executable} "
+            f"-> {where}, plugin {n.plugin or '-'}"
+        )
 
 
 def _pid_table(handle: GraphProcess, commands: Mapping[str, Sequence[str]]) -> str:
     width = max(len(n) for n in handle.pids)
     mode = "composed in one process" if handle.composed else "one process per node"
-    rows = [f"graph '{handle.graph.name}': {len(handle.graph.nodes)} node(s), {mode}",
-            f"  {'NAME':<{width}}  {'PID':>7}  COMMAND"]
+    rows = [
+        f"graph '{handle.graph.name}': {len(handle.graph.nodes)} node(s), {mode}",
+        f"  {'NAME':<{width}}  {'PID':>7}  COMMAND",
+    ]
     for name, pid in handle.pids.items():
         cmd = shlex.join(commands[name])
         rows.append(f"  {name:<{width}}  {pid:>7}  {cmd if len(cmd) < 200 else cmd[:197] + '...'}")
     return "\n".join(rows)
 
 
-def _supervise(handle: GraphProcess, specs: Sequence[ProcessSpec], args: argparse.Namespace,
-               printer: _Printer, stop_requested: threading.Event,
-               abort: threading.Event) -> int:
+def _supervise(
+    handle: GraphProcess,
+    specs: Sequence[ProcessSpec],
+    args: argparse.Namespace,
+    printer: _Printer,
+    stop_requested: threading.Event,
+    abort: threading.Event,
+) -> int:
     """Print the PID table, then wait for a stop request, --duration or a node's exit."""
     printer(PROG, _pid_table(handle, {s.name: s.cmd for s in specs}))
     deadline = None if args.duration is None else time.monotonic() + args.duration
@@ -678,8 +805,14 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
-            handle = start_graph(graph, composed=args.composed, recorders=recorders,
-                                 extra_processes=bridges, sink=printer, grace=args.grace)
+            handle = start_graph(
+                graph,
+                composed=args.composed,
+                recorders=recorders,
+                extra_processes=bridges,
+                sink=printer,
+                grace=args.grace,
+            )
         except GraphError as exc:
             print(f"{PROG}: error: {exc}", file=sys.stderr)
             return 2
@@ -692,8 +825,9 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         printer(PROG, f"stopped ({summary})")
         if handle.failure is not None:
             name, code = handle.failure
-            print(f"{PROG}: required node '{name}' failed with {describe_exit(code)}",
-                  file=sys.stderr)
+            print(
+                f"{PROG}: required node '{name}' failed with {describe_exit(code)}", file=sys.stderr
+            )
         return status
     finally:
         for s, h in previous.items():

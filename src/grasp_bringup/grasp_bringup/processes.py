@@ -65,7 +65,7 @@ class LineBuffer:
         seen = 0
         with self._cond:
             while True:
-                fresh = list(self._lines)[-(self._total - seen):] if self._total > seen else []
+                fresh = list(self._lines)[-(self._total - seen) :] if self._total > seen else []
                 seen = self._total
                 for line in fresh:
                     if match(line):
@@ -103,8 +103,13 @@ class ProcessSpec:
 class ManagedProcess:
     """One child process in its own process group, its output read into a LineBuffer."""
 
-    def __init__(self, spec: ProcessSpec, env: Mapping[str, str] | None = None,
-                 sink: LineSink | None = None, buffer_lines: int = 5000) -> None:
+    def __init__(
+        self,
+        spec: ProcessSpec,
+        env: Mapping[str, str] | None = None,
+        sink: LineSink | None = None,
+        buffer_lines: int = 5000,
+    ) -> None:
         self.spec = spec
         self.name = spec.name
         self.required = spec.required
@@ -114,11 +119,16 @@ class ManagedProcess:
         full_env.setdefault("PYTHONUNBUFFERED", "1")
         self._sink = sink
         self.popen = subprocess.Popen(
-            list(spec.cmd), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT, env=full_env, cwd=spec.cwd, start_new_session=True)
+            list(spec.cmd),
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            env=full_env,
+            cwd=spec.cwd,
+            start_new_session=True,
+        )
         self.pid = self.popen.pid
-        self._reader = threading.Thread(target=self._read, name=f"output-{spec.name}",
-                                        daemon=True)
+        self._reader = threading.Thread(target=self._read, name=f"output-{spec.name}", daemon=True)
         self._reader.start()
 
     def _read(self) -> None:
@@ -172,16 +182,23 @@ def describe_exit(code: int | None) -> str:
     return f"code {code}"
 
 
-def stop_all(procs: Iterable[ManagedProcess], grace: float = 5.0, term_grace: float = 2.0,
-             abort: threading.Event | None = None) -> dict[str, int]:
+def stop_all(
+    procs: Iterable[ManagedProcess],
+    grace: float = 5.0,
+    term_grace: float = 2.0,
+    abort: threading.Event | None = None,
+) -> dict[str, int]:
     """Stop every process: SIGINT to all, wait up to ``grace`` s, SIGTERM, wait, SIGKILL.
 
     Setting ``abort`` (e.g. on a second Ctrl-C) cuts the remaining waits short. Processes
     left in a child's process group after it exits are killed too. Returns exit codes.
     """
     procs = list(procs)
-    for sig, wait_s in ((signal.SIGINT, grace), (signal.SIGTERM, term_grace),
-                        (signal.SIGKILL, 5.0)):
+    for sig, wait_s in (
+        (signal.SIGINT, grace),
+        (signal.SIGTERM, term_grace),
+        (signal.SIGKILL, 5.0),
+    ):
         running = [p for p in procs if p.alive()]
         if not running:
             break
@@ -211,7 +228,7 @@ def process_group_members(pgid: int) -> list[int]:
                 stat = f.read().decode(errors="replace")
         except OSError:
             continue
-        fields = stat[stat.rfind(")") + 2:].split()
+        fields = stat[stat.rfind(")") + 2 :].split()
         if len(fields) > 2 and fields[0] != "Z" and int(fields[2]) == pgid:
             members.append(int(entry))
     return members

@@ -52,7 +52,7 @@ MIN_AGE_S = 0.5
 def is_fastdds_name(name: str) -> bool:
     """Whether ``name`` is a Fast DDS file of /dev/shm (segment, port, lock or semaphore)."""
     if name.startswith(SEM_PREFIX):
-        name = name[len(SEM_PREFIX):]
+        name = name[len(SEM_PREFIX) :]
     return name.startswith(PREFIXES)
 
 
@@ -89,7 +89,7 @@ def is_locked(path: Path) -> bool | None:
 def _base(name: str) -> str:
     """The segment or port a lock file or semaphore belongs to."""
     if name.startswith(SEM_PREFIX) and name.endswith(SEM_SUFFIX):
-        return name[len(SEM_PREFIX):-len(SEM_SUFFIX)]
+        return name[len(SEM_PREFIX) : -len(SEM_SUFFIX)]
     if name.endswith(LOCK_SUFFIXES):
         return name[:-3]
     return name
@@ -97,8 +97,11 @@ def _base(name: str) -> str:
 
 def _family(base: str, names: set[str]) -> set[str]:
     """The files of one segment or port that exist among ``names``."""
-    return {n for n in (base, f"{base}_el", f"{base}_sl", f"{SEM_PREFIX}{base}{SEM_SUFFIX}")
-            if n in names}
+    return {
+        n
+        for n in (base, f"{base}_el", f"{base}_sl", f"{SEM_PREFIX}{base}{SEM_SUFFIX}")
+        if n in names
+    }
 
 
 def mapped_names(shm_dir: Path = SHM_DIR) -> set[str]:
@@ -115,7 +118,7 @@ def mapped_names(shm_dir: Path = SHM_DIR) -> set[str]:
                 for line in f:
                     at = line.find(prefix)
                     if at >= 0:
-                        mapped.add(line[at + len(prefix):].strip().removesuffix(" (deleted)"))
+                        mapped.add(line[at + len(prefix) :].strip().removesuffix(" (deleted)"))
         except OSError:  # the process ended meanwhile, or its maps are not ours to read
             continue
     return mapped
@@ -131,8 +134,9 @@ def _age_s(path: Path, now: float) -> float | None:
         return None
 
 
-def stale_files(shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_S,
-                only: Iterable[str] | None = None) -> list[str]:
+def stale_files(
+    shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_S, only: Iterable[str] | None = None
+) -> list[str]:
     """Fast DDS files of ``shm_dir`` whose owners are gone (see the module docstring).
 
     ``only`` limits the answer to segments and ports with a file among these names (e.g.
@@ -141,8 +145,7 @@ def stale_files(shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_S,
     return sorted(_scan(shm_dir, min_age_s, only)[0])
 
 
-def _scan(shm_dir: Path, min_age_s: float, only: Iterable[str] | None
-          ) -> tuple[set[str], float]:
+def _scan(shm_dir: Path, min_age_s: float, only: Iterable[str] | None) -> tuple[set[str], float]:
     """The stale files, and how long until the youngest file kept for its age is old
     enough to be judged (0: none).
     """
@@ -152,8 +155,9 @@ def _scan(shm_dir: Path, min_age_s: float, only: Iterable[str] | None
     stale: set[str] = set()
     held: set[str] = set()
     wait_s = 0.0
-    for lock in sorted(n for n in names if n.endswith(LOCK_SUFFIXES)
-                       and not n.startswith(SEM_PREFIX)):
+    for lock in sorted(
+        n for n in names if n.endswith(LOCK_SUFFIXES) and not n.startswith(SEM_PREFIX)
+    ):
         base = _base(lock)
         if wanted is not None and base not in wanted:
             continue
@@ -171,10 +175,14 @@ def _scan(shm_dir: Path, min_age_s: float, only: Iterable[str] | None
             held.add(base)
     for base in held:  # one live lock (_el or _sl) keeps the whole family
         stale -= _family(base, names)
-    lockless = sorted(n for n in names - stale if _base(n) not in held
-                      and not n.endswith(LOCK_SUFFIXES)
-                      and (wanted is None or _base(n) in wanted)
-                      and not ({f"{_base(n)}_el", f"{_base(n)}_sl"} & names))
+    lockless = sorted(
+        n
+        for n in names - stale
+        if _base(n) not in held
+        and not n.endswith(LOCK_SUFFIXES)
+        and (wanted is None or _base(n) in wanted)
+        and not ({f"{_base(n)}_el", f"{_base(n)}_sl"} & names)
+    )
     old = []
     for name in lockless:
         age = _age_s(shm_dir / name, now)
@@ -193,8 +201,12 @@ def _scan(shm_dir: Path, min_age_s: float, only: Iterable[str] | None
     return stale, wait_s
 
 
-def clean_stale(shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_S,
-                only: Iterable[str] | None = None, wait: bool = False) -> list[str]:
+def clean_stale(
+    shm_dir: Path = SHM_DIR,
+    min_age_s: float = MIN_AGE_S,
+    only: Iterable[str] | None = None,
+    wait: bool = False,
+) -> list[str]:
     """Remove the files :func:`stale_files` finds; the names removed.
 
     With ``wait``, files kept only for their age are waited for (at most ``min_age_s``)
@@ -217,11 +229,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m grasp_bringup.shm",
         description="Remove the Fast DDS shared-memory files in /dev/shm whose owner process "
-                    "is gone (left by SIGKILLed or crashed ROS 2 processes).")
+        "is gone (left by SIGKILLed or crashed ROS 2 processes).",
+    )
     parser.add_argument("--dry-run", action="store_true", help="list them, remove nothing")
     parser.add_argument("--dir", type=Path, default=SHM_DIR, help="default: %(default)s")
-    parser.add_argument("--min-age", type=float, default=MIN_AGE_S, metavar="S",
-                        help="leave files younger than this (default %(default)s s)")
+    parser.add_argument(
+        "--min-age",
+        type=float,
+        default=MIN_AGE_S,
+        metavar="S",
+        help="leave files younger than this (default %(default)s s)",
+    )
     args = parser.parse_args(argv)
     if args.dry_run:
         names = stale_files(args.dir, args.min_age)

@@ -18,11 +18,13 @@ import pytest
 
 from grasp_bringup.shm import clean_stale, is_fastdds_name, is_locked, main, stale_files
 
-HOLD = ("import fcntl, os, sys, time\n"
-        "fd = os.open(sys.argv[1], os.O_RDONLY)\n"
-        "fcntl.flock(fd, fcntl.LOCK_SH if sys.argv[2] == 'shared' else fcntl.LOCK_EX)\n"
-        "print('locked', flush=True)\n"
-        "time.sleep(60)\n")
+HOLD = (
+    "import fcntl, os, sys, time\n"
+    "fd = os.open(sys.argv[1], os.O_RDONLY)\n"
+    "fcntl.flock(fd, fcntl.LOCK_SH if sys.argv[2] == 'shared' else fcntl.LOCK_EX)\n"
+    "print('locked', flush=True)\n"
+    "time.sleep(60)\n"
+)
 
 
 def _make(d: Path, *names: str, age_s: float = 10.0) -> None:
@@ -33,8 +35,9 @@ def _make(d: Path, *names: str, age_s: float = 10.0) -> None:
 
 
 def _hold(path: Path, mode: str = "exclusive") -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-c", HOLD, str(path), mode],
-                            stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HOLD, str(path), mode], stdout=subprocess.PIPE, text=True
+    )
     assert proc.stdout.readline().strip() == "locked"
     return proc
 
@@ -94,17 +97,24 @@ def test_young_files_are_judged_once_old_enough_when_waiting(tmp_path: Path, own
 def test_a_port_without_lock_file_is_removed_only_when_nobody_maps_it(tmp_path: Path) -> None:
     _make(tmp_path, "fastrtps_port7000", "sem.fastrtps_port7000_mutex", "fastrtps_port7001")
     with open(tmp_path / "fastrtps_port7001", "r+b") as f, mmap.mmap(f.fileno(), 0):
-        assert stale_files(tmp_path, min_age_s=5.0) == ["fastrtps_port7000",
-                                                        "sem.fastrtps_port7000_mutex"]
-    assert stale_files(tmp_path, min_age_s=5.0) == ["fastrtps_port7000", "fastrtps_port7001",
-                                                    "sem.fastrtps_port7000_mutex"]
+        assert stale_files(tmp_path, min_age_s=5.0) == [
+            "fastrtps_port7000",
+            "sem.fastrtps_port7000_mutex",
+        ]
+    assert stale_files(tmp_path, min_age_s=5.0) == [
+        "fastrtps_port7000",
+        "fastrtps_port7001",
+        "sem.fastrtps_port7000_mutex",
+    ]
 
 
 def test_command_line_dry_run_and_clean(tmp_path: Path, capsys) -> None:
     _make(tmp_path, "fastrtps_00000000000000aa", "fastrtps_00000000000000aa_el")
     assert main(["--dir", str(tmp_path), "--dry-run"]) == 0
-    assert capsys.readouterr().out.split() == ["fastrtps_00000000000000aa",
-                                               "fastrtps_00000000000000aa_el"]
+    assert capsys.readouterr().out.split() == [
+        "fastrtps_00000000000000aa",
+        "fastrtps_00000000000000aa_el",
+    ]
     assert len(list(tmp_path.iterdir())) == 2
     assert main(["--dir", str(tmp_path)]) == 0
     assert not list(tmp_path.iterdir())

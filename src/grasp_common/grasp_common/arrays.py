@@ -209,8 +209,9 @@ class Noise:
     batch uses child ``first + i``), so a batch can continue another's numbering.
     """
 
-    def __init__(self, seed: int | None, n: int | None = None, block: int = 1024,
-                 first: int = 0) -> None:
+    def __init__(
+        self, seed: int | None, n: int | None = None, block: int = 1024, first: int = 0
+    ) -> None:
         count = 1 if n is None else n
         children = np.random.SeedSequence(seed).spawn(first + count)[first:]
         self._rngs = [np.random.default_rng(c) for c in children]

@@ -106,7 +106,7 @@ class StampedCodec:
     def frame_of(self, data: bytes) -> str:
         """The ``header.frame_id`` of a message's CDR bytes."""
         length = int.from_bytes(data[12:16], "little")
-        return bytes(data[16:16 + length - 1]).decode()
+        return bytes(data[16 : 16 + length - 1]).decode()
 
 
 def raw_publish(publisher) -> Callable[[bytes], None]:
@@ -142,8 +142,9 @@ class CdrPublisher:
     :data:`MATCH_CHECK_S`).
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 overrides: bool = True) -> None:
+    def __init__(
+        self, node: Node, typename: str, topic: str, qos: Any, overrides: bool = True
+    ) -> None:
         from grasp_common.qos import create_publisher
 
         self.typename = typename
@@ -171,10 +172,15 @@ class CdrPublisher:
             self._publish(bytes(self._serialize(msg, self.typename)))
 
 
-def cdr_subscription(node: Node, typename: str, topic: str, qos: Any,
-                     callback: Callable[[Any], None],
-                     on_error: Callable[[Exception], None] | None = None,
-                     overrides: bool = True):
+def cdr_subscription(
+    node: Node,
+    typename: str,
+    topic: str,
+    qos: Any,
+    callback: Callable[[Any], None],
+    on_error: Callable[[Exception], None] | None = None,
+    overrides: bool = True,
+):
     """Subscribe with rosbags' decoder: ``callback(msg)`` gets a rosbags message object
     (``overrides``: the QoS override parameters of :func:`grasp_common.qos.overriding`).
     """
@@ -191,8 +197,7 @@ def cdr_subscription(node: Node, typename: str, topic: str, qos: Any,
             return
         callback(msg)
 
-    return create_subscription(node, ros_type(typename), topic, on_bytes, qos, overrides,
-                               raw=True)
+    return create_subscription(node, ros_type(typename), topic, on_bytes, qos, overrides, raw=True)
 
 
 def message(typename: str, **fields: Any) -> Any:
@@ -213,8 +218,7 @@ def _fields(typename: str):
     return TYPESTORE.fielddefs[typename][1]
 
 
-_BASE_DEFAULTS = {"bool": False, "string": "", "wstring": "", "float32": 0.0,
-                  "float64": 0.0}
+_BASE_DEFAULTS = {"bool": False, "string": "", "wstring": "", "float32": 0.0, "float64": 0.0}
 
 
 def _default(kind, sub):
@@ -240,7 +244,18 @@ def _default(kind, sub):
     raise ValueError(f"unknown field kind {kind!r}")
 
 
-_NUMPY = {"float32": "float32", "float64": "float64", "int8": "int8", "uint8": "uint8",
-          "int16": "int16", "uint16": "uint16", "int32": "int32", "uint32": "uint32",
-          "int64": "int64", "uint64": "uint64", "byte": "uint8", "char": "uint8",
-          "octet": "uint8"}
+_NUMPY = {
+    "float32": "float32",
+    "float64": "float64",
+    "int8": "int8",
+    "uint8": "uint8",
+    "int16": "int16",
+    "uint16": "uint16",
+    "int32": "int32",
+    "uint32": "uint32",
+    "int64": "int64",
+    "uint64": "uint64",
+    "byte": "uint8",
+    "char": "uint8",
+    "octet": "uint8",
+}

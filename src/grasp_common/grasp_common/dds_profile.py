@@ -36,8 +36,9 @@ DEFAULT_FILE = "DEFAULT_FASTRTPS_PROFILES.xml"
 SWITCH = "GRASP_FASTDDS_PROFILE"
 
 
-def use_project_profile(environ: MutableMapping[str, str] | None = None,
-                        cwd: Path | None = None) -> bool:
+def use_project_profile(
+    environ: MutableMapping[str, str] | None = None, cwd: Path | None = None
+) -> bool:
     """Point Fast DDS at the project's profile unless the user configured Fast DDS (see
     the module docstring); return whether it did.
 

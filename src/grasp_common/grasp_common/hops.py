@@ -107,8 +107,15 @@ class StampedPublisher:
     :data:`grasp_common.cdr.STAMPED_FLOATS`).
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 frame_id: str = "", overrides: bool = True) -> None:
+    def __init__(
+        self,
+        node: Node,
+        typename: str,
+        topic: str,
+        qos: Any,
+        frame_id: str = "",
+        overrides: bool = True,
+    ) -> None:
         self.codec = StampedCodec(typename, frame_id)
         self.publisher = create_publisher(node, ros_type(typename), topic, qos, overrides)
         self._topic = _topic(node, self.publisher.topic_name)
@@ -119,8 +126,7 @@ class StampedPublisher:
         self._publish = raw_publish(self.publisher)
         self._next_check_ns = 0
         self._remote = True
-        self._matches: weakref.WeakKeyDictionary[_Receiver, bool] = (
-            weakref.WeakKeyDictionary())
+        self._matches: weakref.WeakKeyDictionary[_Receiver, bool] = weakref.WeakKeyDictionary()
         self.dds_published = 0
 
     def publish(self, stamp_ns: int, values: Sequence[float]) -> None:
@@ -158,8 +164,7 @@ class StampedPublisher:
         for receiver in self._receivers:
             match = matches.get(receiver)
             if match is None:
-                match = matches[receiver] = compatible(self.publisher.qos_profile,
-                                                       receiver.qos)
+                match = matches[receiver] = compatible(self.publisher.qos_profile, receiver.qos)
             count += match
         return count
 
@@ -176,8 +181,9 @@ class _Receiver:
     on DDS for it, and its callback runs from the executor, not inside their publish).
     """
 
-    def __init__(self, node: Node, typename: str, resolved_name: str, qos: Any,
-                 in_process: bool = True) -> None:
+    def __init__(
+        self, node: Node, typename: str, resolved_name: str, qos: Any, in_process: bool = True
+    ) -> None:
         self.qos = qos  # of its DDS reader
         self._decode = StampedCodec(typename).decode
         self._recent: deque[int] = deque(maxlen=RECENT)
@@ -226,13 +232,23 @@ class StampedSubscription(_Receiver):
     (``in_process=False``), so the executor runs between its turns.
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any, callback: Callback,
-                 on_error: Callable[[ValueError], None] | None = None,
-                 in_process: bool = True, overrides: bool = True) -> None:
-        self.subscription = create_subscription(node, ros_type(typename), topic,
-                                                self._on_bytes, qos, overrides, raw=True)
-        super().__init__(node, typename, self.subscription.topic_name,
-                         self.subscription.qos_profile, in_process)
+    def __init__(
+        self,
+        node: Node,
+        typename: str,
+        topic: str,
+        qos: Any,
+        callback: Callback,
+        on_error: Callable[[ValueError], None] | None = None,
+        in_process: bool = True,
+        overrides: bool = True,
+    ) -> None:
+        self.subscription = create_subscription(
+            node, ros_type(typename), topic, self._on_bytes, qos, overrides, raw=True
+        )
+        super().__init__(
+            node, typename, self.subscription.topic_name, self.subscription.qos_profile, in_process
+        )
         self._callback = callback
         self._on_error = on_error
         self._running = False
@@ -240,9 +256,11 @@ class StampedSubscription(_Receiver):
     def deliver(self, stamp_ns: int, values: Sequence[float]) -> None:
         """Call the callback with an in-process sample (RuntimeError on a cycle of hops)."""
         if self._running:
-            raise RuntimeError(f"in-process hops form a cycle back to the subscription of "
-                               f"{self.subscription.topic_name}; subscribe one of them with "
-                               f"in_process=False")
+            raise RuntimeError(
+                f"in-process hops form a cycle back to the subscription of "
+                f"{self.subscription.topic_name}; subscribe one of them with "
+                f"in_process=False"
+            )
         self._remember(stamp_ns)
         self._running = True
         try:
@@ -260,18 +278,24 @@ class StampedSubscription(_Receiver):
         self._callback(*sample)
 
 
-def stamped_subscription(node: Node, typename: str, topic: str, qos: Any,
-                         callback: Callback,
-                         on_error: Callable[[ValueError], None] | None = None,
-                         in_process: bool = True, overrides: bool = True
-                         ) -> StampedSubscription:
+def stamped_subscription(
+    node: Node,
+    typename: str,
+    topic: str,
+    qos: Any,
+    callback: Callback,
+    on_error: Callable[[ValueError], None] | None = None,
+    in_process: bool = True,
+    overrides: bool = True,
+) -> StampedSubscription:
     """Subscribe to a header-plus-floats topic; ``callback(stamp_ns, floats)`` per sample
     (in-process samples directly, others over DDS; a malformed one goes to ``on_error``).
     See :class:`StampedSubscription` for ``in_process``; ``overrides`` declares the QoS
     override parameters (:func:`grasp_common.qos.overriding`).
     """
-    return StampedSubscription(node, typename, topic, qos, callback, on_error, in_process,
-                               overrides)
+    return StampedSubscription(
+        node, typename, topic, qos, callback, on_error, in_process, overrides
+    )
 
 
 class StampedReader(_Receiver):
@@ -284,8 +308,15 @@ class StampedReader(_Receiver):
     queue of ``depth``.
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 depth: int = 100, overrides: bool = True) -> None:
+    def __init__(
+        self,
+        node: Node,
+        typename: str,
+        topic: str,
+        qos: Any,
+        depth: int = 100,
+        overrides: bool = True,
+    ) -> None:
         from grasp_common.runtime import LatestSample
 
         self.sample = LatestSample(node, ros_type(typename), topic, qos, overrides)

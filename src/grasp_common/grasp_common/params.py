@@ -46,8 +46,11 @@ class ParamSpec:
 
     def coerce(self, value: Any) -> Any:
         """``value`` as this parameter's type where that is lossless (an int for a float)."""
-        if (isinstance(self.default, float) and isinstance(value, int)
-                and not isinstance(value, bool)):
+        if (
+            isinstance(self.default, float)
+            and isinstance(value, int)
+            and not isinstance(value, bool)
+        ):
             return float(value)
         return value
 
@@ -84,16 +87,20 @@ class ParamSpec:
 
 
 FRAME_PREFIX = ParamSpec(
-    "frame_prefix", "", "prepended to every frame id this node stamps (e.g. 'left/' for the "
+    "frame_prefix",
+    "",
+    "prepended to every frame id this node stamps (e.g. 'left/' for the "
     "gripper in namespace /left), as robot_state_publisher's frame_prefix",
-    read_only=True)
+    read_only=True,
+)
 """The frame prefix every node that stamps messages declares (:func:`frame_id`)."""
 
 
 def frame_id_spec(default: str, name: str = "frame_id", what: str = "its messages") -> ParamSpec:
     """A node's frame id parameter (read-only: stamped into every message it publishes)."""
-    return ParamSpec(name, default, f"header.frame_id of {what}, after frame_prefix",
-                     read_only=True)
+    return ParamSpec(
+        name, default, f"header.frame_id of {what}, after frame_prefix", read_only=True
+    )
 
 
 def frame_id(values: Mapping[str, Any], name: str = "frame_id") -> str:
@@ -104,14 +111,19 @@ def frame_id(values: Mapping[str, Any], name: str = "frame_id") -> str:
     """
     frame = f"{values.get('frame_prefix', '')}{values[name]}"
     if not frame or frame.startswith("/") or any(c.isspace() for c in frame):
-        raise ParameterError(f"parameters 'frame_prefix' + '{name}' = {frame!r} is not a "
-                             "frame id (not empty, no leading '/', no whitespace)")
+        raise ParameterError(
+            f"parameters 'frame_prefix' + '{name}' = {frame!r} is not a "
+            "frame id (not empty, no leading '/', no whitespace)"
+        )
     return frame
 
 
-def apply_change(specs: Sequence[ParamSpec], current: Mapping[str, Any],
-                 changes: Iterable[tuple[str, Any]],
-                 validate: Validator | None = None) -> dict[str, Any]:
+def apply_change(
+    specs: Sequence[ParamSpec],
+    current: Mapping[str, Any],
+    changes: Iterable[tuple[str, Any]],
+    validate: Validator | None = None,
+) -> dict[str, Any]:
     """The full snapshot ``changes`` would make of ``current``, validated as a whole.
 
     ``changes`` are ``(name, value)`` pairs; names without a spec (``use_sim_time``, QoS
@@ -157,16 +169,24 @@ def _descriptor(spec: ParamSpec):
         lo = -1e300 if spec.min is None else spec.min
         hi = 1e300 if spec.max is None else spec.max
         if isinstance(spec.default, int):
-            desc.integer_range = [IntegerRange(from_value=int(max(lo, -(2**62))),
-                                               to_value=int(min(hi, 2**62)), step=0)]
+            desc.integer_range = [
+                IntegerRange(
+                    from_value=int(max(lo, -(2**62))), to_value=int(min(hi, 2**62)), step=0
+                )
+            ]
         else:
-            desc.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                            to_value=float(hi), step=0.0)]
+            desc.floating_point_range = [
+                FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+            ]
     return desc
 
 
-def declare(node, specs: Sequence[ParamSpec], validate: Validator | None = None,
-            on_change: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+def declare(
+    node,
+    specs: Sequence[ParamSpec],
+    validate: Validator | None = None,
+    on_change: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
     """Declare ``specs`` on ``node``; return the validated start-up values.
 
     ``validate`` is the node's cross-check of a full snapshot (it raises ParameterError,
@@ -260,22 +280,28 @@ def _check_values(values: Mapping, node: str, prefix: str = "") -> None:
         elif isinstance(value, list):
             kinds = {_scalar_kind(v) for v in value}
             if None in kinds or len(kinds) > 1:
-                raise ParameterError(f"parameter '{full}' of '{node}' must be a list of values "
-                                     f"of one type (bool, int, float or string), got {value!r}")
+                raise ParameterError(
+                    f"parameter '{full}' of '{node}' must be a list of values "
+                    f"of one type (bool, int, float or string), got {value!r}"
+                )
 
 
 def _check_namespace(tree: Mapping, where: str) -> None:
     for key, value in tree.items():
         if key == "ros__parameters":
             if not isinstance(value, Mapping):
-                raise ParameterError(f"'ros__parameters' of '{where}' must be a mapping of "
-                                     f"parameter names to values, got {value!r}")
+                raise ParameterError(
+                    f"'ros__parameters' of '{where}' must be a mapping of "
+                    f"parameter names to values, got {value!r}"
+                )
             _check_values(value, where)
             continue
         path = f"{where}/{key}" if where else str(key)
         if not isinstance(value, Mapping):
-            raise ParameterError(f"'{path}' must be a node name or namespace holding "
-                                 f"'ros__parameters', got {value!r}")
+            raise ParameterError(
+                f"'{path}' must be a node name or namespace holding "
+                f"'ros__parameters', got {value!r}"
+            )
         _check_namespace(value, path)
 
 
@@ -302,7 +328,8 @@ def check_params_file(path: str | Path) -> None:
             raise ParameterError(
                 f"params file '{path}': expected a mapping of node names to "
                 f"'ros__parameters' (e.g. '/**: {{ros__parameters: {{...}}}}'), got "
-                f"{type(document).__name__} {document!r}")
+                f"{type(document).__name__} {document!r}"
+            )
         try:
             _check_namespace(document, "")
         except ParameterError as exc:

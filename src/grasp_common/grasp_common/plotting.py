@@ -25,15 +25,26 @@ SERIES: dict[str, tuple[str, str, float, str]] = {
 }
 STATE_TOPIC = "grasp/state"
 _FORCE_KEYS = ("F_a", "F_d", "F_d^v", "F_d^w")
-_STYLE = {"F_a": ("k", "-"), "F_d": ("tab:blue", "--"), "F_d^v": ("tab:green", ":"),
-          "F_d^w": ("tab:red", "-."), "v": ("tab:blue", "-"), "w": ("tab:red", "-")}
+_STYLE = {
+    "F_a": ("k", "-"),
+    "F_d": ("tab:blue", "--"),
+    "F_d^v": ("tab:green", ":"),
+    "F_d^w": ("tab:red", "-."),
+    "v": ("tab:blue", "-"),
+    "w": ("tab:red", "-"),
+}
 _PHASE_COLOURS = ("#e8eef7", "#f7efe3", "#e9f5e9", "#f5e6ee", "#eeeeee", "#f3f3dc")
 
 Series = Mapping[str, tuple[Sequence[float], Sequence[float]]]
 
 
-def plot_grasp(series: Series, states: Sequence[tuple[float, str]], out_png: str | os.PathLike,
-               title: str = "", notes: Sequence[str] = ()) -> list[str]:
+def plot_grasp(
+    series: Series,
+    states: Sequence[tuple[float, str]],
+    out_png: str | os.PathLike,
+    title: str = "",
+    notes: Sequence[str] = (),
+) -> list[str]:
     """Draw the grasp figure and save it as PNG.
 
     Parameters
@@ -64,31 +75,47 @@ def plot_grasp(series: Series, states: Sequence[tuple[float, str]], out_png: str
     shown_notes = list(notes)
     if missing:
         shown_notes.append("not in the data: " + ", ".join(missing))
-    t_end = max([float(np.max(series[k][0])) for k in SERIES if k not in missing]
-                + [t for t, _ in states] + [0.0])
+    t_end = max(
+        [float(np.max(series[k][0])) for k in SERIES if k not in missing]
+        + [t for t, _ in states]
+        + [0.0]
+    )
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8.0, 7.5))
     ax_f, ax_v, ax_w = axes
     for key in _FORCE_KEYS:
         if key not in missing:
             colour, style = _STYLE[key]
             t, y = series[key]
-            ax_f.plot(t, y, color=colour, linestyle=style, linewidth=1.2,
-                      label=SERIES[key][3])
+            ax_f.plot(t, y, color=colour, linestyle=style, linewidth=1.2, label=SERIES[key][3])
     for ax, key, unit in ((ax_v, "v", "v [mm/s]"), (ax_w, "w", "$\\omega$ [rad/s]")):
         if key not in missing:
             t, y = series[key]
             ax.plot(t, y, color=_STYLE[key][0], linewidth=1.0)
         else:
-            ax.text(0.5, 0.5, f"{key}: no data", transform=ax.transAxes, ha="center",
-                    va="center", color="0.4")
+            ax.text(
+                0.5,
+                0.5,
+                f"{key}: no data",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                color="0.4",
+            )
         ax.set_ylabel(unit)
         ax.axhline(0.0, color="0.6", linewidth=0.6)
     ax_f.set_ylabel("force [N]")
     if any(k not in missing for k in _FORCE_KEYS):
         ax_f.legend(loc="upper left", fontsize=8, ncol=4)
     else:
-        ax_f.text(0.5, 0.5, "forces: no data", transform=ax_f.transAxes, ha="center",
-                  va="center", color="0.4")
+        ax_f.text(
+            0.5,
+            0.5,
+            "forces: no data",
+            transform=ax_f.transAxes,
+            ha="center",
+            va="center",
+            color="0.4",
+        )
     _shade_states(axes, states, t_end)
     ax_w.set_xlabel("time [s]")
     for ax in axes:
@@ -113,5 +140,13 @@ def _shade_states(axes: Any, states: Sequence[tuple[float, str]], t_end: float) 
         colour = colours.setdefault(name, _PHASE_COLOURS[len(colours) % len(_PHASE_COLOURS)])
         for ax in axes:
             ax.axvspan(t0, t1, color=colour, alpha=0.8, linewidth=0, zorder=0)
-        axes[0].text((t0 + t1) / 2, 1.01, name, transform=axes[0].get_xaxis_transform(),
-                     ha="center", va="bottom", fontsize=7, rotation=30 if t1 - t0 < 1 else 0)
+        axes[0].text(
+            (t0 + t1) / 2,
+            1.01,
+            name,
+            transform=axes[0].get_xaxis_transform(),
+            ha="center",
+            va="bottom",
+            fontsize=7,
+            rotation=30 if t1 - t0 < 1 else 0,
+        )

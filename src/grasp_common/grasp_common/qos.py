@@ -31,21 +31,32 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 SENSOR_DATA = qos_profile_sensor_data
 """rclpy's sensor-data profile (best effort, volatile, keep last 5): how the graph's own
 nodes read the streams (:func:`reader_for`)."""
-STREAM = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+STREAM = QoSProfile(
+    depth=5,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 """What the writer of a stream offers: reliable, volatile, keep last 5 (the depth of
 :data:`SENSOR_DATA`). Reliable so a default (reliable) reader matches; keep-last, so a slow
 reliable reader never blocks the writer: the oldest unacknowledged sample is replaced."""
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                      history=HistoryPolicy.KEEP_LAST)
-TRANSIENT_LOCAL = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             history=HistoryPolicy.KEEP_LAST)
+RELIABLE = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
+TRANSIENT_LOCAL = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 
 STATE_HISTORY = 1000
-STATE_PUBLISHER = QoSProfile(depth=STATE_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             history=HistoryPolicy.KEEP_LAST)
+STATE_PUBLISHER = QoSProfile(
+    depth=STATE_HISTORY,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 """The writer of latched state (``grasp/state``): it keeps the last :data:`STATE_HISTORY`
 states, so a reader that fell behind (a recorder starved of CPU, whose shared-memory queue
 overflowed) gets the ones it missed re-sent; with a history of 1 a newer state replaced an
@@ -56,8 +67,7 @@ state."""
 BY_NAME = {"stream": STREAM, "reliable": RELIABLE, "transient_local": TRANSIENT_LOCAL}
 """The contract's profiles by the name a :class:`grasp_common.contract.Topic` gives."""
 
-READER_BY_NAME = {"stream": SENSOR_DATA, "reliable": RELIABLE,
-                  "transient_local": TRANSIENT_LOCAL}
+READER_BY_NAME = {"stream": SENSOR_DATA, "reliable": RELIABLE, "transient_local": TRANSIENT_LOCAL}
 """The profile the graph's own readers (and the recorder) use for each contract profile."""
 
 
@@ -79,8 +89,12 @@ def reader_for(topic) -> QoSProfile:
     return profile if topic.depth is None else deep(profile, topic.depth)
 
 
-OVERRIDABLE = (QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
-               QoSPolicyKind.DURABILITY)
+OVERRIDABLE = (
+    QoSPolicyKind.HISTORY,
+    QoSPolicyKind.DEPTH,
+    QoSPolicyKind.RELIABILITY,
+    QoSPolicyKind.DURABILITY,
+)
 """The policies every publisher and subscription of the graph lets parameters override
 (rclpy's defaults, history, depth and reliability, and durability)."""
 
@@ -108,37 +122,62 @@ simulator catching up, a process scheduled late) is queued rather than dropped, 
 
 def deep(profile: QoSProfile, depth: int = BURST_DEPTH) -> QoSProfile:
     """``profile`` with a KEEP_LAST history of ``depth``."""
-    return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
-                      reliability=profile.reliability, durability=profile.durability)
+    return QoSProfile(
+        depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        reliability=profile.reliability,
+        durability=profile.durability,
+    )
 
 
 SERVICE_DEPTH = 1000
-SERVICE = QoSProfile(depth=SERVICE_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+SERVICE = QoSProfile(
+    depth=SERVICE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 """The graph's services (``grasp/start``, ``grasp/release``, ``sim/lift``, ``sim/reset``):
 the request reader queues, and the response writer keeps until delivered, up to
 :data:`SERVICE_DEPTH` calls. rclpy's default of 10 drops the rest of a burst: of 50
 concurrent ``grasp/start`` calls 40 were never answered."""
 
 
-def create_publisher(node, msg_type: type, topic: str, profile: QoSProfile,
-                     overrides: bool = True, **kwargs):
+def create_publisher(
+    node, msg_type: type, topic: str, profile: QoSProfile, overrides: bool = True, **kwargs
+):
     """``node.create_publisher`` with a copy of ``profile`` and, unless ``overrides`` is
     False, the QoS override parameters of :func:`overriding`.
     """
-    return node.create_publisher(msg_type, topic, copy(profile),
-                                 qos_overriding_options=overriding() if overrides else None,
-                                 **kwargs)
+    return node.create_publisher(
+        msg_type,
+        topic,
+        copy(profile),
+        qos_overriding_options=overriding() if overrides else None,
+        **kwargs,
+    )
 
 
-def create_subscription(node, msg_type: type, topic: str, callback, profile: QoSProfile,
-                        overrides: bool = True, **kwargs):
+def create_subscription(
+    node,
+    msg_type: type,
+    topic: str,
+    callback,
+    profile: QoSProfile,
+    overrides: bool = True,
+    **kwargs,
+):
     """``node.create_subscription`` with a copy of ``profile`` and, unless ``overrides`` is
     False, the QoS override parameters of :func:`overriding`.
     """
-    return node.create_subscription(msg_type, topic, callback, copy(profile),
-                                    qos_overriding_options=overriding() if overrides else None,
-                                    **kwargs)
+    return node.create_subscription(
+        msg_type,
+        topic,
+        callback,
+        copy(profile),
+        qos_overriding_options=overriding() if overrides else None,
+        **kwargs,
+    )
 
 
 def compatible(offered: QoSProfile, requested: QoSProfile) -> bool:

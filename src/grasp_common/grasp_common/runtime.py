@@ -65,8 +65,7 @@ class Periodic:
     callback can see how late it is from ``time.monotonic_ns()``).
     """
 
-    def __init__(self, period_ns: int, callback: Callable[[], None],
-                 phase_ns: int = 0) -> None:
+    def __init__(self, period_ns: int, callback: Callable[[], None], phase_ns: int = 0) -> None:
         if period_ns <= 0:
             raise ValueError(f"period must be > 0, got {period_ns} ns")
         self.period_ns = int(period_ns)
@@ -139,8 +138,10 @@ def _real_time_scheduling(logger=None) -> bool:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (PermissionError, OSError) as exc:
         if logger is not None:
-            logger.info(f"real-time scheduling (SCHED_FIFO {priority}) not allowed ({exc}); "
-                        "running with normal scheduling")
+            logger.info(
+                f"real-time scheduling (SCHED_FIFO {priority}) not allowed ({exc}); "
+                "running with normal scheduling"
+            )
         return False
     return True
 
@@ -229,8 +230,12 @@ def init_for_stop_request(args: list[str] | None = None, **kwargs: Any) -> StopR
     return stop
 
 
-def spin_nodes(nodes: Iterable[Node], timeout_sec: float = 0.5,
-               until: Callable[[], bool] | None = None, real_time: bool = True) -> None:
+def spin_nodes(
+    nodes: Iterable[Node],
+    timeout_sec: float = 0.5,
+    until: Callable[[], bool] | None = None,
+    real_time: bool = True,
+) -> None:
     """Spin ``nodes`` in one executor until shutdown, running their :func:`every`
     callbacks on time.
 
@@ -264,8 +269,9 @@ def spin_nodes(nodes: Iterable[Node], timeout_sec: float = 0.5,
             if until() and not never.done():
                 never.set_result(True)
 
-        watch = nodes[0].create_timer(STOP_POLL_S, check,
-                                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+        watch = nodes[0].create_timer(
+            STOP_POLL_S, check, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
     try:
         while rclpy.ok() and not (until is not None and until()):
             wait = timeout_sec
@@ -328,8 +334,9 @@ def init_ros(args: list[str] | None = None) -> StopRequest:
         raise ParameterError(f"invalid ROS arguments: {_rcl_reason(exc)}") from None
 
 
-def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,
-              prog: str = "node") -> int:
+def run_nodes(
+    factories: Sequence[Callable[[], Node]], args: list[str] | None = None, prog: str = "node"
+) -> int:
     """Init rclpy, build each node, spin them together, clean up; return an exit code.
 
     A factory may return None (an optional node that did not start and said why): the
@@ -434,8 +441,13 @@ class Health:
 
     _count = 0
 
-    def __init__(self, node: Node, report: Callable[[], tuple[int, str, dict[str, Any]]],
-                 rate_hz: float = 2.0, hardware_id: str = "") -> None:
+    def __init__(
+        self,
+        node: Node,
+        report: Callable[[], tuple[int, str, dict[str, Any]]],
+        rate_hz: float = 2.0,
+        hardware_id: str = "",
+    ) -> None:
         from grasp_common.cdr import CdrPublisher, message
         from grasp_common.qos import RELIABLE
 
@@ -443,13 +455,15 @@ class Health:
         self._report = report
         self._hardware_id = hardware_id
         self._message = message
-        self._pub = CdrPublisher(node, "diagnostic_msgs/msg/DiagnosticArray", "/diagnostics",
-                                 RELIABLE)
+        self._pub = CdrPublisher(
+            node, "diagnostic_msgs/msg/DiagnosticArray", "/diagnostics", RELIABLE
+        )
         self._name = node.get_fully_qualified_name().lstrip("/")
         # Each node's diagnostics on a millisecond of its own (not all on one wake-up).
         Health._count += 1
-        self._timer = every(node, 1.0 / rate_hz, self.publish,
-                            phase_s=(7 * Health._count % 97) * 1e-3 + 0.5e-3)
+        self._timer = every(
+            node, 1.0 / rate_hz, self.publish, phase_s=(7 * Health._count % 97) * 1e-3 + 0.5e-3
+        )
 
     def publish(self) -> None:
         """Publish the node's ``/diagnostics`` status now (nothing while no reader is matched)."""
@@ -457,13 +471,21 @@ class Health:
             return
         new = self._message
         level, text, values = self._report()
-        status = new("diagnostic_msgs/msg/DiagnosticStatus", level=int(level),
-                     name=self._name, message=text, hardware_id=self._hardware_id,
-                     values=[new("diagnostic_msgs/msg/KeyValue", key=str(k), value=_fmt(v))
-                             for k, v in values.items()])
+        status = new(
+            "diagnostic_msgs/msg/DiagnosticStatus",
+            level=int(level),
+            name=self._name,
+            message=text,
+            hardware_id=self._hardware_id,
+            values=[
+                new("diagnostic_msgs/msg/KeyValue", key=str(k), value=_fmt(v))
+                for k, v in values.items()
+            ],
+        )
         msg = new("diagnostic_msgs/msg/DiagnosticArray", status=[status])
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
-            self._node.get_clock().now().nanoseconds, 1_000_000_000)
+            self._node.get_clock().now().nanoseconds, 1_000_000_000
+        )
         self._pub.publish(msg)
 
 
@@ -488,8 +510,7 @@ class LatestSample:
     call it before the node is destroyed.
     """
 
-    def __init__(self, node: Node, msg_type: type, topic: str, qos,
-                 overrides: bool = True) -> None:
+    def __init__(self, node: Node, msg_type: type, topic: str, qos, overrides: bool = True) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from rclpy.qos_overriding_options import _declare_qos_parameters
         from rclpy.subscription import Subscription
@@ -507,8 +528,9 @@ class LatestSample:
         self._type = msg_type
         with node.handle:
             # The name as given: rcl expands and remaps it as for create_subscription.
-            self._handle = _rclpy.Subscription(node.handle, msg_type, topic,
-                                               self.qos.get_c_qos_profile())
+            self._handle = _rclpy.Subscription(
+                node.handle, msg_type, topic, self.qos.get_c_qos_profile()
+            )
         node.__dict__.setdefault("_latest_samples", []).append(self)
         self.received = 0
 

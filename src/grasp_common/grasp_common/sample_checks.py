@@ -148,14 +148,18 @@ class StreamPolicy:
 
 
 FSR_FORCE = StreamPolicy(contract.FSR_FORCE.name, 0.0, FSR_FULL_SCALE_N, SENSOR_MAX_AGE_S)
-MOUSE_POSITION = StreamPolicy("slip_sensor/sensorN/position", -MOUSE_RANGE_M, MOUSE_RANGE_M,
-                              SENSOR_MAX_AGE_S)
-SLIP_V = StreamPolicy(contract.SLIP_VELOCITY.name, -SLIP_SPEED_LIMIT_M_S,
-                      SLIP_SPEED_LIMIT_M_S, SENSOR_MAX_AGE_S)
-SLIP_W = StreamPolicy(contract.SLIP_VELOCITY.name, -SLIP_RATE_LIMIT_RAD_S,
-                      SLIP_RATE_LIMIT_RAD_S, SENSOR_MAX_AGE_S)
-GRIPPER_COMMAND = StreamPolicy(contract.GRIPPER_COMMAND.name, -COMMAND_SPEED_LIMIT_M_S,
-                               COMMAND_SPEED_LIMIT_M_S, 0.05)
+MOUSE_POSITION = StreamPolicy(
+    "slip_sensor/sensorN/position", -MOUSE_RANGE_M, MOUSE_RANGE_M, SENSOR_MAX_AGE_S
+)
+SLIP_V = StreamPolicy(
+    contract.SLIP_VELOCITY.name, -SLIP_SPEED_LIMIT_M_S, SLIP_SPEED_LIMIT_M_S, SENSOR_MAX_AGE_S
+)
+SLIP_W = StreamPolicy(
+    contract.SLIP_VELOCITY.name, -SLIP_RATE_LIMIT_RAD_S, SLIP_RATE_LIMIT_RAD_S, SENSOR_MAX_AGE_S
+)
+GRIPPER_COMMAND = StreamPolicy(
+    contract.GRIPPER_COMMAND.name, -COMMAND_SPEED_LIMIT_M_S, COMMAND_SPEED_LIMIT_M_S, 0.05
+)
 """0.05 s: the driver's default watchdog; the driver sets its ``watchdog_timeout``."""
 
 
@@ -167,8 +171,19 @@ class SampleGate:
     dropped (and counts it).
     """
 
-    __slots__ = ("_age_ns", "_ahead_ns", "_hi", "_hi2", "_lo", "_lo2", "_reported",
-                 "accepted", "dropped", "policy", "second")
+    __slots__ = (
+        "_age_ns",
+        "_ahead_ns",
+        "_hi",
+        "_hi2",
+        "_lo",
+        "_lo2",
+        "_reported",
+        "accepted",
+        "dropped",
+        "policy",
+        "second",
+    )
 
     def __init__(self, policy: StreamPolicy, second: StreamPolicy | None = None) -> None:
         self.policy = policy
@@ -313,15 +328,33 @@ class JumpGate:
     sample stays dropped.
     """
 
-    __slots__ = ("_cand_ns", "_cand_y", "_min_dt", "_run", "_slack", "_speed", "_t_ns", "_v",
-                 "_y", "jumps", "offset", "rebase_after", "rebases")
+    __slots__ = (
+        "_cand_ns",
+        "_cand_y",
+        "_min_dt",
+        "_run",
+        "_slack",
+        "_speed",
+        "_t_ns",
+        "_v",
+        "_y",
+        "jumps",
+        "offset",
+        "rebase_after",
+        "rebases",
+    )
 
-    def __init__(self, max_speed_m_s: float = MAX_SURFACE_SPEED_M_S,
-                 slack_m: float = MOUSE_SLACK_M, rebase_after: int = MOUSE_REBASE_AFTER,
-                 min_dt_s: float = 1.0 / contract.MOUSE_RATE_HZ) -> None:
+    def __init__(
+        self,
+        max_speed_m_s: float = MAX_SURFACE_SPEED_M_S,
+        slack_m: float = MOUSE_SLACK_M,
+        rebase_after: int = MOUSE_REBASE_AFTER,
+        min_dt_s: float = 1.0 / contract.MOUSE_RATE_HZ,
+    ) -> None:
         if not (max_speed_m_s > 0 and slack_m >= 0 and min_dt_s > 0 and rebase_after >= 1):
-            raise ValueError("JumpGate needs max_speed_m_s > 0, slack_m >= 0, min_dt_s > 0 "
-                             "and rebase_after >= 1")
+            raise ValueError(
+                "JumpGate needs max_speed_m_s > 0, slack_m >= 0, min_dt_s > 0 and rebase_after >= 1"
+            )
         self._speed = max_speed_m_s
         self._slack = slack_m
         self._min_dt = min_dt_s

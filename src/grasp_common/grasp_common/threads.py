@@ -14,8 +14,7 @@ from collections.abc import Callable
 class PollThread:
     """Runs ``poll(period_s)`` in a daemon thread between :meth:`start` and :meth:`stop`."""
 
-    def __init__(self, poll: Callable[[float], object], name: str,
-                 period_s: float = 0.1) -> None:
+    def __init__(self, poll: Callable[[float], object], name: str, period_s: float = 0.1) -> None:
         self._poll = poll
         self._name = name
         self._period_s = period_s

@@ -21,16 +21,21 @@ from grasp_common.cdr import (
 # rclpy's serialization in this process: the reference the codecs are checked against.
 pytestmark = pytest.mark.ros
 
-CONTRACT_TYPES = sorted({t.type for t in contract.TOPICS} | {contract.CLOCK.type,
-                                                           contract.ROLL.type})
+CONTRACT_TYPES = sorted(
+    {t.type for t in contract.TOPICS} | {contract.CLOCK.type, contract.ROLL.type}
+)
 
 _FIELDS = {
     "geometry_msgs/msg/PointStamped": ("point", ("x", "y", "z")),
     "geometry_msgs/msg/Vector3Stamped": ("vector", ("x", "y", "z")),
-    "geometry_msgs/msg/TwistStamped": ("twist", ("linear.x", "linear.y", "linear.z",
-                                                 "angular.x", "angular.y", "angular.z")),
-    "geometry_msgs/msg/WrenchStamped": ("wrench", ("force.x", "force.y", "force.z",
-                                                   "torque.x", "torque.y", "torque.z")),
+    "geometry_msgs/msg/TwistStamped": (
+        "twist",
+        ("linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z"),
+    ),
+    "geometry_msgs/msg/WrenchStamped": (
+        "wrench",
+        ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z"),
+    ),
 }
 VALUES = (1.5, -2.25e-3, 3.0e9, -0.0, 7.125, math.pi)
 
@@ -73,7 +78,7 @@ def test_stamped_codec_matches_rclpy_byte_for_byte(typename, frame):
     # content CDR leaves unspecified (rclpy's holds whatever its buffer held; ours zeros).
     start = 16 + len(frame) + 1
     pad = -(start - 4) % 8
-    expected_zero_pad = expected[:start] + b"\x00" * pad + expected[start + pad:]
+    expected_zero_pad = expected[:start] + b"\x00" * pad + expected[start + pad :]
     assert codec.encode(stamp_ns, values) == expected_zero_pad
     # Decoding rclpy's bytes gives the stamp and floats back, whatever codec's own frame.
     got_stamp, got_values = StampedCodec(typename, "other").decode(expected)
@@ -112,8 +117,13 @@ def _sample_rosbags(typename: str):
     elif typename == "rosgraph_msgs/msg/Clock":
         m.clock.sec, m.clock.nanosec = 3, 4
     elif typename == "diagnostic_msgs/msg/DiagnosticArray":
-        status = message("diagnostic_msgs/msg/DiagnosticStatus", level=bytes([1])[0],
-                         name="gripper_driver", message="ok", hardware_id="sim")
+        status = message(
+            "diagnostic_msgs/msg/DiagnosticStatus",
+            level=bytes([1])[0],
+            name="gripper_driver",
+            message="ok",
+            hardware_id="sim",
+        )
         status.values = [message("diagnostic_msgs/msg/KeyValue", key="k", value="v")]
         m.status = [status]
     elif typename in STAMPED_FLOATS:

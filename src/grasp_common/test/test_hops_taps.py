@@ -30,8 +30,9 @@ def node(monkeypatch):
 
 def test_a_tap_gets_the_bytes_after_the_subscribers_and_makes_no_dds_publication(node) -> None:
     got: list[tuple[str, object]] = []
-    sub = hops.stamped_subscription(node, TYPE, "hop", SENSOR_DATA,
-                                    lambda stamp, values: got.append(("sub", stamp)))
+    sub = hops.stamped_subscription(
+        node, TYPE, "hop", SENSOR_DATA, lambda stamp, values: got.append(("sub", stamp))
+    )
     pub = hops.StampedPublisher(node, TYPE, "hop", SENSOR_DATA, frame_id="f")
     name = pub.topic_name
     assert hops.local_publishers(node, name) == 1

@@ -65,15 +65,19 @@ def test_a_valid_change_after_a_rejected_one_applies() -> None:
     assert apply_change(SPECS, current, [("low", 0.7)], ordered)["low"] == 0.7
 
 
-@pytest.mark.parametrize(("name", "value", "reason"), [
-    ("low", 2.0, r"'low' = 2.0 is outside \[0, 1\] m"),
-    ("mode", "c", r"'mode' = 'c' is not one of \['a', 'b'\]"),
-    ("count", 2.5, "'count' must be an integer"),
-    ("high", "wide", "'high' must be a number"),
-    ("high", float("nan"), "'high' must be finite"),
-])
+@pytest.mark.parametrize(
+    ("name", "value", "reason"),
+    [
+        ("low", 2.0, r"'low' = 2.0 is outside \[0, 1\] m"),
+        ("mode", "c", r"'mode' = 'c' is not one of \['a', 'b'\]"),
+        ("count", 2.5, "'count' must be an integer"),
+        ("high", "wide", "'high' must be a number"),
+        ("high", float("nan"), "'high' must be finite"),
+    ],
+)
 def test_a_value_outside_its_spec_is_rejected_before_the_cross_check(
-        name: str, value: object, reason: str) -> None:
+    name: str, value: object, reason: str
+) -> None:
     calls = []
     with pytest.raises(ParameterError, match=reason):
         apply_change(SPECS, START, [(name, value)], calls.append)
@@ -101,31 +105,41 @@ def test_rename_fields_tells_a_core_message_in_parameter_names() -> None:
 
 
 # ----------------------------------------------------------------------- ParamSpec
-@pytest.mark.parametrize(("spec", "value", "reason"), [
-    (ParamSpec("on", True, "a flag"), 1, "'on' must be a bool, got 1"),
-    (ParamSpec("count", 3, "an integer"), True, "'count' must be a number, got True"),
-    (ParamSpec("gain", 1.0, "a float"), False, "'gain' must be a number"),
-    (ParamSpec("gain", 1.0, "a float"), float("inf"), "'gain' must be finite"),
-    (ParamSpec("gain", 1.0, "a float", min=0.0), -1.0, r"-1.0 is outside \[0, inf\]$"),
-    (ParamSpec("gain", 1.0, "a float", max=2.0), 3.0, r"3.0 is outside \[-inf, 2\]$"),
-    (ParamSpec("rate", 10.0, "a rate", 1.0, 100.0, unit="Hz"), 0.5,
-     r"'rate' = 0.5 is outside \[1, 100\] Hz"),
-    (ParamSpec("name", "x", "a string"), 5, "'name' must be a string, got 5"),
-])
+@pytest.mark.parametrize(
+    ("spec", "value", "reason"),
+    [
+        (ParamSpec("on", True, "a flag"), 1, "'on' must be a bool, got 1"),
+        (ParamSpec("count", 3, "an integer"), True, "'count' must be a number, got True"),
+        (ParamSpec("gain", 1.0, "a float"), False, "'gain' must be a number"),
+        (ParamSpec("gain", 1.0, "a float"), float("inf"), "'gain' must be finite"),
+        (ParamSpec("gain", 1.0, "a float", min=0.0), -1.0, r"-1.0 is outside \[0, inf\]$"),
+        (ParamSpec("gain", 1.0, "a float", max=2.0), 3.0, r"3.0 is outside \[-inf, 2\]$"),
+        (
+            ParamSpec("rate", 10.0, "a rate", 1.0, 100.0, unit="Hz"),
+            0.5,
+            r"'rate' = 0.5 is outside \[1, 100\] Hz",
+        ),
+        (ParamSpec("name", "x", "a string"), 5, "'name' must be a string, got 5"),
+    ],
+)
 def test_a_spec_rejects_what_breaks_it_naming_the_parameter(
-        spec: ParamSpec, value: object, reason: str) -> None:
+    spec: ParamSpec, value: object, reason: str
+) -> None:
     with pytest.raises(ParameterError, match=reason):
         spec.check(value)
 
 
-@pytest.mark.parametrize(("spec", "value"), [
-    (ParamSpec("on", False, "a flag"), True),
-    (ParamSpec("count", 3, "an integer", 1, 10), 10),
-    (ParamSpec("gain", 1.0, "a float"), -1e300),  # no limits: any finite number
-    (ParamSpec("gain", 1.0, "a float", 0.0, 1.0), 0),  # an int where a float is expected
-    (ParamSpec("name", "x", "any string"), ""),
-    (ParamSpec("mode", "a", "a choice", choices=("a", "b")), "b"),
-])
+@pytest.mark.parametrize(
+    ("spec", "value"),
+    [
+        (ParamSpec("on", False, "a flag"), True),
+        (ParamSpec("count", 3, "an integer", 1, 10), 10),
+        (ParamSpec("gain", 1.0, "a float"), -1e300),  # no limits: any finite number
+        (ParamSpec("gain", 1.0, "a float", 0.0, 1.0), 0),  # an int where a float is expected
+        (ParamSpec("name", "x", "any string"), ""),
+        (ParamSpec("mode", "a", "a choice", choices=("a", "b")), "b"),
+    ],
+)
 def test_a_spec_accepts_values_within_it(spec: ParamSpec, value: object) -> None:
     spec.check(value)
 
@@ -192,17 +206,33 @@ def test_declare_rejects_out_of_range_and_calls_nothing(node) -> None:
 @pytest.mark.ros
 def test_declare_checks_the_start_up_values_with_the_cross_check(node) -> None:
     node.declare_parameter("unrelated", 1)
-    bad = [ParamSpec("low", 0.8, "lower end", 0.0, 1.0), ParamSpec("high", 0.5, "upper end",
-                                                                    0.0, 1.0)]
+    bad = [
+        ParamSpec("low", 0.8, "lower end", 0.0, 1.0),
+        ParamSpec("high", 0.5, "upper end", 0.0, 1.0),
+    ]
     with pytest.raises(ParameterError, match=r"low \(0.8\) must be below high \(0.5\)"):
         declare(node, bad, validate=ordered)
 
 
 # ----------------------------------------------------------------------- params files
 def test_params_files_are_the_ros_arguments_named_by_params_file() -> None:
-    argv = ["node", "--params-file", "not_ros.yaml", "--ros-args", "-p", "a:=1",
-            "--params-file", "one.yaml", "--", "--params-file", "app.yaml", "--ros-args",
-            "--params-file", "two.yaml", "--params-file"]
+    argv = [
+        "node",
+        "--params-file",
+        "not_ros.yaml",
+        "--ros-args",
+        "-p",
+        "a:=1",
+        "--params-file",
+        "one.yaml",
+        "--",
+        "--params-file",
+        "app.yaml",
+        "--ros-args",
+        "--params-file",
+        "two.yaml",
+        "--params-file",
+    ]
     assert params_files(argv) == ["one.yaml", "two.yaml"]
 
 
@@ -211,31 +241,38 @@ def test_the_project_params_files_pass(path: Path) -> None:
     check_params_file(path)
 
 
-@pytest.mark.parametrize("text", [
-    "",
-    "# only a comment\n",
-    "/**:\n  ros__parameters: {}\n",
-    "/ns:\n  node:\n    ros__parameters:\n      a: 1\n      b: {c: [1, 2]}\n",
-    "/**:\n  ros__parameters:\n    names: [a, b]\n---\n/**:\n  ros__parameters: {}\n",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "# only a comment\n",
+        "/**:\n  ros__parameters: {}\n",
+        "/ns:\n  node:\n    ros__parameters:\n      a: 1\n      b: {c: [1, 2]}\n",
+        "/**:\n  ros__parameters:\n    names: [a, b]\n---\n/**:\n  ros__parameters: {}\n",
+    ],
+)
 def test_valid_params_files_pass(tmp_path: Path, text: str) -> None:
     path = tmp_path / "params.yaml"
     path.write_text(text)
     check_params_file(path)
 
 
-@pytest.mark.parametrize(("text", "reason"), [
-    ("/**:\n  ros__parameters:\n    max_force: [1, 2\n", "invalid YAML at line 4"),
-    ('"just a string"\n', "expected a mapping of node names to 'ros__parameters'"),
-    ("42\n", "expected a mapping"),
-    ("- a\n- b\n", "expected a mapping"),
-    ("/**: 5\n", "'/\\*\\*' must be a node name or namespace"),
-    ("/**:\n  ros__parameters: 5\n", "'ros__parameters' of '/\\*\\*' must be a mapping"),
-    ("/**:\n  ros__parameters:\n    a: [1, x]\n", "parameter 'a' of '/\\*\\*' must be a list"),
-    ("/**:\n  max_force: 4.0\n", "'/\\*\\*/max_force' must be a node name"),
-])
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [
+        ("/**:\n  ros__parameters:\n    max_force: [1, 2\n", "invalid YAML at line 4"),
+        ('"just a string"\n', "expected a mapping of node names to 'ros__parameters'"),
+        ("42\n", "expected a mapping"),
+        ("- a\n- b\n", "expected a mapping"),
+        ("/**: 5\n", "'/\\*\\*' must be a node name or namespace"),
+        ("/**:\n  ros__parameters: 5\n", "'ros__parameters' of '/\\*\\*' must be a mapping"),
+        ("/**:\n  ros__parameters:\n    a: [1, x]\n", "parameter 'a' of '/\\*\\*' must be a list"),
+        ("/**:\n  max_force: 4.0\n", "'/\\*\\*/max_force' must be a node name"),
+    ],
+)
 def test_malformed_params_files_are_rejected_naming_the_file(
-        tmp_path: Path, text: str, reason: str) -> None:
+    tmp_path: Path, text: str, reason: str
+) -> None:
     path = tmp_path / "bad.yaml"
     path.write_text(text)
     with pytest.raises(ParameterError, match=reason) as err:
@@ -252,11 +289,15 @@ def test_a_missing_params_file_is_rejected_naming_it(tmp_path: Path) -> None:
 
 @pytest.mark.ros
 def test_declare_describes_each_parameter_with_its_range_unit_and_choices(node) -> None:
-    specs = [*SPECS, ParamSpec("fixed", 2.0, "set at start", min=1.0, read_only=True),
-             ParamSpec("free", 1.0, "no limits")]
+    specs = [
+        *SPECS,
+        ParamSpec("fixed", 2.0, "set at start", min=1.0, read_only=True),
+        ParamSpec("free", 1.0, "no limits"),
+    ]
     declare(node, specs)
     low, count, mode, fixed, free = node.describe_parameters(
-        ["low", "count", "mode", "fixed", "free"])
+        ["low", "count", "mode", "fixed", "free"]
+    )
     assert low.description == "lower end [m]"
     assert [(r.from_value, r.to_value) for r in low.floating_point_range] == [(0.0, 1.0)]
     assert [(r.from_value, r.to_value) for r in count.integer_range] == [(1, 10)]

@@ -21,8 +21,9 @@ def test_grasp_event_is_latched_with_the_contract_history() -> None:
     assert profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
 
 
-@pytest.mark.parametrize("topic", [t for t in contract.TOPICS if t.depth is None],
-                         ids=lambda t: t.name)
+@pytest.mark.parametrize(
+    "topic", [t for t in contract.TOPICS if t.depth is None], ids=lambda t: t.name
+)
 def test_a_topic_without_its_own_depth_gets_the_named_profile(topic) -> None:
     assert for_topic(topic) is BY_NAME[topic.qos]
 
@@ -67,9 +68,12 @@ def nodes(monkeypatch):
     def make(name: str, **overrides):
         from rclpy.parameter import Parameter
 
-        node = rclpy.create_node(name, context=ctx, start_parameter_services=False,
-                                 parameter_overrides=[Parameter(k, value=v)
-                                                      for k, v in overrides.items()])
+        node = rclpy.create_node(
+            name,
+            context=ctx,
+            start_parameter_services=False,
+            parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
+        )
         made.append(node)
         return node
 
@@ -93,8 +97,7 @@ def _wait(predicate, timeout: float = 5.0) -> bool:
     return predicate()
 
 
-def test_a_hop_publisher_counts_only_the_local_readers_its_overridden_qos_matches(
-        nodes) -> None:
+def test_a_hop_publisher_counts_only_the_local_readers_its_overridden_qos_matches(nodes) -> None:
     """A hop publisher made best effort by a parameter does not match its in-process
     subscriber's reliable DDS reader; a best-effort reader elsewhere must still get data."""
     from grasp_common import hops
@@ -102,8 +105,7 @@ def test_a_hop_publisher_counts_only_the_local_readers_its_overridden_qos_matche
     from grasp_common.runtime import LatestSample
 
     topic, kind = "/qos_test/hop", "geometry_msgs/msg/PointStamped"
-    writer = nodes("hop_writer", **{f"qos_overrides.{topic}.publisher.reliability":
-                                    "best_effort"})
+    writer = nodes("hop_writer", **{f"qos_overrides.{topic}.publisher.reliability": "best_effort"})
     pub = hops.StampedPublisher(writer, kind, topic, RELIABLE)
     assert pub.publisher.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
     local = nodes("hop_local")

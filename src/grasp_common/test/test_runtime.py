@@ -60,8 +60,7 @@ def ros_context(monkeypatch):
 
 def _node(nodes: list[Node], name: str, sim_time: bool = False) -> Node:
     overrides = [Parameter("use_sim_time", value=True)] if sim_time else []
-    node = rclpy.create_node(name, parameter_overrides=overrides,
-                             start_parameter_services=False)
+    node = rclpy.create_node(name, parameter_overrides=overrides, start_parameter_services=False)
     nodes.append(node)
     return node
 
@@ -116,8 +115,7 @@ def test_run_due_calls_once_per_deadline_and_skips_the_missed_ones() -> None:
     assert calls == [1, 1]
 
 
-def test_every_is_a_grid_callback_with_wall_time_and_a_timer_with_sim_time(
-        ros_context) -> None:
+def test_every_is_a_grid_callback_with_wall_time_and_a_timer_with_sim_time(ros_context) -> None:
     wall = _node(ros_context, "every_wall")
     periodic = every(wall, 0.01, lambda: None, phase_s=0.002)
     assert isinstance(periodic, Periodic)
@@ -170,8 +168,7 @@ def _kill_self(signum: int, handler) -> None:
     time.sleep(0.05)  # the handler runs in the main thread between bytecodes
 
 
-def test_a_signal_interrupts_start_up_and_only_sets_the_flag_once_spinning(
-        restore_signals) -> None:
+def test_a_signal_interrupts_start_up_and_only_sets_the_flag_once_spinning(restore_signals) -> None:
     stop = StopRequest()
     try:
         assert stop.installed and not stop()
@@ -209,8 +206,9 @@ def test_check_ros_args_checks_every_params_file_of_the_ros_arguments(tmp_path: 
     check_ros_args(["node", "--ros-args", "--params-file", str(good)])
     check_ros_args(["node", "--params-file", str(bad)])  # not a ROS argument
     with pytest.raises(ParameterError, match=f"params file '{bad}'"):
-        check_ros_args(["node", "--ros-args", "--params-file", str(good),
-                        "--params-file", str(bad)])
+        check_ros_args(
+            ["node", "--ros-args", "--params-file", str(good), "--params-file", str(bad)]
+        )
 
 
 def test_init_ros_rejects_a_bad_params_file_before_initialising(tmp_path: Path) -> None:
@@ -221,10 +219,13 @@ def test_init_ros_rejects_a_bad_params_file_before_initialising(tmp_path: Path) 
 
 
 def test_rcl_reasons_lose_their_source_locations() -> None:
-    text = ("Couldn't parse parameter override rule: '-p x', at "
-            "./src/rcl/arguments.c:372, at ./src/rcl/init.c:108")
+    text = (
+        "Couldn't parse parameter override rule: '-p x', at "
+        "./src/rcl/arguments.c:372, at ./src/rcl/init.c:108"
+    )
     assert runtime._rcl_reason(RuntimeError(text)) == (
-        "Couldn't parse parameter override rule: '-p x'")
+        "Couldn't parse parameter override rule: '-p x'"
+    )
 
 
 # --------------------------------------------------------------------------- run_nodes
@@ -258,12 +259,14 @@ def runtime_env(monkeypatch, restore_signals):
 
 
 def test_run_nodes_exits_2_for_a_bad_params_file_without_initialising(
-        tmp_path: Path, capsys, runtime_env) -> None:
+    tmp_path: Path, capsys, runtime_env
+) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("- not\n- a mapping\n")
     made: list[int] = []
-    code = run_nodes([lambda: made.append(1)], ["n", "--ros-args", "--params-file", str(bad)],
-                     prog="tool")
+    code = run_nodes(
+        [lambda: made.append(1)], ["n", "--ros-args", "--params-file", str(bad)], prog="tool"
+    )
     assert code == 2 and made == []
     err = capsys.readouterr().err
     assert err.startswith(f"tool: params file '{bad}': ") and err.count("\n") == 1
@@ -271,13 +274,13 @@ def test_run_nodes_exits_2_for_a_bad_params_file_without_initialising(
 
 
 def test_run_nodes_exits_2_naming_a_bad_parameter_and_cleans_up(
-        capsys, runtime_env, restore_signals) -> None:
+    capsys, runtime_env, restore_signals
+) -> None:
     def factory():
         raise ParameterError("parameter 'rate_hz' = 0.0 is outside [1, 1000] Hz")
 
     assert run_nodes([factory], [], prog="tool") == 2
-    assert capsys.readouterr().err == (
-        "tool: parameter 'rate_hz' = 0.0 is outside [1, 1000] Hz\n")
+    assert capsys.readouterr().err == ("tool: parameter 'rate_hz' = 0.0 is outside [1, 1000] Hz\n")
     assert not rclpy.ok()
     for s, handler in restore_signals.items():
         assert signal.getsignal(s) == handler
@@ -356,7 +359,8 @@ def test_latest_sample_takes_the_newest_message_and_drains_in_order(ros_context)
 
 @pytest.mark.parametrize("executor", ["events", "single"])
 def test_latest_sample_is_a_reader_of_its_node_that_no_executor_takes_from(
-        ros_context, monkeypatch, executor: str) -> None:
+    ros_context, monkeypatch, executor: str
+) -> None:
     """No helper node in the graph: the reader is listed under the owning node, and
     spinning that node (either executor) leaves every message to take()."""
     monkeypatch.setenv("GRASP_EXECUTOR", executor)
@@ -374,20 +378,25 @@ def test_latest_sample_is_a_reader_of_its_node_that_no_executor_takes_from(
     for i in range(20):
         pub.publish(String(data=str(i)))
     stop = time.monotonic() + 0.5
-    spin_nodes([node, writer], timeout_sec=0.05, until=lambda: time.monotonic() > stop,
-               real_time=False)
+    spin_nodes(
+        [node, writer], timeout_sec=0.05, until=lambda: time.monotonic() > stop, real_time=False
+    )
     got = [m.data for m in latest.drain()]
     assert got == [str(i) for i in range(20)]
     LatestSample.close(node)
 
 
 def test_latest_sample_declares_the_qos_override_parameters(ros_context) -> None:
-    node = rclpy.create_node("override_reader", start_parameter_services=False,
-                             parameter_overrides=[Parameter(
-                                 "qos_overrides./runtime_test/over.subscription.reliability",
-                                 value="best_effort"),
-                                 Parameter("qos_overrides./runtime_test/over.subscription."
-                                           "depth", value=7)])
+    node = rclpy.create_node(
+        "override_reader",
+        start_parameter_services=False,
+        parameter_overrides=[
+            Parameter(
+                "qos_overrides./runtime_test/over.subscription.reliability", value="best_effort"
+            ),
+            Parameter("qos_overrides./runtime_test/over.subscription.depth", value=7),
+        ],
+    )
     ros_context.append(node)
     latest = LatestSample(node, String, "/runtime_test/over", RELIABLE)
     assert latest.qos.reliability == ReliabilityPolicy.BEST_EFFORT and latest.qos.depth == 7

@@ -37,11 +37,20 @@ MS = 1_000_000
 DAY = 86_400 * 10**9
 
 
-@pytest.mark.parametrize(("value", "reason"), [
-    (math.nan, NONFINITE), (math.inf, NONFINITE), (-math.inf, NONFINITE),
-    (-0.5, OUT_OF_RANGE), (111.5, OUT_OF_RANGE), (500.0, OUT_OF_RANGE),
-    (0.0, None), (20.0, None), (111.0, None),
-])
+@pytest.mark.parametrize(
+    ("value", "reason"),
+    [
+        (math.nan, NONFINITE),
+        (math.inf, NONFINITE),
+        (-math.inf, NONFINITE),
+        (-0.5, OUT_OF_RANGE),
+        (111.5, OUT_OF_RANGE),
+        (500.0, OUT_OF_RANGE),
+        (0.0, None),
+        (20.0, None),
+        (111.0, None),
+    ],
+)
 def test_fsr_values(value, reason):
     gate = SampleGate(FSR_FORCE)
     assert gate.check(NOW - MS, NOW, value) == reason
@@ -51,16 +60,19 @@ def test_fsr_values(value, reason):
         assert gate.dropped[reason] == 1
 
 
-@pytest.mark.parametrize(("stamp_ns", "reason"), [
-    (0, STALE),  # 1970
-    (NOW - DAY, STALE),
-    (NOW - 1001 * MS, STALE),  # cannot be right
-    (NOW - 200 * MS, None),  # delivered late: the consumer's own rule judges it
-    (NOW, None),
-    (NOW + 49 * MS, None),  # within the clock tolerance
-    (NOW + 51 * MS, FUTURE),
-    (NOW + DAY, FUTURE),
-])
+@pytest.mark.parametrize(
+    ("stamp_ns", "reason"),
+    [
+        (0, STALE),  # 1970
+        (NOW - DAY, STALE),
+        (NOW - 1001 * MS, STALE),  # cannot be right
+        (NOW - 200 * MS, None),  # delivered late: the consumer's own rule judges it
+        (NOW, None),
+        (NOW + 49 * MS, None),  # within the clock tolerance
+        (NOW + 51 * MS, FUTURE),
+        (NOW + DAY, FUTURE),
+    ],
+)
 def test_fsr_stamps_against_the_node_clock(stamp_ns, reason):
     gate = SampleGate(FSR_FORCE)
     assert abs(FSR_FORCE.max_age_s - SENSOR_MAX_AGE_S) < 1e-12
@@ -143,8 +155,12 @@ def test_report_is_warn_while_drops_occur():
     assert "nonfinite 1" in text and "stale 1" in text
     gate.check(NOW, NOW, 5.0)
     assert gate.report() == (OK, "")  # no new drops: OK again
-    assert gate.values("fsr") == {"fsr_nonfinite_dropped": 1, "fsr_range_dropped": 0,
-                                  "fsr_stale_dropped": 1, "fsr_future_dropped": 0}
+    assert gate.values("fsr") == {
+        "fsr_nonfinite_dropped": 1,
+        "fsr_range_dropped": 0,
+        "fsr_stale_dropped": 1,
+        "fsr_future_dropped": 0,
+    }
 
 
 def test_merge_reports_keeps_the_worse_level_and_both_messages():
@@ -219,11 +235,11 @@ def test_a_persistent_step_is_rebased_with_no_motion_across_it():
     samples = [(NOW + k * MS, k * 1e-5 + (0.3 if k >= 20 else 0.0)) for k in range(60)]
     out = _feed(gate, samples)
     n = MOUSE_REBASE_AFTER
-    assert out[20:20 + n - 1] == [None] * (n - 1)
+    assert out[20 : 20 + n - 1] == [None] * (n - 1)
     # re-based on the n-th sample of the step: it reads as the last sample before it
     assert out[20 + n - 1] == pytest.approx(out[19])
     # and the motion after the step comes through unchanged
-    later = [b - a for a, b in zip(out[20 + n - 1:], out[20 + n:], strict=False)]
+    later = [b - a for a, b in zip(out[20 + n - 1 :], out[20 + n :], strict=False)]
     assert later == pytest.approx([1e-5] * len(later))
     assert gate.rebases == 1 and gate.offset == pytest.approx(0.3 + n * 1e-5)
 
@@ -241,8 +257,7 @@ def test_real_slip_passes_the_jump_rule():
     # 0.5 m/s slip, sampled at 1 kHz in whole counts with +-1 count glitches: all accepted
     gate = JumpGate()
     count = 0.0254 / 4000
-    samples = [(NOW + k * MS, (round(k * 0.5e-3 / count) + (-1) ** k) * count)
-               for k in range(500)]
+    samples = [(NOW + k * MS, (round(k * 0.5e-3 / count) + (-1) ** k) * count) for k in range(500)]
     assert None not in _feed(gate, samples)
     assert gate.jumps == 0
 
@@ -255,13 +270,17 @@ def test_a_surface_that_gets_faster_than_the_bound_smoothly_is_motion():
     samples = [(NOW + k * MS, 0.5 * g * (k * 1e-3) ** 2) for k in range(300)]
     assert None not in _feed(gate, samples)
     assert gate.jumps == 0
-    t, y = NOW + 300 * MS, 0.5 * g * 0.3 ** 2 + 1.0
+    t, y = NOW + 300 * MS, 0.5 * g * 0.3**2 + 1.0
     assert not gate.plausible(t, y)
 
 
 def test_jump_gate_arguments_are_checked():
-    for kwargs in ({"max_speed_m_s": 0.0}, {"slack_m": -1.0}, {"rebase_after": 0},
-                   {"min_dt_s": 0.0}):
+    for kwargs in (
+        {"max_speed_m_s": 0.0},
+        {"slack_m": -1.0},
+        {"rebase_after": 0},
+        {"min_dt_s": 0.0},
+    ):
         with pytest.raises(ValueError):
             JumpGate(**kwargs)
     with pytest.raises(ValueError):

@@ -47,22 +47,39 @@ def _speed(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of ``grasp_eval``."""
-    p = argparse.ArgumentParser(prog="grasp_eval", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="grasp_eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--scenario", choices=("thesis-ch2", "thesis-ch3"))
-    what.add_argument("--monte-carlo", type=_positive_int, metavar="N",
-                      help="number of random novel objects")
+    what.add_argument(
+        "--monte-carlo", type=_positive_int, metavar="N", help="number of random novel objects"
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (objects and sensor noise)")
-    p.add_argument("--lift-speed", type=_speed, default=scenarios.DEFAULT_LIFT_SPEED * 1e3,
-                   metavar="MM_S", help="arm lift speed, mm/s (default %(default)g)")
-    p.add_argument("--duration", type=float, default=10.0,
-                   help="simulated seconds per object for --monte-carlo (default 10)")
-    p.add_argument("--laws", default=",".join(scenarios.MC_LAWS),
-                   help="controllers for --monte-carlo, comma separated")
-    p.add_argument("--transport", action="store_true",
-                   help="Monte Carlo: after the hold the arm moves each object up 0.1 m and "
-                        "back (peak 0.5 g); reports transport_slip_mm, dropped_in_transport")
+    p.add_argument(
+        "--lift-speed",
+        type=_speed,
+        default=scenarios.DEFAULT_LIFT_SPEED * 1e3,
+        metavar="MM_S",
+        help="arm lift speed, mm/s (default %(default)g)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=10.0,
+        help="simulated seconds per object for --monte-carlo (default 10)",
+    )
+    p.add_argument(
+        "--laws",
+        default=",".join(scenarios.MC_LAWS),
+        help="controllers for --monte-carlo, comma separated",
+    )
+    p.add_argument(
+        "--transport",
+        action="store_true",
+        help="Monte Carlo: after the hold the arm moves each object up 0.1 m and "
+        "back (peak 0.5 g); reports transport_slip_mm, dropped_in_transport",
+    )
     p.add_argument("--out", type=Path, default=Path("out/eval"), help="output directory")
     p.add_argument("--json", type=Path, default=None, help="JSON path (default OUT/results.json)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -94,36 +111,65 @@ def main(argv: list[str] | None = None) -> int:
         close()
         table = report.ch3_markdown(res)
         rows = res["rows"]
-        data = {"scenario": res["scenario"], "lift_mode": res["lift_mode"],
-                "lift_speed_m_s": res["lift_speed_m_s"], "rows": rows, "sweep": res["sweep"],
-                "transitions": {r["object"]: run.transitions[i] for r, (run, i) in zip(
-                    rows, res["sources"], strict=True)}}
+        data = {
+            "scenario": res["scenario"],
+            "lift_mode": res["lift_mode"],
+            "lift_speed_m_s": res["lift_speed_m_s"],
+            "rows": rows,
+            "sweep": res["sweep"],
+            "transitions": {
+                r["object"]: run.transitions[i]
+                for r, (run, i) in zip(rows, res["sources"], strict=True)
+            },
+        }
         if not args.no_plots:
             for r, (run, i) in zip(rows, res["sources"], strict=True):
-                report.plot_run(run, i, out / f"{r['object']}.png",
-                                f"{r['object']}: F_gt {r['f_gt']:.2f} N, final "
-                                f"{r['f_a']:.2f} N ({r['pct_f_dev']:+.1f} %)")
+                report.plot_run(
+                    run,
+                    i,
+                    out / f"{r['object']}.png",
+                    f"{r['object']}: F_gt {r['f_gt']:.2f} N, final "
+                    f"{r['f_a']:.2f} N ({r['pct_f_dev']:+.1f} %)",
+                )
             report.plot_sweep(res["sweep"], out / "lift_speed_sweep.png")
         report.write_csv(out / "sweep.csv", res["sweep"])
     else:
         laws = [s.strip() for s in args.laws.split(",") if s.strip()]
         unknown = [law for law in laws if law not in scenarios.MC_LAWS]
         if unknown or not laws:
-            print(f"grasp_eval: unknown law(s) {unknown}; choose from "
-                  f"{', '.join(scenarios.MC_LAWS)}", file=sys.stderr)
+            print(
+                f"grasp_eval: unknown law(s) {unknown}; choose from {', '.join(scenarios.MC_LAWS)}",
+                file=sys.stderr,
+            )
             return 2
         if not 0 < args.duration <= 600:
             print("grasp_eval: --duration must be in (0, 600] s", file=sys.stderr)
             return 2
         update, close = _progress(not args.quiet, "monte-carlo")
-        res = scenarios.monte_carlo(args.monte_carlo, args.seed, laws, args.duration,
-                                    args.lift_speed * 1e-3, progress=update,
-                                    transport=args.transport)
+        res = scenarios.monte_carlo(
+            args.monte_carlo,
+            args.seed,
+            laws,
+            args.duration,
+            args.lift_speed * 1e-3,
+            progress=update,
+            transport=args.transport,
+        )
         close()
         table = report.mc_markdown(res)
         rows = [dict(m, law=law) for law, run in res["runs"].items() for m in run.metrics]
-        data = {k: res[k] for k in ("scenario", "n", "seed", "duration_s", "lift_speed_m_s",
-                                     "transport", "summaries")}
+        data = {
+            k: res[k]
+            for k in (
+                "scenario",
+                "n",
+                "seed",
+                "duration_s",
+                "lift_speed_m_s",
+                "transport",
+                "summaries",
+            )
+        }
     data["recommended"] = scenarios.RECOMMENDED_LAW
     data["wall_time_s"] = time.perf_counter() - t0
     (out / "table.md").write_text(table)

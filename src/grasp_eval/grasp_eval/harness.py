@@ -153,12 +153,17 @@ def supervisor_for_lift(sup: SupervisorConfig, lift: LiftParams) -> SupervisorCo
     """``sup`` told the plant's lift: its speed (0: the base is removed) and duration."""
     if lift.mode is LiftMode.REMOVE_BASE:
         return replace(sup, lift_speed_m_s=0.0)
-    return replace(sup, lift_speed_m_s=lift.speed_m_s,
-                   lift_duration_s=lift.height_m / lift.speed_m_s)
+    return replace(
+        sup, lift_speed_m_s=lift.speed_m_s, lift_duration_s=lift.height_m / lift.speed_m_s
+    )
 
 
-def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
-             record: Sequence[int] = (), progress=None) -> RunResult:
+def simulate(
+    objects: Sequence[GraspObject],
+    config: RunConfig | None = None,
+    record: Sequence[int] = (),
+    progress=None,
+) -> RunResult:
     """Run one-click grasps of ``objects`` in parallel; see the module docstring.
 
     ``record`` lists the object indices whose time series are kept. ``progress`` is an
@@ -171,18 +176,30 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     scalar = len(objects) == 1
     n = None if scalar else len(objects)
     transport = cfg.transport
-    plant = GripperPlant(objects, cfg.gripper, cfg.lift, cfg.dt, cfg.g, scalar=scalar,
-                         transport=transport or TransportParams())
+    plant = GripperPlant(
+        objects,
+        cfg.gripper,
+        cfg.lift,
+        cfg.dt,
+        cfg.g,
+        scalar=scalar,
+        transport=transport or TransportParams(),
+    )
     sc = cfg.sensors
     rng_seed = sc.seed
     mice = MousePair(sc.mouse, n=n, seed=None if rng_seed is None else rng_seed + 1)
     fsr = FsrModel(sc.fsr, n=n, seed=None if rng_seed is None else rng_seed + 2)
     filt = SlipFilter(sc.filter, n=n)
-    contact = values(n, [max(cfg.supervisor.contact_force_n, o.initial_force_n)
-                         if cfg.use_initial_force else cfg.supervisor.contact_force_n
-                         for o in objects])
-    sup = Supervisor(supervisor_for_lift(cfg.supervisor, cfg.lift), n=n,
-                     contact_force=contact)
+    contact = values(
+        n,
+        [
+            max(cfg.supervisor.contact_force_n, o.initial_force_n)
+            if cfg.use_initial_force
+            else cfg.supervisor.contact_force_n
+            for o in objects
+        ],
+    )
+    sup = Supervisor(supervisor_for_lift(cfg.supervisor, cfg.lift), n=n, contact_force=contact)
     ctrl = GraspController(cfg.controller, n=n)
     # the node's per-sample rules (dt guard, stale force, slip angle); the FSR's 16 ms
     # samples are never older than fsr_timeout here
@@ -196,9 +213,26 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     transport_theta0 = full(n, math.nan)
     transport_on_base0 = full(n, 0.0)
     rec = list(record)
-    buf = {k: np.zeros((steps, len(rec))) for k in (
-        "force", "true_force", "f_d", "f_dv", "f_dw", "v", "w", "true_v", "true_w", "v_g",
-        "state")} if rec else None
+    buf = (
+        {
+            k: np.zeros((steps, len(rec)))
+            for k in (
+                "force",
+                "true_force",
+                "f_d",
+                "f_dv",
+                "f_dw",
+                "v",
+                "w",
+                "true_v",
+                "true_w",
+                "v_g",
+                "state",
+            )
+        }
+        if rec
+        else None
+    )
     sup.start_all()
     out = plant.output()
     prev1, prev2 = out.surface1, out.surface2
@@ -206,8 +240,9 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
     f_age = full(n, 0.0)
     slip_at_onset = full(n, math.nan)
     onset_code = code(State.REGRASP)
-    settled_codes = {code(s) for s in (State.HOLD, State.TIMEOUT, State.FAULT,
-                                       State.NOT_LIFTED, State.DROPPED)}
+    settled_codes = {
+        code(s) for s in (State.HOLD, State.TIMEOUT, State.FAULT, State.NOT_LIFTED, State.DROPPED)
+    }
     dt = cfg.dt
     separation = cfg.gripper.sensor_separation_m
     # True motion for settling: the start of the first step that ends with relative slip
@@ -235,14 +270,29 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
             dist, ang = copy(plant.state.slip), copy(plant.state.theta)
             f_meas = out.force
         if k % SUPERVISOR_PERIOD_STEPS == 0:
-            so = sup.update(t, Inputs(force=f_meas, f_d=ctrl.last.f_d, v=v, w=w, v1=v1,
-                                      v2=v2, slip_distance=dist, slip_angle=ang,
-                                      force_age=f_age))
+            so = sup.update(
+                t,
+                Inputs(
+                    force=f_meas,
+                    f_d=ctrl.last.f_d,
+                    v=v,
+                    w=w,
+                    v1=v1,
+                    v2=v2,
+                    slip_distance=dist,
+                    slip_angle=ang,
+                    force_age=f_age,
+                ),
+            )
             if any_(so.request_lift):
                 plant.start_lift(so.request_lift)
             if transport is not None:
-                due = ((so.state == hold_code) & (t - sup.hold_t >= cfg.transport_delay_s)
-                       & not_(plant.state.lifting) & isnan(plant.state.transport_t0))
+                due = (
+                    (so.state == hold_code)
+                    & (t - sup.hold_t >= cfg.transport_delay_s)
+                    & not_(plant.state.lifting)
+                    & isnan(plant.state.transport_t0)
+                )
                 if any_(due):
                     ps = plant.state
                     transport_theta0 = where(due, ps.theta, transport_theta0)
@@ -250,15 +300,25 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
                     plant.start_transport(due)
             onset = (so.state == onset_code) & isnan(slip_at_onset)
             slip_at_onset = where(onset, plant.state.slip, slip_at_onset)
-        v_g, co = loop.step(k * 1_000_000, so.mode, LawInput(force=f_meas, v=v, w=w, phi=phi),
-                            f_age)
+        v_g, co = loop.step(
+            k * 1_000_000, so.mode, LawInput(force=f_meas, v=v, w=w, phi=phi), f_age
+        )
         effort = maximum(f_meas, out.force)  # the gripper's own effort reading
         v_cmd = limit_command(v_g, effort, out.gap, cfg.driver)
         if buf is not None:
-            for key, arr in (("force", f_meas), ("true_force", out.force), ("f_d", co.f_d),
-                             ("f_dv", co.f_dv), ("f_dw", co.f_dw), ("v", v), ("w", w),
-                             ("true_v", out.v), ("true_w", out.w), ("v_g", v_cmd),
-                             ("state", so.state)):
+            for key, arr in (
+                ("force", f_meas),
+                ("true_force", out.force),
+                ("f_d", co.f_d),
+                ("f_dv", co.f_dv),
+                ("f_dw", co.f_dw),
+                ("v", v),
+                ("w", w),
+                ("true_v", out.v),
+                ("true_w", out.w),
+                ("v_g", v_cmd),
+                ("state", so.state),
+            ):
                 buf[key][k] = arr if scalar else arr[rec]
         out = plant.step(v_cmd)
         moving = (out.v > motion_v) | (out.w > motion_w)  # the plant keeps v, w >= 0
@@ -267,24 +327,40 @@ def simulate(objects: Sequence[GraspObject], config: RunConfig | None = None,
             last_motion = where(moving, t + dt, last_motion)
         if progress is not None and k % 500 == 0:
             progress(k / steps)
-        if cfg.stop_when_settled and k % 100 == 0 and not any_(ctrl.relaxing) and _settled(
-                so.state, sup.hold_t, t, settled_codes) and (
-                transport is None or _transported(so.state, plant, hold_code, t)):
+        if (
+            cfg.stop_when_settled
+            and k % 100 == 0
+            and not any_(ctrl.relaxing)
+            and _settled(so.state, sup.hold_t, t, settled_codes)
+            and (transport is None or _transported(so.state, plant, hold_code, t))
+        ):
             k_end = k + 1
             break
     if progress is not None:
         progress(1.0)
     series = None
     if buf is not None:
-        series = Series(t=np.arange(k_end) * dt, index=rec,
-                        **{key: arr[:k_end] for key, arr in buf.items()})
+        series = Series(
+            t=np.arange(k_end) * dt, index=rec, **{key: arr[:k_end] for key, arr in buf.items()}
+        )
     visited: list[set[State]] = [set() for _ in objects]
     transitions = [[] for _ in objects]
     for tr in sup.history:
         transitions[tr.index].append(f"{tr.t:7.3f} s  {tr}")
         visited[tr.index].add(tr.target)
-    metrics = _metrics(objects, plant, sup, co.f_d, f_meas, slip_at_onset, cfg, visited,
-                       first_motion, last_motion, k_end * dt)
+    metrics = _metrics(
+        objects,
+        plant,
+        sup,
+        co.f_d,
+        f_meas,
+        slip_at_onset,
+        cfg,
+        visited,
+        first_motion,
+        last_motion,
+        k_end * dt,
+    )
     if transport is not None:
         _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
     return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)
@@ -294,36 +370,46 @@ def _settled(state, hold_t, t: float, settled_codes: set[int]) -> bool:
     """Every object in a final state, and the held ones held for 1 s."""
     if not is_array(state):
         return state in settled_codes and (math.isnan(hold_t) or t - hold_t >= 1.0)
-    return bool(np.isin(state, list(settled_codes)).all()
-                and (t - np.nan_to_num(hold_t, nan=t)).min() >= 1.0)
+    return bool(
+        np.isin(state, list(settled_codes)).all()
+        and (t - np.nan_to_num(hold_t, nan=t)).min() >= 1.0
+    )
 
 
 def _transported(state, plant: GripperPlant, hold_code: int, t: float) -> bool:
     """No held object waits for its transport or is in it, or less than 1 s after it."""
     t0 = plant.state.transport_t0
     done = isfinite(t0) & (t - np.nan_to_num(t0, nan=t) >= plant.transport.total_s + 1.0)
-    return not any_((state == hold_code) & ~done) if is_array(state) else (
-        state != hold_code or bool(done))
+    return (
+        not any_((state == hold_code) & ~done)
+        if is_array(state)
+        else (state != hold_code or bool(done))
+    )
 
 
-def _transport_metrics(rows: list[dict], plant: GripperPlant, theta0: Value,
-                       on_base0: Value) -> None:
+def _transport_metrics(
+    rows: list[dict], plant: GripperPlant, theta0: Value, on_base0: Value
+) -> None:
     """Add the transport's metrics to each object's row (see the module docstring)."""
     s = plant.state
     done = plant.transport_done()
     for i, row in enumerate(rows):
         started = math.isfinite(float(_at(s.transport_t0, i)))
         slip = (float(_at(s.slip, i)) - float(_at(s.transport_slip0, i))) if started else math.nan
-        row.update({
-            "transport_started": started,
-            "transport_done": bool(_at(done, i)),
-            "transport_slip_mm": 1e3 * slip,
-            "transport_angle_rad": (float(_at(s.theta, i)) - float(_at(theta0, i))
-                                    if started else math.nan),
-            "dropped_in_transport": bool(started and row["outcome"] == DROPPED
-                                         and not _at(on_base0, i)),
-            "transport_peak_accel_m_s2": plant.transport.peak_accel_m_s2,
-        })
+        row.update(
+            {
+                "transport_started": started,
+                "transport_done": bool(_at(done, i)),
+                "transport_slip_mm": 1e3 * slip,
+                "transport_angle_rad": (
+                    float(_at(s.theta, i)) - float(_at(theta0, i)) if started else math.nan
+                ),
+                "dropped_in_transport": bool(
+                    started and row["outcome"] == DROPPED and not _at(on_base0, i)
+                ),
+                "transport_peak_accel_m_s2": plant.transport.peak_accel_m_s2,
+            }
+        )
 
 
 def _at(x, i: int):
@@ -331,9 +417,19 @@ def _at(x, i: int):
     return x[i] if is_array(x) else x
 
 
-def _metrics(objects: list[GraspObject], plant: GripperPlant, sup: Supervisor, f_d: Value,
-             f_meas: Value, slip_at_onset: Value, cfg: RunConfig, visited: list[set[State]],
-             first_motion: Value, last_motion: Value, t_end: float) -> list[dict]:
+def _metrics(
+    objects: list[GraspObject],
+    plant: GripperPlant,
+    sup: Supervisor,
+    f_d: Value,
+    f_meas: Value,
+    slip_at_onset: Value,
+    cfg: RunConfig,
+    visited: list[set[State]],
+    first_motion: Value,
+    last_motion: Value,
+    t_end: float,
+) -> list[dict]:
     """Per-object metrics at the end of a run (``t_end``, s); see the module docstring."""
     s = plant.state
     f_true = plant.force()
@@ -341,48 +437,56 @@ def _metrics(objects: list[GraspObject], plant: GripperPlant, sup: Supervisor, f
     for i, obj in enumerate(objects):
         state = STATES[int(_at(sup.codes, i))]
         concluded = supervisor_outcome(state, visited[i])
-        truth = {"crushed": bool(_at(s.crushed, i)), "lost": bool(_at(s.lost, i)),
-                 "lifted_off": bool(_at(s.lifted_off, i)), "on_base": bool(_at(s.on_base, i))}
+        truth = {
+            "crushed": bool(_at(s.crushed, i)),
+            "lost": bool(_at(s.lost, i)),
+            "lifted_off": bool(_at(s.lifted_off, i)),
+            "on_base": bool(_at(s.on_base, i)),
+        }
         outcome = classify(concluded, **truth)
         f_gt = obj.f_gt_n
         onset, hold = _at(sup.slip_onset_t, i), _at(sup.hold_t, i)
         slip0 = _at(slip_at_onset, i)
         slip = _at(s.slip, i) - slip0 if math.isfinite(slip0) else 0.0
-        f_gt_final = minimal_force_final(obj.f_translational_n, obj.f_rotational_n,
-                                         float(_at(s.theta, i)))
+        f_gt_final = minimal_force_final(
+            obj.f_translational_n, obj.f_rotational_n, float(_at(s.theta, i))
+        )
         start, stop = float(_at(first_motion, i)), float(_at(last_motion, i))
         still_moving = stop >= t_end - 0.5 * cfg.dt  # moving in the last step: not settled
-        rows.append({
-            "object": obj.name,
-            "f_d": float(_at(f_d, i)),
-            "f_a": float(_at(f_true, i)),
-            "f_a_measured": float(_at(f_meas, i)),
-            "f_gt": f_gt,
-            "f_dev": float(_at(f_true, i) - f_gt),
-            "pct_f_dev": pct_f_dev(float(_at(f_true, i)), f_gt),
-            "f_gt_final": f_gt_final,
-            "pct_f_dev_final": pct_f_dev(float(_at(f_true, i)), f_gt_final),
-            "regrasped": bool(math.isfinite(onset)),
-            "settling_s": settling_time(start, stop, still_moving),
-            "settling_supervisor_s": float(hold - onset) if math.isfinite(onset + hold)
-            else math.nan,
-            "motion_start_s": start,
-            "motion_end_s": stop,
-            "slip_onset_s": float(onset),
-            "hold_s": float(hold),
-            "slip_distance_m": float(slip),
-            "slip_angle_rad": float(_at(s.theta, i)),
-            "peak_force_n": float(_at(s.peak_force, i)),
-            "deformation_m": float(_at(f_true, i) / _at(plant.k_obj, i)),
-            "final_state": state.value,
-            "fallback": fallback_of(visited[i]),
-            "supervisor_outcome": concluded,
-            "outcome": outcome,
-            "supervisor_disagrees": supervisor_disagrees(concluded, outcome),
-            **truth,  # the plant's ground-truth flags
-            "lift_mode": cfg.lift.mode.value,
-            "lift_speed_m_s": cfg.lift.speed_m_s,
-        })
+        rows.append(
+            {
+                "object": obj.name,
+                "f_d": float(_at(f_d, i)),
+                "f_a": float(_at(f_true, i)),
+                "f_a_measured": float(_at(f_meas, i)),
+                "f_gt": f_gt,
+                "f_dev": float(_at(f_true, i) - f_gt),
+                "pct_f_dev": pct_f_dev(float(_at(f_true, i)), f_gt),
+                "f_gt_final": f_gt_final,
+                "pct_f_dev_final": pct_f_dev(float(_at(f_true, i)), f_gt_final),
+                "regrasped": bool(math.isfinite(onset)),
+                "settling_s": settling_time(start, stop, still_moving),
+                "settling_supervisor_s": float(hold - onset)
+                if math.isfinite(onset + hold)
+                else math.nan,
+                "motion_start_s": start,
+                "motion_end_s": stop,
+                "slip_onset_s": float(onset),
+                "hold_s": float(hold),
+                "slip_distance_m": float(slip),
+                "slip_angle_rad": float(_at(s.theta, i)),
+                "peak_force_n": float(_at(s.peak_force, i)),
+                "deformation_m": float(_at(f_true, i) / _at(plant.k_obj, i)),
+                "final_state": state.value,
+                "fallback": fallback_of(visited[i]),
+                "supervisor_outcome": concluded,
+                "outcome": outcome,
+                "supervisor_disagrees": supervisor_disagrees(concluded, outcome),
+                **truth,  # the plant's ground-truth flags
+                "lift_mode": cfg.lift.mode.value,
+                "lift_speed_m_s": cfg.lift.speed_m_s,
+            }
+        )
     return rows
 
 
@@ -399,9 +503,15 @@ class RegraspResult:
     metrics: list[dict]
 
 
-def simulate_regrasp(objects: Sequence[GraspObject], law, gripper: GripperParams,
-                     duration_s: float = 3.0, dt: float = 1e-3, g: float = G,
-                     initial_force: Sequence[float] | None = None) -> RegraspResult:
+def simulate_regrasp(
+    objects: Sequence[GraspObject],
+    law,
+    gripper: GripperParams,
+    duration_s: float = 3.0,
+    dt: float = 1e-3,
+    g: float = G,
+    initial_force: Sequence[float] | None = None,
+) -> RegraspResult:
     """Chapter-2 simulation (figure 2.6): ideal sensors, the base gone at t = 0.
 
     The fingers start squeezing with ``initial_force`` (F_a(0), table 2.1) and ``law``
@@ -428,14 +538,15 @@ def simulate_regrasp(objects: Sequence[GraspObject], law, gripper: GripperParams
     for i, obj in enumerate(objects):
         moving = np.flatnonzero(rec["v"][:, i] > 1e-6)
         stop = float(t[moving[-1]] + dt) if moving.size else 0.0
-        metrics.append({
-            "object": obj.name,
-            "immobilised_s": stop,
-            "slip_distance_m": float(plant.state.slip[i]),
-            "peak_gripper_speed_m_s": float(np.abs(rec["v_g"][:, i]).max()),
-            "final_force_n": float(rec["force"][-1, i]),
-            "final_estimate_n": float(rec["b_hat"][-1, i]),
-            "f_gt": obj.f_gt_n,
-        })
-    return RegraspResult(t, rec["force"], rec["f_d"], rec["v"], rec["v_g"], rec["b_hat"],
-                         metrics)
+        metrics.append(
+            {
+                "object": obj.name,
+                "immobilised_s": stop,
+                "slip_distance_m": float(plant.state.slip[i]),
+                "peak_gripper_speed_m_s": float(np.abs(rec["v_g"][:, i]).max()),
+                "final_force_n": float(rec["force"][-1, i]),
+                "final_estimate_n": float(rec["b_hat"][-1, i]),
+                "f_gt": obj.f_gt_n,
+            }
+        )
+    return RegraspResult(t, rec["force"], rec["f_d"], rec["v"], rec["v_g"], rec["b_hat"], metrics)

@@ -31,8 +31,17 @@ TIMEOUT = "timeout"
 FAULT = "fault"
 UNFINISHED = "unfinished"  # the run ended while the supervisor was still working
 
-OUTCOMES = (HELD_ADAPTIVELY, HELD_OPEN_LOOP, HELD_HARDWARE_LIMIT, DROPPED, CRUSHED,
-            NOT_LIFTED, TIMEOUT, FAULT, UNFINISHED)
+OUTCOMES = (
+    HELD_ADAPTIVELY,
+    HELD_OPEN_LOOP,
+    HELD_HARDWARE_LIMIT,
+    DROPPED,
+    CRUSHED,
+    NOT_LIFTED,
+    TIMEOUT,
+    FAULT,
+    UNFINISHED,
+)
 HELD = (HELD_ADAPTIVELY, HELD_OPEN_LOOP, HELD_HARDWARE_LIMIT)
 FALLBACKS = (HELD_OPEN_LOOP, HELD_HARDWARE_LIMIT)
 SUCCESS = HELD_ADAPTIVELY
@@ -52,8 +61,9 @@ def pct_f_dev(force_n: float, f_gt_n: float) -> float:
     return 100.0 * (force_n - f_gt_n) / f_gt_n
 
 
-def minimal_force_final(f_translational_n: float, f_rotational_n: float,
-                        slip_angle_rad: float) -> float:
+def minimal_force_final(
+    f_translational_n: float, f_rotational_n: float, slip_angle_rad: float
+) -> float:
     """F_gt of the final pose, N: the gravity torque falls with cos(theta), so an object
     that turned by ``slip_angle_rad`` needs ``max(F_trans, F_rot cos(theta))``.
     """
@@ -84,9 +94,10 @@ def fallback_of(visited: Iterable[State]) -> str:
 def supervisor_outcome(final_state: State, visited: Iterable[State]) -> str:
     """The outcome class the supervisor alone concludes from its final state and path."""
     if final_state is State.HOLD:
-        return {State.HARDWARE_LIMIT_REGRASP.value: HELD_HARDWARE_LIMIT,
-                State.OPEN_LOOP_REGRASP.value: HELD_OPEN_LOOP}.get(fallback_of(visited),
-                                                                   HELD_ADAPTIVELY)
+        return {
+            State.HARDWARE_LIMIT_REGRASP.value: HELD_HARDWARE_LIMIT,
+            State.OPEN_LOOP_REGRASP.value: HELD_OPEN_LOOP,
+        }.get(fallback_of(visited), HELD_ADAPTIVELY)
     if final_state is State.TIMEOUT:
         return TIMEOUT
     if final_state is State.NOT_LIFTED:
@@ -98,8 +109,7 @@ def supervisor_outcome(final_state: State, visited: Iterable[State]) -> str:
     return UNFINISHED
 
 
-def classify(supervisor: str, *, crushed: bool, lost: bool, lifted_off: bool,
-             on_base: bool) -> str:
+def classify(supervisor: str, *, crushed: bool, lost: bool, lifted_off: bool, on_base: bool) -> str:
     """The outcome class: the ground truth where the grasp failed, else ``supervisor``.
 
     ``crushed``, ``lost`` (slipped out of the fingers), ``lifted_off`` (left the base at

@@ -87,7 +87,8 @@ def ch3_markdown(result: dict) -> str:
             f"{_num(r['slip_distance_m'] * 1e3, '.1f')} | {_num(r['slip_angle_rad'], '.3f')} | "
             f"{_num(r['peak_force_n'])} | {_num(deform_mm, '.1f')} "
             f"({deformation_label(deform_mm)}; thesis {th.get('deformation', '-')}) | "
-            f"{_outcome_cell(r)} |")
+            f"{_outcome_cell(r)} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -107,10 +108,13 @@ def ch2_markdown(result: dict) -> str:
         lines.append(
             f"| {r['law']} | {r['immobilised_s']:.3f} | {r['slip_distance_m'] * 100:.2f} | "
             f"{r['peak_gripper_speed_m_s'] * 100:.2f} | {r['final_force_n']:.3f} | "
-            f"{r['final_estimate_n']:.3f} | {r['f_gt']:.3f} |")
-    lines.append(f"| thesis (backstepping) | {th['immobilised_s']} | "
-                 f"{th['slip_distance_m'] * 100:.1f} | {th['peak_gripper_speed_m_s'] * 100:.1f}"
-                 f" | - | {th['f_gt']} | - |")
+            f"{r['final_estimate_n']:.3f} | {r['f_gt']:.3f} |"
+        )
+    lines.append(
+        f"| thesis (backstepping) | {th['immobilised_s']} | "
+        f"{th['slip_distance_m'] * 100:.1f} | {th['peak_gripper_speed_m_s'] * 100:.1f}"
+        f" | - | {th['f_gt']} | - |"
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -126,7 +130,7 @@ def mc_markdown(result: dict) -> str:
         "Outcomes, % of the objects. Success = held adaptively (hold reached without a "
         "fallback state); dropped, crushed and not lifted are the plant's ground truth, "
         "whatever the supervisor said; unfinished: the supervisor was still working when the "
-        "run ended. \"Supervisor: held\" is how many it declared held; \"disagrees\" counts "
+        'run ended. "Supervisor: held" is how many it declared held; "disagrees" counts '
         "its holds that the ground truth contradicts.",
         "",
         "| controller | held adaptively | held open-loop | held hardware limit | dropped "
@@ -136,12 +140,24 @@ def mc_markdown(result: dict) -> str:
     ]
     for law, s in result["summaries"].items():
         said_held = sum(s["supervisor_outcomes"][o] for o in HELD)
-        cells = [f"{s[key]:.1f}" for key in (
-            "held_adaptively_pct", "held_open_loop_pct", "held_hardware_limit_pct",
-            "dropped_pct", "crushed_pct", "not_lifted_pct", "timeout_pct", "fault_pct",
-            "unfinished_pct")]
-        lines.append(f"| {law} | {' | '.join(cells)} | "
-                     f"{100.0 * said_held / s['objects']:.1f} | {s['supervisor_disagrees']} |")
+        cells = [
+            f"{s[key]:.1f}"
+            for key in (
+                "held_adaptively_pct",
+                "held_open_loop_pct",
+                "held_hardware_limit_pct",
+                "dropped_pct",
+                "crushed_pct",
+                "not_lifted_pct",
+                "timeout_pct",
+                "fault_pct",
+                "unfinished_pct",
+            )
+        ]
+        lines.append(
+            f"| {law} | {' | '.join(cells)} | "
+            f"{100.0 * said_held / s['objects']:.1f} | {s['supervisor_disagrees']} |"
+        )
     lines += [
         "",
         "Objects held adaptively after a regrasp (count): %F_dev against F_gt of the final "
@@ -167,7 +183,8 @@ def mc_markdown(result: dict) -> str:
             f"{_num(p0['median'], '.1f')} | {_num(st['median'])} | {_num(st['p95'])} | "
             f"{_num(sv['median'])} | {_num(sv['p95'])} | "
             f"{_num(_mm(sl['median']), '.1f')} | {_num(_mm(sl['p95']), '.1f')} | "
-            f"{s['peak_force_n']['max']:.1f} |")
+            f"{s['peak_force_n']['max']:.1f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -182,9 +199,14 @@ def plot_run(result, index: int, out_png: Path, title: str) -> None:
     s = result.series
     col = s.index.index(index)
     t = s.t
-    series = {"F_a": (t, s.force[:, col]), "F_d": (t, s.f_d[:, col]),
-              "F_d^v": (t, s.f_dv[:, col]), "F_d^w": (t, s.f_dw[:, col]),
-              "v": (t, s.v[:, col] * 1e3), "w": (t, s.w[:, col])}
+    series = {
+        "F_a": (t, s.force[:, col]),
+        "F_d": (t, s.f_d[:, col]),
+        "F_d^v": (t, s.f_dv[:, col]),
+        "F_d^w": (t, s.f_dw[:, col]),
+        "v": (t, s.v[:, col] * 1e3),
+        "w": (t, s.w[:, col]),
+    }
     codes = s.state[:, col].astype(int)
     change = np.flatnonzero(np.diff(codes, prepend=-1))
     states = [(float(t[k]), STATES[codes[k]].value) for k in change]
@@ -200,8 +222,9 @@ def plot_sweep(rows: list[dict], out_png: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in dict.fromkeys(r["object"] for r in rows):
-        pts = sorted((r["lift_speed_m_s"] * 1e3, r["pct_f_dev"]) for r in rows
-                     if r["object"] == name)
+        pts = sorted(
+            (r["lift_speed_m_s"] * 1e3, r["pct_f_dev"]) for r in rows if r["object"] == name
+        )
         ax.plot(*zip(*pts, strict=True), marker="o", label=name)
     ax.axhline(0, color="0.5", linewidth=0.6)
     ax.set_xlabel("lift speed [mm/s]")

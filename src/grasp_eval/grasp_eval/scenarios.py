@@ -29,16 +29,17 @@ DEFAULT_LIFT_SPEED = 0.005
 LIFT_SWEEP = (0.002, 0.005, 0.01, 0.02)
 
 # Chapter-2 simulation gripper (table 2.1): kappa = 15 N/cm, an ideal fast actuator.
-CH2_GRIPPER = GripperParams(pad_stiffness_n_per_m=1500.0, actuator_tau_s=1e-4,
-                            max_speed_m_s=1.0)
+CH2_GRIPPER = GripperParams(pad_stiffness_n_per_m=1500.0, actuator_tau_s=1e-4, max_speed_m_s=1.0)
 CH2_G = 9.8  # table 2.1
 
 
 def thesis_ch2() -> dict:
     """Table 2.1/2.2: backstepping law and nested law side by side, ideal sensors."""
     limits = Limits(max_speed_m_s=1.0)
-    laws = {"backstepping": BacksteppingLaw(1, limits=limits),
-            "nested": NestedAdaptiveLaw(1, NestedGains.table_2_2(), limits=limits)}
+    laws = {
+        "backstepping": BacksteppingLaw(1, limits=limits),
+        "nested": NestedAdaptiveLaw(1, NestedGains.table_2_2(), limits=limits),
+    }
     rows, runs = [], {}
     for name, law in laws.items():
         res = simulate_regrasp([CH2_SIM], law, CH2_GRIPPER, duration_s=3.0, g=CH2_G)
@@ -46,18 +47,33 @@ def thesis_ch2() -> dict:
         m["f_gt"] = CH2_SIM.mass_kg * CH2_G / CH2_SIM.mu
         rows.append(m)
         runs[name] = res
-    return {"scenario": "thesis-ch2", "rows": rows, "runs": runs,
-            "thesis": thesis.CH2_SIM, "kappa_hat0": laws["backstepping"].gains.kappa_hat0}
+    return {
+        "scenario": "thesis-ch2",
+        "rows": rows,
+        "runs": runs,
+        "thesis": thesis.CH2_SIM,
+        "kappa_hat0": laws["backstepping"].gains.kappa_hat0,
+    }
 
 
-def ch3_config(lift_speed: float = DEFAULT_LIFT_SPEED, law: str = "switched",
-               seed: int = 0, duration_s: float = 15.0, transport: bool = False) -> RunConfig:
+def ch3_config(
+    lift_speed: float = DEFAULT_LIFT_SPEED,
+    law: str = "switched",
+    seed: int = 0,
+    duration_s: float = 15.0,
+    transport: bool = False,
+) -> RunConfig:
     """The chapter-3 run; ``transport``: the default transport move after the hold."""
     base = RunConfig()
     sensors = replace(base.sensors, seed=seed)
-    return replace(base, lift=LiftParams(speed_m_s=lift_speed), sensors=sensors,
-                   duration_s=duration_s, transport=TransportParams() if transport else None,
-                   controller=ControllerConfig(law=LawConfig(name=law)))
+    return replace(
+        base,
+        lift=LiftParams(speed_m_s=lift_speed),
+        sensors=sensors,
+        duration_s=duration_s,
+        transport=TransportParams() if transport else None,
+        controller=ControllerConfig(law=LawConfig(name=law)),
+    )
 
 
 def ch2_bottles_config(lift_speed: float = DEFAULT_LIFT_SPEED, seed: int = 0) -> RunConfig:
@@ -66,16 +82,24 @@ def ch2_bottles_config(lift_speed: float = DEFAULT_LIFT_SPEED, seed: int = 0) ->
     return replace(cfg, supervisor=replace(cfg.supervisor, contact_force_n=0.5))
 
 
-def thesis_ch3(lift_speed: float = DEFAULT_LIFT_SPEED, sweep: Sequence[float] = LIFT_SWEEP,
-               seed: int = 0, progress: Callable[[float], None] | None = None) -> dict:
+def thesis_ch3(
+    lift_speed: float = DEFAULT_LIFT_SPEED,
+    sweep: Sequence[float] = LIFT_SWEEP,
+    seed: int = 0,
+    progress: Callable[[float], None] | None = None,
+) -> dict:
     """Every chapter-3 experiment with realistic sensors, and the chapter-2 bottles with
     the chapter-2 nested law (2.22) and its gains (table 2.4).
     """
     objects = [CATALOG[n] for n in CHAPTER3]
-    main = simulate(objects, ch3_config(lift_speed, seed=seed), record=range(len(objects)),
-                    progress=progress)
-    bottles = simulate([CATALOG[n] for n in CHAPTER2], ch2_bottles_config(lift_speed, seed),
-                       record=range(len(CHAPTER2)))
+    main = simulate(
+        objects, ch3_config(lift_speed, seed=seed), record=range(len(objects)), progress=progress
+    )
+    bottles = simulate(
+        [CATALOG[n] for n in CHAPTER2],
+        ch2_bottles_config(lift_speed, seed),
+        record=range(len(CHAPTER2)),
+    )
     rows = []
     for m in main.metrics:
         rows.append(dict(m, law="switched", thesis=thesis.CH3[m["object"]]))
@@ -83,18 +107,34 @@ def thesis_ch3(lift_speed: float = DEFAULT_LIFT_SPEED, sweep: Sequence[float] = 
         rows.append(dict(m, law="nested", thesis=thesis.CH2_BOTTLES[m["object"]]))
     sweep_rows = []
     for speed in sweep:
-        res = main if math.isclose(speed, lift_speed) else simulate(
-            objects, ch3_config(speed, seed=seed))
+        res = (
+            main
+            if math.isclose(speed, lift_speed)
+            else simulate(objects, ch3_config(speed, seed=seed))
+        )
         for m in res.metrics:
-            sweep_rows.append({"object": m["object"], "lift_speed_m_s": speed,
-                               "pct_f_dev": m["pct_f_dev"],
-                               "pct_f_dev_final": m["pct_f_dev_final"],
-                               "outcome": m["outcome"], "settling_s": m["settling_s"],
-                               "settling_supervisor_s": m["settling_supervisor_s"]})
+            sweep_rows.append(
+                {
+                    "object": m["object"],
+                    "lift_speed_m_s": speed,
+                    "pct_f_dev": m["pct_f_dev"],
+                    "pct_f_dev_final": m["pct_f_dev_final"],
+                    "outcome": m["outcome"],
+                    "settling_s": m["settling_s"],
+                    "settling_supervisor_s": m["settling_supervisor_s"],
+                }
+            )
     sources = [(main, i) for i in range(len(main.objects))] + [
-        (bottles, i) for i in range(len(bottles.objects))]
-    return {"scenario": "thesis-ch3", "rows": rows, "sources": sources, "sweep": sweep_rows,
-            "lift_speed_m_s": lift_speed, "lift_mode": main.config.lift.mode.value}
+        (bottles, i) for i in range(len(bottles.objects))
+    ]
+    return {
+        "scenario": "thesis-ch3",
+        "rows": rows,
+        "sources": sources,
+        "sweep": sweep_rows,
+        "lift_speed_m_s": lift_speed,
+        "lift_mode": main.config.lift.mode.value,
+    }
 
 
 RECOMMENDED_LAW = "relax"
@@ -103,16 +143,20 @@ RECOMMENDED_LAW = "relax"
 MC_LAWS = ("switched", "switched_fn3", "relax", "nested", "backstepping", "slip_servo", "fixed")
 
 
-def monte_carlo(n: int, seed: int = 0, laws: Sequence[str] = MC_LAWS,
-                duration_s: float = 10.0, lift_speed: float = DEFAULT_LIFT_SPEED,
-                progress: Callable[[float], None] | None = None,
-                transport: bool = False) -> dict:
+def monte_carlo(
+    n: int,
+    seed: int = 0,
+    laws: Sequence[str] = MC_LAWS,
+    duration_s: float = 10.0,
+    lift_speed: float = DEFAULT_LIFT_SPEED,
+    progress: Callable[[float], None] | None = None,
+    transport: bool = False,
+) -> dict:
     """``n`` random novel objects, every controller with one fixed set of gains."""
     objects = random_objects(n, seed)
     summaries, per_law = {}, {}
     for i, law in enumerate(laws):
-        cfg = ch3_config(lift_speed, law=law, seed=seed, duration_s=duration_s,
-                         transport=transport)
+        cfg = ch3_config(lift_speed, law=law, seed=seed, duration_s=duration_s, transport=transport)
 
         def part(f: float, i: int = i) -> None:
             if progress is not None:
@@ -121,17 +165,23 @@ def monte_carlo(n: int, seed: int = 0, laws: Sequence[str] = MC_LAWS,
         res = simulate(objects, cfg, progress=part)
         per_law[law] = res
         summaries[law] = summarise(res)
-    return {"scenario": "monte-carlo", "n": n, "seed": seed, "duration_s": duration_s,
-            "lift_speed_m_s": lift_speed, "transport": transport, "summaries": summaries,
-            "runs": per_law}
+    return {
+        "scenario": "monte-carlo",
+        "n": n,
+        "seed": seed,
+        "duration_s": duration_s,
+        "lift_speed_m_s": lift_speed,
+        "transport": transport,
+        "summaries": summaries,
+        "runs": per_law,
+    }
 
 
 def _stats(values: np.ndarray) -> dict:
     v = values[np.isfinite(values)]
     if v.size == 0:
         return {"median": None, "p95": None, "count": 0}
-    return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
-            "count": int(v.size)}
+    return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "count": int(v.size)}
 
 
 def _pct(mask: np.ndarray) -> float:
@@ -201,5 +251,11 @@ def _transport_summary(m: list[dict]) -> dict:
     started = np.array([r["transport_started"] for r in m])
     dropped = np.array([r["dropped_in_transport"] for r in m])
     slip = np.array([r["transport_slip_mm"] for r in m], dtype=float)[started & ~dropped]
-    return {"transport": {"objects": int(started.sum()), "dropped": int(dropped.sum()),
-                          "dropped_pct": _pct(dropped), "slip_mm": _stats(slip)}}
+    return {
+        "transport": {
+            "objects": int(started.sum()),
+            "dropped": int(dropped.sum()),
+            "dropped_pct": _pct(dropped),
+            "slip_mm": _stats(slip),
+        }
+    }

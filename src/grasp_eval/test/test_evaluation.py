@@ -56,17 +56,25 @@ def test_settling_is_within_the_thesis_bounds_with_margin(ch3, name):
     assert 0 < r["settling_s"] <= 1.5 * bound, (name, r["settling_s"])
 
 
-CREEP = ("the supervisor holds about 3.4 s after slip onset here (thesis: 2 s): the true slip "
-         "falls below 1 mm/s within 1.3 s, but a stick-slip creep of 0.2-0.9 mm/s at the "
-         "mice (about 10 Hz, b_hat rising slowly after the first swing) goes on until about "
-         "3.1 s after the onset, and HOLD waits for the averaged |w| to fall below "
-         "settle_rad_s")
+CREEP = (
+    "the supervisor holds about 3.4 s after slip onset here (thesis: 2 s): the true slip "
+    "falls below 1 mm/s within 1.3 s, but a stick-slip creep of 0.2-0.9 mm/s at the "
+    "mice (about 10 Hz, b_hat rising slowly after the first swing) goes on until about "
+    "3.1 s after the onset, and HOLD waits for the averaged |w| to fall below "
+    "settle_rad_s"
+)
 KNOWN_SLOW = ("box3_rolled30",)
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=CREEP))
-    if n in KNOWN_SLOW else n for n in CHAPTER3])
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=CREEP))
+        if n in KNOWN_SLOW
+        else n
+        for n in CHAPTER3
+    ],
+)
 def test_the_supervisor_holds_within_the_thesis_bounds_with_margin(ch3, name):
     """The supervisor's own settling (slip detection to HOLD) against the same bounds and
     tolerance (1.5 x), and never before the true motion has stopped."""
@@ -97,18 +105,39 @@ def test_chapter2_bottles_with_the_nested_law(ch3):
 
 
 def test_ideal_sensors_reach_the_minimal_force_closely():
-    res = simulate([CATALOG["box1"]], RunConfig(sensors=scenarios.RunConfig().sensors.__class__(
-        realistic=False)))
+    res = simulate(
+        [CATALOG["box1"]],
+        RunConfig(sensors=scenarios.RunConfig().sensors.__class__(realistic=False)),
+    )
     m = res.metrics[0]
     assert m["outcome"] == "held_adaptively" and abs(m["pct_f_dev"]) < 3.0
 
 
 SUMMARY_KEYS = {
-    "objects", "regrasped", "outcomes", "supervisor_outcomes", "supervisor_disagrees",
-    "held_adaptively_pct", "fallback_pct", "held_open_loop_pct", "held_hardware_limit_pct",
-    "dropped_pct", "crushed_pct", "not_lifted_pct", "timeout_pct", "fault_pct",
-    "unfinished_pct", "pct_f_dev_final", "abs_pct_f_dev_final", "pct_f_dev", "abs_pct_f_dev",
-    "settling_s", "settling_supervisor_s", "slip_distance_m", "peak_force_n"}
+    "objects",
+    "regrasped",
+    "outcomes",
+    "supervisor_outcomes",
+    "supervisor_disagrees",
+    "held_adaptively_pct",
+    "fallback_pct",
+    "held_open_loop_pct",
+    "held_hardware_limit_pct",
+    "dropped_pct",
+    "crushed_pct",
+    "not_lifted_pct",
+    "timeout_pct",
+    "fault_pct",
+    "unfinished_pct",
+    "pct_f_dev_final",
+    "abs_pct_f_dev_final",
+    "pct_f_dev",
+    "abs_pct_f_dev",
+    "settling_s",
+    "settling_supervisor_s",
+    "slip_distance_m",
+    "peak_force_n",
+}
 
 
 def test_monte_carlo_summary_keys_are_stable():
@@ -121,8 +150,9 @@ def test_monte_carlo_summary_keys_are_stable():
         assert sum(s["outcomes"].values()) == sum(s["supervisor_outcomes"].values()) == 12
         pcts = [s[f"{o}_pct"] for o in outcomes.OUTCOMES]
         assert sum(pcts) == pytest.approx(100.0)
-        assert s["fallback_pct"] == pytest.approx(s["held_open_loop_pct"]
-                                                  + s["held_hardware_limit_pct"])
+        assert s["fallback_pct"] == pytest.approx(
+            s["held_open_loop_pct"] + s["held_hardware_limit_pct"]
+        )
         for key in ("pct_f_dev_final", "abs_pct_f_dev_final", "settling_s"):
             assert set(s[key]) == {"median", "p95", "count"}
         assert s["abs_pct_f_dev_final"]["count"] == s["pct_f_dev_final"]["count"]
@@ -131,7 +161,8 @@ def test_monte_carlo_summary_keys_are_stable():
         rows = res["runs"][law].metrics
         assert s["supervisor_disagrees"] == sum(
             r["supervisor_outcome"] in outcomes.HELD and r["outcome"] not in outcomes.HELD
-            for r in rows)
+            for r in rows
+        )
     # The fixed hardware-limited grasp squeezes far above the minimal force.
     assert res["summaries"]["fixed"]["abs_pct_f_dev_final"]["median"] > 100.0
 
@@ -149,8 +180,23 @@ def test_grasp_eval_ch2_writes_table_csv_json_and_png(tmp_path):
 
 def test_grasp_eval_monte_carlo_json_path(tmp_path):
     js = tmp_path / "mc.json"
-    rc = eval_main(["--monte-carlo", "6", "--seed", "2", "--duration", "4", "--laws",
-                    "switched", "--out", str(tmp_path / "mc"), "--json", str(js), "--quiet"])
+    rc = eval_main(
+        [
+            "--monte-carlo",
+            "6",
+            "--seed",
+            "2",
+            "--duration",
+            "4",
+            "--laws",
+            "switched",
+            "--out",
+            str(tmp_path / "mc"),
+            "--json",
+            str(js),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     data = json.loads(js.read_text())
     assert data["n"] == 6 and set(data["summaries"]) == {"switched"}
@@ -167,16 +213,22 @@ def test_grasp_eval_monte_carlo_json_path(tmp_path):
     assert "| held adaptively |" in table and "(signed)" in table and "abs %F_dev" in table
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--monte-carlo", "0"], "must be >= 1"),
-    (["--scenario", "thesis-ch9"], "invalid choice"),
-    (["--monte-carlo", "3", "--laws", "magic"], "unknown law"),
-    (["--scenario", "thesis-ch2", "--lift-speed", "-3"], "lift speed"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--monte-carlo", "0"], "must be >= 1"),
+        (["--scenario", "thesis-ch9"], "invalid choice"),
+        (["--monte-carlo", "3", "--laws", "magic"], "unknown law"),
+        (["--scenario", "thesis-ch2", "--lift-speed", "-3"], "lift speed"),
+    ],
+)
 def test_grasp_eval_bad_arguments(tmp_path, args, needle):
-    proc = subprocess.run([sys.executable, "-m", "grasp_eval.cli", *args,
-                           "--out", str(tmp_path / "x"), "--quiet"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "grasp_eval.cli", *args, "--out", str(tmp_path / "x"), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2
     assert needle in proc.stderr and "Traceback" not in proc.stderr
 
@@ -196,10 +248,20 @@ def test_one_object_alone_equals_the_same_object_in_a_batch():
     a, b = alone.metrics[0], batch.metrics[0]
     for key in ("outcome", "supervisor_outcome", "fallback", "supervisor_disagrees"):
         assert a[key] == b[key], key
-    for key in ("f_a", "f_d", "pct_f_dev", "pct_f_dev_final", "slip_distance_m",
-                "peak_force_n", "settling_s", "settling_supervisor_s", "motion_start_s",
-                "motion_end_s"):
+    for key in (
+        "f_a",
+        "f_d",
+        "pct_f_dev",
+        "pct_f_dev_final",
+        "slip_distance_m",
+        "peak_force_n",
+        "settling_s",
+        "settling_supervisor_s",
+        "motion_start_s",
+        "motion_end_s",
+    ):
         assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12), key
-    np.testing.assert_allclose(alone.series.true_force, batch.series.true_force,
-                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        alone.series.true_force, batch.series.true_force, rtol=1e-9, atol=1e-12
+    )
     assert alone.transitions[0] == batch.transitions[0]

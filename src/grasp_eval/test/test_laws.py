@@ -60,8 +60,10 @@ def test_roll_enters_as_g_cos_phi_and_footnote3_subsumes_it():
 def test_estimates_and_force_demand_stay_in_their_bounds():
     law = SwitchedAdaptiveLaw(3, limits=Limits(max_force_n=20.0, max_speed_m_s=0.05))
     for _ in range(2000):
-        out = law.step(LawInput(force=np.zeros(3), v=np.array([0.5, -0.5, 0.0]),
-                                w=np.array([5.0, -5.0, 0.0])), DT)
+        out = law.step(
+            LawInput(force=np.zeros(3), v=np.array([0.5, -0.5, 0.0]), w=np.array([5.0, -5.0, 0.0])),
+            DT,
+        )
         assert (out.f_d <= 20.0).all() and (out.f_d >= 0).all()
         assert (np.abs(out.v_g) <= 0.05).all()
     assert law.a_hat[0] * G <= 20.0 + 1e-9 and law.a_hat[1] >= 0.0
@@ -70,8 +72,9 @@ def test_estimates_and_force_demand_stay_in_their_bounds():
 
 def test_zero_dt_freezes_and_masked_reset():
     law = SwitchedAdaptiveLaw(2)
-    law.step(LawInput(force=np.zeros(2), v=np.array([1e-2, 1e-2]), w=np.zeros(2)),
-             np.array([DT, 0.0]))
+    law.step(
+        LawInput(force=np.zeros(2), v=np.array([1e-2, 1e-2]), w=np.zeros(2)), np.array([DT, 0.0])
+    )
     assert law.a_hat[0] > law.a_hat[1] == pytest.approx(2.5 / G)
     law.reset(mask=np.array([True, False]))
     assert law.a_hat[0] == pytest.approx(2.5 / G)
@@ -98,7 +101,8 @@ def test_slip_servo_multiplies_by_1002_per_tick_with_slip():
 
 def test_fixed_force_and_unknown_law():
     out = FixedForceLaw(1, limits=Limits(max_force_n=25.0)).step(
-        LawInput(force=0.0, v=0.0, w=0.0), DT)
+        LawInput(force=0.0, v=0.0, w=0.0), DT
+    )
     assert out.f_d[0] == 25.0
     with pytest.raises(ValueError, match="choose one of"):
         make_law(LawConfig(name="magic"))

@@ -42,13 +42,21 @@ def test_ground_truth_failures_override_what_the_supervisor_concluded():
         assert outcomes.classify(concluded, **{**lifted, "lost": True}) == "dropped"
         # lifted off and back on its base: it slipped down to the table
         assert outcomes.classify(concluded, **{**lifted, "on_base": True}) == "dropped"
-        assert outcomes.classify(concluded, **{**lifted, "lifted_off": False,
-                                               "on_base": True}) == "not_lifted"
+        assert (
+            outcomes.classify(concluded, **{**lifted, "lifted_off": False, "on_base": True})
+            == "not_lifted"
+        )
     # crushed wins over dropped, dropped over not lifted
-    assert outcomes.classify("held_adaptively", crushed=True, lost=True, lifted_off=False,
-                             on_base=True) == "crushed"
-    assert outcomes.classify("timeout", crushed=False, lost=True, lifted_off=False,
-                             on_base=False) == "dropped"
+    assert (
+        outcomes.classify(
+            "held_adaptively", crushed=True, lost=True, lifted_off=False, on_base=True
+        )
+        == "crushed"
+    )
+    assert (
+        outcomes.classify("timeout", crushed=False, lost=True, lifted_off=False, on_base=False)
+        == "dropped"
+    )
 
 
 def test_the_supervisor_outcome_follows_its_final_state_and_its_path():
@@ -62,8 +70,13 @@ def test_the_supervisor_outcome_follows_its_final_state_and_its_path():
     assert outcomes.fallback_of(path) == "hardware_limit_regrasp"
     assert outcomes.supervisor_outcome(State.TIMEOUT, path) == "timeout"
     assert outcomes.supervisor_outcome(State.FAULT, adaptive) == "fault"
-    for working in (State.CLOSING, State.LIFTING, State.REGRASP, State.OPEN_LOOP_REGRASP,
-                    State.HARDWARE_LIMIT_REGRASP):
+    for working in (
+        State.CLOSING,
+        State.LIFTING,
+        State.REGRASP,
+        State.OPEN_LOOP_REGRASP,
+        State.HARDWARE_LIMIT_REGRASP,
+    ):
         assert outcomes.supervisor_outcome(working, adaptive) == "unfinished"
 
 
@@ -94,8 +107,7 @@ def test_held_adaptively():
     assert "open_loop_regrasp" not in visited(res)
 
 
-OPEN_LOOP_PATH = ["closing", "lifting", "regrasp", "open_loop_regrasp", "open_loop_check",
-                  "hold"]
+OPEN_LOOP_PATH = ["closing", "lifting", "regrasp", "open_loop_regrasp", "open_loop_check", "hold"]
 
 
 def test_held_open_loop_on_box1_past_a_small_slip_limit():
@@ -230,8 +242,10 @@ def test_fault_after_the_lift():
     assert sup.state is State.FAULT
     concluded = outcomes.supervisor_outcome(sup.state, [tr.target for tr in sup.history])
     assert concluded == "fault"
-    assert outcomes.classify(concluded, crushed=False, lost=False, lifted_off=True,
-                             on_base=False) == "fault"
+    assert (
+        outcomes.classify(concluded, crushed=False, lost=False, lifted_off=True, on_base=False)
+        == "fault"
+    )
 
 
 # ------------------------------------------------------------------ settling
@@ -252,8 +266,7 @@ def test_settling_runs_over_a_known_motion():
 def test_the_motion_threshold_is_one_millimetre_per_second(speed, moves):
     """The fingers slide along the box at the lift speed for 2.2 mm: at 0.9 mm/s that is no
     motion, at 1.1 mm/s it is 2.2 mm / 1.1 mm/s = 2 s of it (to a step)."""
-    m, _ = one(controller=WEAK, lift=LiftParams(speed_m_s=speed, height_m=2.2e-3),
-               duration_s=6.0)
+    m, _ = one(controller=WEAK, lift=LiftParams(speed_m_s=speed, height_m=2.2e-3), duration_s=6.0)
     if moves:
         assert m["settling_s"] == pytest.approx(2.0, abs=STEP)
     else:
@@ -288,14 +301,22 @@ def test_the_summary_counts_every_class_and_keeps_statistics_to_adaptive_holds()
     objects = [BOX1, replace(BOX1, name="fragile", crush_force_n=8.0)]
     res = simulate(objects, RunConfig(controller=SQUEEZE, duration_s=8.0))
     s = scenarios.summarise(res)
-    assert s["outcomes"] == {o: (1 if o in ("held_adaptively", "crushed") else 0)
-                             for o in outcomes.OUTCOMES}
+    assert s["outcomes"] == {
+        o: (1 if o in ("held_adaptively", "crushed") else 0) for o in outcomes.OUTCOMES
+    }
     assert s["supervisor_outcomes"]["held_adaptively"] == 2
     assert s["supervisor_disagrees"] == 1
     assert s["held_adaptively_pct"] == 50.0 and s["crushed_pct"] == 50.0
     assert s["fallback_pct"] == s["held_open_loop_pct"] + s["held_hardware_limit_pct"] == 0.0
-    for key in ("pct_f_dev_final", "abs_pct_f_dev_final", "pct_f_dev", "abs_pct_f_dev",
-                "settling_s", "settling_supervisor_s", "slip_distance_m"):
+    for key in (
+        "pct_f_dev_final",
+        "abs_pct_f_dev_final",
+        "pct_f_dev",
+        "abs_pct_f_dev",
+        "settling_s",
+        "settling_supervisor_s",
+        "slip_distance_m",
+    ):
         assert s[key]["count"] == 1, key  # the crushed object is left out
     box = res.metrics[0]
     assert s["abs_pct_f_dev_final"]["median"] == pytest.approx(abs(box["pct_f_dev_final"]))

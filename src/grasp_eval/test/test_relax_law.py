@@ -135,9 +135,24 @@ def test_catalog_objects_are_held_adaptively_close_to_their_minimal_force(catalo
 
 def test_grasp_eval_json_names_the_recommended_law_and_its_summary_keys(tmp_path):
     js = tmp_path / "mc.json"
-    rc = eval_main(["--monte-carlo", "6", "--seed", "3", "--duration", "8", "--laws",
-                    "relax,switched", "--out", str(tmp_path / "mc"), "--json", str(js),
-                    "--quiet", "--no-plots"])
+    rc = eval_main(
+        [
+            "--monte-carlo",
+            "6",
+            "--seed",
+            "3",
+            "--duration",
+            "8",
+            "--laws",
+            "relax,switched",
+            "--out",
+            str(tmp_path / "mc"),
+            "--json",
+            str(js),
+            "--quiet",
+            "--no-plots",
+        ]
+    )
     assert rc == 0
     data = json.loads(js.read_text())
     assert data["recommended"] == scenarios.RECOMMENDED_LAW == "relax"

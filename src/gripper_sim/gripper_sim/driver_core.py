@@ -65,19 +65,26 @@ class DriverLimits:
         if not (0 < self.max_force_n <= FSR_FULL_SCALE_N):
             raise ValueError(f"max_force_n must be in (0, 111] N, got {self.max_force_n:g}")
         if not (0 <= self.min_gap_m < self.max_gap_m):
-            raise ValueError(f"travel limits need 0 <= min_gap_m < max_gap_m, got min_gap_m = "
-                             f"{self.min_gap_m:g} m, max_gap_m = {self.max_gap_m:g} m")
+            raise ValueError(
+                f"travel limits need 0 <= min_gap_m < max_gap_m, got min_gap_m = "
+                f"{self.min_gap_m:g} m, max_gap_m = {self.max_gap_m:g} m"
+            )
         if not (self.force_margin_n > 0 and self.watchdog_s > 0):
             raise ValueError("force_margin_n and watchdog_s must be > 0")
         if not (0 < self.contact_stiffness_n_per_m < math.inf):
             raise ValueError("contact_stiffness_n_per_m must be > 0 and finite")
-        if not (0 <= self.actuator_tau_s <= 1.0 and 0 <= self.delay_s <= 1.0
-                and self.actuator_tau_s + self.delay_s > 0):
+        if not (
+            0 <= self.actuator_tau_s <= 1.0
+            and 0 <= self.delay_s <= 1.0
+            and self.actuator_tau_s + self.delay_s > 0
+        ):
             raise ValueError("actuator_tau_s and delay_s must be in [0, 1] s, not both 0")
         if not self.force_margin_n < self.max_force_n:
-            raise ValueError(f"force_margin_n ({self.force_margin_n:g} N) must be below "
-                             f"max_force_n ({self.max_force_n:g} N): closing stops this far "
-                             "below the force limit")
+            raise ValueError(
+                f"force_margin_n ({self.force_margin_n:g} N) must be below "
+                f"max_force_n ({self.max_force_n:g} N): closing stops this far "
+                "below the force limit"
+            )
 
     @cached_property
     def braking_time_s(self) -> float:

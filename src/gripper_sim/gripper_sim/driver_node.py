@@ -61,12 +61,17 @@ SIM_GRIPPER_STATE_TYPE = contract.SIM_GRIPPER_STATE.type
 JOINT_NAME = "finger_gap"
 BACKENDS = ("sim", "robotiq")
 _TWIST = "geometry_msgs/msg/TwistStamped"
-_LIMIT_PARAMS = {"max_speed_m_s": "max_speed", "max_force_n": "max_force",
-                 "min_gap_m": "min_gap", "max_gap_m": "max_gap",
-                 "force_margin_n": "force_margin", "watchdog_s": "watchdog_timeout",
-                 "actuator_tau_s": "actuator_lag",
-                 "contact_stiffness_n_per_m": "contact_stiffness",
-                 "delay_s": "reaction_delay"}
+_LIMIT_PARAMS = {
+    "max_speed_m_s": "max_speed",
+    "max_force_n": "max_force",
+    "min_gap_m": "min_gap",
+    "max_gap_m": "max_gap",
+    "force_margin_n": "force_margin",
+    "watchdog_s": "watchdog_timeout",
+    "actuator_tau_s": "actuator_lag",
+    "contact_stiffness_n_per_m": "contact_stiffness",
+    "delay_s": "reaction_delay",
+}
 """The parameter of each field of :class:`DriverLimits`."""
 _JOINT_STATE = "sensor_msgs/msg/JointState"
 
@@ -110,11 +115,16 @@ class SimBackend(Backend):
 
     def __init__(self, node: Node) -> None:
         self._node = node
-        self._pub = StampedPublisher(node, _TWIST, SIM_VELOCITY_COMMAND,
-                                     for_topic(contract.SIM_VELOCITY_COMMAND),
-                                     frame_id(node.params))
-        self._state = StampedReader(node, SIM_GRIPPER_STATE_TYPE, SIM_GRIPPER_STATE,
-                                    reader_for(contract.SIM_GRIPPER_STATE))
+        self._pub = StampedPublisher(
+            node,
+            _TWIST,
+            SIM_VELOCITY_COMMAND,
+            for_topic(contract.SIM_VELOCITY_COMMAND),
+            frame_id(node.params),
+        )
+        self._state = StampedReader(
+            node, SIM_GRIPPER_STATE_TYPE, SIM_GRIPPER_STATE, reader_for(contract.SIM_GRIPPER_STATE)
+        )
         self._last: tuple[float, float, float] | None = None
         self._last_ns = None
 
@@ -154,18 +164,25 @@ class RobotiqBackend(Backend):
         try:
             import pymodbus  # noqa: F401
         except ImportError:
-            raise ParameterError("parameter 'backend' = 'robotiq' needs pymodbus "
-                                 "(pip install pymodbus)") from None
+            raise ParameterError(
+                "parameter 'backend' = 'robotiq' needs pymodbus (pip install pymodbus)"
+            ) from None
         from gripper_sim.robotiq import RobotiqGripper, RobotiqSettings
 
         p = node.params
         if not p["port"]:
-            raise ParameterError("parameter 'port' must name the gripper's serial port "
-                                 "for backend 'robotiq'")
-        settings = RobotiqSettings(port=p["port"], baud_rate=p["baud_rate"],
-                                   slave_id=p["slave_id"], stroke_m=p["stroke"],
-                                   current_to_force_n_per_ma=p["current_to_force"],
-                                   io_rate_hz=p["io_rate_hz"], reconnect_s=p["reconnect_s"])
+            raise ParameterError(
+                "parameter 'port' must name the gripper's serial port for backend 'robotiq'"
+            )
+        settings = RobotiqSettings(
+            port=p["port"],
+            baud_rate=p["baud_rate"],
+            slave_id=p["slave_id"],
+            stroke_m=p["stroke"],
+            current_to_force_n_per_ma=p["current_to_force"],
+            io_rate_hz=p["io_rate_hz"],
+            reconnect_s=p["reconnect_s"],
+        )
         logger = node.get_logger()
 
         def log(level: int, text: str) -> None:  # one call site per severity (rclpy)
@@ -221,55 +238,137 @@ class GripperDriverNode(Node):
     PARAMS: ClassVar[list[ParamSpec]] = [
         ParamSpec("backend", "sim", "gripper backend", choices=BACKENDS, read_only=True),
         ParamSpec("max_speed", 0.05, "finger speed limit", 1e-4, 1.0, unit="m/s"),
-        ParamSpec("max_force", 30.0, "grip force limit, never exceeded", 0.5, FSR_FULL_SCALE_N,
-                  unit="N"),
-        ParamSpec("force_margin", 0.5, "closing stops this far below max_force: the "
-                  "braking line ends here, a reserve for what it does not model",
-                  0.01, 10.0, unit="N"),
-        ParamSpec("actuator_lag", 0.004, "first-order lag of the finger speed behind the "
-                  "command (the braking line: closing <= (max_force - force_margin - F) / "
-                  "(contact_stiffness * 4 (actuator_lag + reaction_delay)))", 0.0, 1.0,
-                  unit="s"),
-        ParamSpec("contact_stiffness", 6000.0, "stiffest contact the fingers may meet (the "
-                  "pads on a rigid object)", 10.0, 1e7, unit="N/m"),
-        ParamSpec("reaction_delay", 0.01, "worst time from a force reading to the command "
-                  "in effect, including how long a command is held (one tick)", 0.0, 1.0,
-                  unit="s"),
+        ParamSpec(
+            "max_force", 30.0, "grip force limit, never exceeded", 0.5, FSR_FULL_SCALE_N, unit="N"
+        ),
+        ParamSpec(
+            "force_margin",
+            0.5,
+            "closing stops this far below max_force: the "
+            "braking line ends here, a reserve for what it does not model",
+            0.01,
+            10.0,
+            unit="N",
+        ),
+        ParamSpec(
+            "actuator_lag",
+            0.004,
+            "first-order lag of the finger speed behind the "
+            "command (the braking line: closing <= (max_force - force_margin - F) / "
+            "(contact_stiffness * 4 (actuator_lag + reaction_delay)))",
+            0.0,
+            1.0,
+            unit="s",
+        ),
+        ParamSpec(
+            "contact_stiffness",
+            6000.0,
+            "stiffest contact the fingers may meet (the pads on a rigid object)",
+            10.0,
+            1e7,
+            unit="N/m",
+        ),
+        ParamSpec(
+            "reaction_delay",
+            0.01,
+            "worst time from a force reading to the command "
+            "in effect, including how long a command is held (one tick)",
+            0.0,
+            1.0,
+            unit="s",
+        ),
         ParamSpec("min_gap", 0.0, "closed end of the travel", 0.0, 0.2, unit="m"),
         ParamSpec("max_gap", 0.09, "open end of the travel", 0.001, 0.2, unit="m"),
-        ParamSpec("watchdog_timeout", 0.05, "no command for this long stops the fingers",
-                  0.005, 5.0, unit="s"),
-        ParamSpec("joint_state_rate_hz", 200.0, "gripper/joint_states rate (and the "
-                  "watchdog check)", 100.0, 1000.0, unit="Hz", read_only=True),
-        ParamSpec("fsr_timeout", 0.1, "an fsr/force sample older than this (by its stamp) "
-                  "is ignored",
-                  0.01, 5.0, unit="s"),
-        ParamSpec("state_timeout", 0.02, "backend state older than this: no closing", 0.002,
-                  1.0, unit="s"),
-        ParamSpec("port", "", "robotiq backend: the gripper's serial port "
-                  "(/dev/serial/by-id/... or /dev/ttyUSB0)", read_only=True),
-        ParamSpec("baud_rate", 115200, "robotiq backend: line speed, 8N1", 9600, 115200,
-                  unit="baud", read_only=True),
-        ParamSpec("slave_id", 9, "robotiq backend: Modbus slave address", 1, 247,
-                  read_only=True),
-        ParamSpec("stroke", 0.085, "robotiq backend: finger travel of POSITION 0..255 "
-                  "(0.085 2F-85, 0.14 2F-140)", 0.01, 0.3, unit="m", read_only=True),
-        ParamSpec("current_to_force", 0.1, "robotiq backend: effort per mA of motor "
-                  "current, a rough estimate to calibrate", 0.0, 10.0, unit="N/mA",
-                  read_only=True),
-        ParamSpec("io_rate_hz", 100.0, "robotiq backend: write + read cycles per second",
-                  10.0, 100.0, unit="Hz", read_only=True),
-        ParamSpec("reconnect_s", 1.0, "robotiq backend: retry period of reopening the port "
-                  "and of resetting a gripper fault", 0.05, 60.0, unit="s", read_only=True),
-        frame_id_spec(contract.GRIPPER_FRAME, what="gripper/joint_states and the sim "
-                      "backend's velocity command"),
+        ParamSpec(
+            "watchdog_timeout",
+            0.05,
+            "no command for this long stops the fingers",
+            0.005,
+            5.0,
+            unit="s",
+        ),
+        ParamSpec(
+            "joint_state_rate_hz",
+            200.0,
+            "gripper/joint_states rate (and the watchdog check)",
+            100.0,
+            1000.0,
+            unit="Hz",
+            read_only=True,
+        ),
+        ParamSpec(
+            "fsr_timeout",
+            0.1,
+            "an fsr/force sample older than this (by its stamp) is ignored",
+            0.01,
+            5.0,
+            unit="s",
+        ),
+        ParamSpec(
+            "state_timeout", 0.02, "backend state older than this: no closing", 0.002, 1.0, unit="s"
+        ),
+        ParamSpec(
+            "port",
+            "",
+            "robotiq backend: the gripper's serial port (/dev/serial/by-id/... or /dev/ttyUSB0)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "baud_rate",
+            115200,
+            "robotiq backend: line speed, 8N1",
+            9600,
+            115200,
+            unit="baud",
+            read_only=True,
+        ),
+        ParamSpec("slave_id", 9, "robotiq backend: Modbus slave address", 1, 247, read_only=True),
+        ParamSpec(
+            "stroke",
+            0.085,
+            "robotiq backend: finger travel of POSITION 0..255 (0.085 2F-85, 0.14 2F-140)",
+            0.01,
+            0.3,
+            unit="m",
+            read_only=True,
+        ),
+        ParamSpec(
+            "current_to_force",
+            0.1,
+            "robotiq backend: effort per mA of motor current, a rough estimate to calibrate",
+            0.0,
+            10.0,
+            unit="N/mA",
+            read_only=True,
+        ),
+        ParamSpec(
+            "io_rate_hz",
+            100.0,
+            "robotiq backend: write + read cycles per second",
+            10.0,
+            100.0,
+            unit="Hz",
+            read_only=True,
+        ),
+        ParamSpec(
+            "reconnect_s",
+            1.0,
+            "robotiq backend: retry period of reopening the port and of resetting a gripper fault",
+            0.05,
+            60.0,
+            unit="s",
+            read_only=True,
+        ),
+        frame_id_spec(
+            contract.GRIPPER_FRAME,
+            what="gripper/joint_states and the sim backend's velocity command",
+        ),
         FRAME_PREFIX,
     ]
 
     def __init__(self, **kwargs) -> None:
         super().__init__("gripper_driver", **kwargs)
-        self.params = declare(self, self.PARAMS, validate=self._limits,
-                              on_change=self._reconfigure)
+        self.params = declare(self, self.PARAMS, validate=self._limits, on_change=self._reconfigure)
         self.clock = FastClock(self)
         self.malformed = 0
         self.limits = self._limits(self.params)
@@ -287,19 +386,39 @@ class GripperDriverNode(Node):
         self._executing: tuple[float, int, float] | None = None  # requested, stamp, sent
         self._fsr = math.nan
         self._fsr_ns = 0
-        self._js_pub = CdrPublisher(self, _JOINT_STATE, contract.GRIPPER_JOINT_STATES.name,
-                                    for_topic(contract.GRIPPER_JOINT_STATES))
-        self._js = self._js_pub.new(name=[JOINT_NAME], position=np.zeros(1),
-                                    velocity=np.zeros(1), effort=np.zeros(1))
+        self._js_pub = CdrPublisher(
+            self,
+            _JOINT_STATE,
+            contract.GRIPPER_JOINT_STATES.name,
+            for_topic(contract.GRIPPER_JOINT_STATES),
+        )
+        self._js = self._js_pub.new(
+            name=[JOINT_NAME], position=np.zeros(1), velocity=np.zeros(1), effort=np.zeros(1)
+        )
         self._js.header.frame_id = frame_id(self.params)
-        stamped_subscription(self, contract.GRIPPER_COMMAND.type, contract.GRIPPER_COMMAND.name,
-                             deep(reader_for(contract.GRIPPER_COMMAND)), self._on_command,
-                             self._on_malformed)
-        stamped_subscription(self, contract.FSR_FORCE.type, contract.FSR_FORCE.name,
-                             reader_for(contract.FSR_FORCE), self._on_fsr, self._on_malformed)
+        stamped_subscription(
+            self,
+            contract.GRIPPER_COMMAND.type,
+            contract.GRIPPER_COMMAND.name,
+            deep(reader_for(contract.GRIPPER_COMMAND)),
+            self._on_command,
+            self._on_malformed,
+        )
+        stamped_subscription(
+            self,
+            contract.FSR_FORCE.type,
+            contract.FSR_FORCE.name,
+            reader_for(contract.FSR_FORCE),
+            self._on_fsr,
+            self._on_malformed,
+        )
         every(self, 1.0 / self.params["joint_state_rate_hz"], self._tick)
-        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
-                             hardware_id=f"gripper/{self.backend.name}")
+        self.health = Health(
+            self,
+            self._report,
+            rate_hz=contract.DIAGNOSTICS_RATE_HZ,
+            hardware_id=f"gripper/{self.backend.name}",
+        )
 
     @staticmethod
     def _limits(values: dict) -> DriverLimits:
@@ -307,11 +426,11 @@ class GripperDriverNode(Node):
         they are inconsistent).
         """
         try:
-            return DriverLimits(**{field: values[param]
-                                   for field, param in _LIMIT_PARAMS.items()})
+            return DriverLimits(**{field: values[param] for field, param in _LIMIT_PARAMS.items()})
         except ValueError as exc:
             raise ParameterError(
-                f"gripper_driver limits: {rename_fields(str(exc), _LIMIT_PARAMS)}") from None
+                f"gripper_driver limits: {rename_fields(str(exc), _LIMIT_PARAMS)}"
+            ) from None
 
     def _reconfigure(self, values: dict) -> None:
         """Apply an accepted change (``declare`` validated it with :meth:`_limits`)."""
@@ -375,19 +494,22 @@ class GripperDriverNode(Node):
                 self.tripped = True
                 self.get_logger().warning(
                     f"watchdog: no {contract.GRIPPER_COMMAND.name} for "
-                    f"{self.limits.watchdog_s * 1e3:.0f} ms; fingers stopped")
+                    f"{self.limits.watchdog_s * 1e3:.0f} ms; fingers stopped"
+                )
             self.backend.command(0.0)
         elif self._executing is not None and state is not None:
             self._limit_again(self._executing, state)
         if state is not None:
             js = self._js
             js.position[0], js.velocity[0], js.effort[0] = state
-            js.header.stamp.sec, js.header.stamp.nanosec = divmod(self.clock.now_ns(),
-                                                                  1_000_000_000)
+            js.header.stamp.sec, js.header.stamp.nanosec = divmod(
+                self.clock.now_ns(), 1_000_000_000
+            )
             self._js_pub.publish(js)
 
-    def _limit_again(self, executing: tuple[float, int, float],
-                     state: tuple[float, float, float]) -> None:
+    def _limit_again(
+        self, executing: tuple[float, int, float], state: tuple[float, float, float]
+    ) -> None:
         """Limit the closing command being executed again with the newest state.
 
         The braking line's ``reaction_delay`` counts at most one tick of hold. A command
@@ -410,16 +532,23 @@ class GripperDriverNode(Node):
 
     def _report(self) -> tuple[int, str, dict]:
         now_ns = self.clock.now_ns()
-        values = {"commands": self.commands, "watchdog_trips": self.trips,
-                  "nonfinite_commands": self.nonfinite, "limited_commands": self.limited,
-                  "relimited_commands": self.relimited,
-                  "stale_state_commands": self.stale_state,
-                  "malformed_dropped": self.malformed,
-                  "backend": self.backend.name, "max_force_n": self.limits.max_force_n,
-                  "max_speed_m_s": self.limits.max_speed_m_s,
-                  "min_gap_m": self.limits.min_gap_m, "max_gap_m": self.limits.max_gap_m,
-                  "backend_state_age_s": self.backend.age(now_ns),
-                  **self._cmd_gate.values("command"), **self._fsr_gate.values("fsr")}
+        values = {
+            "commands": self.commands,
+            "watchdog_trips": self.trips,
+            "nonfinite_commands": self.nonfinite,
+            "limited_commands": self.limited,
+            "relimited_commands": self.relimited,
+            "stale_state_commands": self.stale_state,
+            "malformed_dropped": self.malformed,
+            "backend": self.backend.name,
+            "max_force_n": self.limits.max_force_n,
+            "max_speed_m_s": self.limits.max_speed_m_s,
+            "min_gap_m": self.limits.min_gap_m,
+            "max_gap_m": self.limits.max_gap_m,
+            "backend_state_age_s": self.backend.age(now_ns),
+            **self._cmd_gate.values("command"),
+            **self._fsr_gate.values("fsr"),
+        }
         values.update(self.backend.diagnostics())
         level, text = merge_reports(*self._status(now_ns), [self._cmd_gate, self._fsr_gate])
         return level, text, values
@@ -428,8 +557,10 @@ class GripperDriverNode(Node):
         health = self.backend.health()
         if self.tripped:
             age = now_ns * 1e-9 - self.watchdog.last_t
-            return 2, (f"watchdog tripped: no gripper/command for {age:.2f} s, fingers "
-                       f"stopped ({self.trips} trips)")
+            return 2, (
+                f"watchdog tripped: no gripper/command for {age:.2f} s, fingers "
+                f"stopped ({self.trips} trips)"
+            )
         if health is not None and health[0] >= 2:
             return health[0], health[1]
         if self.backend.age(now_ns) > 0.5:

@@ -86,8 +86,15 @@ class GraspObject:
     static_ratio: float = 1.0
 
     def __post_init__(self) -> None:
-        for field in ("mass_kg", "mu", "beta_m", "inertia_kgm2", "stiffness_n_per_m",
-                      "crush_force_n", "width_m"):
+        for field in (
+            "mass_kg",
+            "mu",
+            "beta_m",
+            "inertia_kgm2",
+            "stiffness_n_per_m",
+            "crush_force_n",
+            "width_m",
+        ):
             value = getattr(self, field)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"object '{self.name}': {field} must be > 0, got {value!r}")
@@ -96,8 +103,9 @@ class GraspObject:
         if not abs(self.roll_rad) < math.pi / 2:
             raise ValueError(f"object '{self.name}': |roll_rad| must be < pi/2")
         if not (math.isfinite(self.static_ratio) and 1.0 <= self.static_ratio <= 3.0):
-            raise ValueError(f"object '{self.name}': static_ratio must be in [1, 3], "
-                             f"got {self.static_ratio!r}")
+            raise ValueError(
+                f"object '{self.name}': static_ratio must be in [1, 3], got {self.static_ratio!r}"
+            )
 
     @property
     def mu_s(self) -> float:
@@ -157,30 +165,73 @@ def _box_inertia(mass: float, height: float, depth: float, r: float) -> float:
     return mass * (height**2 + depth**2) / 12.0 + mass * r**2
 
 
-def translational(name: str, mass_kg: float, f_gt: float, initial: float, *,
-                  size=(0.20, 0.06), stiffness=4000.0, crush=40.0, roll=0.0,
-                  source: str = "") -> GraspObject:
+def translational(
+    name: str,
+    mass_kg: float,
+    f_gt: float,
+    initial: float,
+    *,
+    size=(0.20, 0.06),
+    stiffness=4000.0,
+    crush=40.0,
+    roll=0.0,
+    source: str = "",
+) -> GraspObject:
     """An object whose F_gt is set by linear friction: mu = m g cos(phi) / F_gt."""
     mu = mass_kg * G * math.cos(roll) / f_gt
     r = 0.002
-    return GraspObject(name=name, mass_kg=mass_kg, mu=mu, beta_m=PAD_BETA_M, com_offset_m=r,
-                       inertia_kgm2=_box_inertia(mass_kg, *size, r), stiffness_n_per_m=stiffness,
-                       crush_force_n=crush, width_m=size[1], roll_rad=roll,
-                       initial_force_n=initial, published_f_gt_n=f_gt, motion="translational",
-                       source=source, static_ratio=CATALOG_STATIC_RATIO)
+    return GraspObject(
+        name=name,
+        mass_kg=mass_kg,
+        mu=mu,
+        beta_m=PAD_BETA_M,
+        com_offset_m=r,
+        inertia_kgm2=_box_inertia(mass_kg, *size, r),
+        stiffness_n_per_m=stiffness,
+        crush_force_n=crush,
+        width_m=size[1],
+        roll_rad=roll,
+        initial_force_n=initial,
+        published_f_gt_n=f_gt,
+        motion="translational",
+        source=source,
+        static_ratio=CATALOG_STATIC_RATIO,
+    )
 
 
-def rotational(name: str, mass_kg: float, f_gt: float, initial: float, *,
-               size=(0.20, 0.06), stiffness=3000.0, crush=30.0, roll=0.0,
-               pivot_offset=0.002, source: str = "") -> GraspObject:
+def rotational(
+    name: str,
+    mass_kg: float,
+    f_gt: float,
+    initial: float,
+    *,
+    size=(0.20, 0.06),
+    stiffness=3000.0,
+    crush=30.0,
+    roll=0.0,
+    pivot_offset=0.002,
+    source: str = "",
+) -> GraspObject:
     """An object whose F_gt is set by the gravity torque: r = F_gt beta / (m g cos(phi))."""
     r = f_gt * PAD_BETA_M / (mass_kg * G * math.cos(roll))
-    obj = GraspObject(name=name, mass_kg=mass_kg, mu=PAD_MU, beta_m=PAD_BETA_M, com_offset_m=r,
-                      inertia_kgm2=_box_inertia(mass_kg, *size, r), stiffness_n_per_m=stiffness,
-                      crush_force_n=crush, width_m=size[1], roll_rad=roll,
-                      pivot_offset_m=pivot_offset, initial_force_n=initial,
-                      published_f_gt_n=f_gt, motion="rotational", source=source,
-                      static_ratio=CATALOG_STATIC_RATIO)
+    obj = GraspObject(
+        name=name,
+        mass_kg=mass_kg,
+        mu=PAD_MU,
+        beta_m=PAD_BETA_M,
+        com_offset_m=r,
+        inertia_kgm2=_box_inertia(mass_kg, *size, r),
+        stiffness_n_per_m=stiffness,
+        crush_force_n=crush,
+        width_m=size[1],
+        roll_rad=roll,
+        pivot_offset_m=pivot_offset,
+        initial_force_n=initial,
+        published_f_gt_n=f_gt,
+        motion="rotational",
+        source=source,
+        static_ratio=CATALOG_STATIC_RATIO,
+    )
     if obj.f_translational_n >= f_gt:
         raise ValueError(f"object '{name}': translation would need more than F_gt")
     return obj
@@ -189,44 +240,131 @@ def rotational(name: str, mass_kg: float, f_gt: float, initial: float, *,
 def _catalog() -> dict[str, GraspObject]:
     objs = [
         # Table 3.1 (translational), initial forces from figures 3.6 and 3.7.
-        translational("box1", 0.340, 5.10, 1.70, size=(0.19, 0.05), stiffness=8000.0,
-                      source="table 3.1, figure 3.6: 340 g box of sand"),
-        translational("sand_bottle_284", 0.284, 4.20, 1.70, size=(0.18, 0.065),
-                      stiffness=8000.0, source="table 3.1, figure 3.7: 284 g sand bottle"),
+        translational(
+            "box1",
+            0.340,
+            5.10,
+            1.70,
+            size=(0.19, 0.05),
+            stiffness=8000.0,
+            source="table 3.1, figure 3.6: 340 g box of sand",
+        ),
+        translational(
+            "sand_bottle_284",
+            0.284,
+            4.20,
+            1.70,
+            size=(0.18, 0.065),
+            stiffness=8000.0,
+            source="table 3.1, figure 3.7: 284 g sand bottle",
+        ),
         # Table 3.2 (rotational), initial forces from figures 3.9-3.12.
-        rotational("box2", 0.068, 3.30, 1.85, size=(0.16, 0.04), stiffness=5000.0,
-                   source="table 3.2, figure 3.9: 68 g box"),
-        rotational("box3", 0.113, 5.40, 2.00, size=(0.19, 0.05), stiffness=1500.0,
-                   source="table 3.2, figure 3.10: 113 g box (low deformation)"),
-        rotational("sand_bottle_113", 0.113, 6.80, 1.80, size=(0.15, 0.05), stiffness=9000.0,
-                   source="table 3.2, figure 3.11: 113 g sand bottle"),
-        rotational("water_bottle_113", 0.113, 8.00, 1.84, size=(0.15, 0.05), stiffness=2000.0,
-                   source="table 3.2, figure 3.12: 113 g water bottle (low deformation)"),
+        rotational(
+            "box2",
+            0.068,
+            3.30,
+            1.85,
+            size=(0.16, 0.04),
+            stiffness=5000.0,
+            source="table 3.2, figure 3.9: 68 g box",
+        ),
+        rotational(
+            "box3",
+            0.113,
+            5.40,
+            2.00,
+            size=(0.19, 0.05),
+            stiffness=1500.0,
+            source="table 3.2, figure 3.10: 113 g box (low deformation)",
+        ),
+        rotational(
+            "sand_bottle_113",
+            0.113,
+            6.80,
+            1.80,
+            size=(0.15, 0.05),
+            stiffness=9000.0,
+            source="table 3.2, figure 3.11: 113 g sand bottle",
+        ),
+        rotational(
+            "water_bottle_113",
+            0.113,
+            8.00,
+            1.84,
+            size=(0.15, 0.05),
+            stiffness=2000.0,
+            source="table 3.2, figure 3.12: 113 g water bottle (low deformation)",
+        ),
         # Table 3.3: cylindrical bottle (translational) and box 3 with a 30 degree roll.
-        translational("water_bottle_cyl", 0.275, 4.10, 2.17, size=(0.20, 0.065),
-                      stiffness=6000.0, source="table 3.3, figure 3.14: 275 g cylindrical bottle"),
-        rotational("box3_rolled30", 0.113, 4.00, 1.60, size=(0.19, 0.05), stiffness=6000.0,
-                   roll=math.radians(30.0),
-                   source="table 3.3, figure 3.15: 113 g box, gripper rolled 30 degrees"),
+        translational(
+            "water_bottle_cyl",
+            0.275,
+            4.10,
+            2.17,
+            size=(0.20, 0.065),
+            stiffness=6000.0,
+            source="table 3.3, figure 3.14: 275 g cylindrical bottle",
+        ),
+        rotational(
+            "box3_rolled30",
+            0.113,
+            4.00,
+            1.60,
+            size=(0.19, 0.05),
+            stiffness=6000.0,
+            roll=math.radians(30.0),
+            source="table 3.3, figure 3.15: 113 g box, gripper rolled 30 degrees",
+        ),
         # Table 2.5 (chapter 2), initial forces from figures 2.8 and 2.9; mu = 1.5.
-        translational("half_bottle", 1.80 * 1.5 / G, 1.80, 1.41, size=(0.20, 0.065),
-                      stiffness=1500.0, source="table 2.5, figure 2.8: half-filled bottle"),
-        translational("full_bottle", 3.10 * 1.5 / G, 3.10, 1.43, size=(0.20, 0.065),
-                      stiffness=3000.0, source="table 2.5, figure 2.9: fully-filled bottle"),
+        translational(
+            "half_bottle",
+            1.80 * 1.5 / G,
+            1.80,
+            1.41,
+            size=(0.20, 0.065),
+            stiffness=1500.0,
+            source="table 2.5, figure 2.8: half-filled bottle",
+        ),
+        translational(
+            "full_bottle",
+            3.10 * 1.5 / G,
+            3.10,
+            1.43,
+            size=(0.20, 0.065),
+            stiffness=3000.0,
+            source="table 2.5, figure 2.9: fully-filled bottle",
+        ),
     ]
     return {o.name: o for o in objs}
 
 
 CATALOG: dict[str, GraspObject] = _catalog()
-CHAPTER3 = ("box1", "sand_bottle_284", "box2", "box3", "sand_bottle_113", "water_bottle_113",
-            "water_bottle_cyl", "box3_rolled30")
+CHAPTER3 = (
+    "box1",
+    "sand_bottle_284",
+    "box2",
+    "box3",
+    "sand_bottle_113",
+    "water_bottle_113",
+    "water_bottle_cyl",
+    "box3_rolled30",
+)
 CHAPTER2 = ("half_bottle", "full_bottle")
 
 # Chapter-2 simulation object (table 2.1): m = 0.5 kg, mu = 1.5, W/mu = 3.27 N.
-CH2_SIM = GraspObject(name="ch2_sim", mass_kg=0.5, mu=1.5, beta_m=PAD_BETA_M,
-                      com_offset_m=0.0, inertia_kgm2=1e-3, stiffness_n_per_m=1e9,
-                      crush_force_n=1e3, initial_force_n=2.0, published_f_gt_n=3.26,
-                      source="table 2.1")
+CH2_SIM = GraspObject(
+    name="ch2_sim",
+    mass_kg=0.5,
+    mu=1.5,
+    beta_m=PAD_BETA_M,
+    com_offset_m=0.0,
+    inertia_kgm2=1e-3,
+    stiffness_n_per_m=1e9,
+    crush_force_n=1e3,
+    initial_force_n=2.0,
+    published_f_gt_n=3.26,
+    source="table 2.1",
+)
 
 
 def get_object(name: str) -> GraspObject:
@@ -266,15 +404,31 @@ def random_objects(n: int, seed: int | None = None) -> list[GraspObject]:
         beta = 2.0 / 3.0 * u["mu"] * u["pad_radius_m"]
         m, r = u["mass_kg"], u["com_offset_m"]
         obj = GraspObject(
-            name=f"novel_{len(out):04d}", mass_kg=m, mu=u["mu"], beta_m=beta, com_offset_m=r,
+            name=f"novel_{len(out):04d}",
+            mass_kg=m,
+            mu=u["mu"],
+            beta_m=beta,
+            com_offset_m=r,
             inertia_kgm2=_box_inertia(m, u["height_m"], u["depth_m"], r),
-            stiffness_n_per_m=stiffness, crush_force_n=1.0, width_m=u["depth_m"],
-            roll_rad=u["roll_rad"], pivot_offset_m=u["pivot_offset_m"],
-            initial_force_n=u["initial_force_n"], motion="novel", source=f"random seed {seed}")
+            stiffness_n_per_m=stiffness,
+            crush_force_n=1.0,
+            width_m=u["depth_m"],
+            roll_rad=u["roll_rad"],
+            pivot_offset_m=u["pivot_offset_m"],
+            initial_force_n=u["initial_force_n"],
+            motion="novel",
+            source=f"random seed {seed}",
+        )
         if obj.f_gt_n > 25.0:  # beyond what the gripper may squeeze: redraw
             continue
         crush = max(15.0, u["crush_margin"] * obj.f_gt_n)
         motion = "rotational" if obj.f_rotational_n > obj.f_translational_n else "translational"
-        out.append(replace(obj, crush_force_n=crush, motion=motion,
-                           static_ratio=static_ratio_of(seed, len(out))))
+        out.append(
+            replace(
+                obj,
+                crush_force_n=crush,
+                motion=motion,
+                static_ratio=static_ratio_of(seed, len(out)),
+            )
+        )
     return out

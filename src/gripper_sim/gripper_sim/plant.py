@@ -98,8 +98,15 @@ class GripperParams:
     pad_length_m: float = 0.040  # slip beyond this and the object leaves the fingers
 
     def __post_init__(self) -> None:
-        for name in ("max_speed_m_s", "max_force_n", "travel_m", "pad_stiffness_n_per_m",
-                     "actuator_tau_s", "sensor_separation_m", "pad_length_m"):
+        for name in (
+            "max_speed_m_s",
+            "max_force_n",
+            "travel_m",
+            "pad_stiffness_n_per_m",
+            "actuator_tau_s",
+            "sensor_separation_m",
+            "pad_length_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"GripperParams.{name} must be > 0, got {value!r}")
@@ -123,8 +130,9 @@ class TransportParams:
 
     def __post_init__(self) -> None:
         if not (0.0 < self.peak_accel_m_s2 <= 2.0 * G):
-            raise ValueError(f"transport peak acceleration must be in (0, 2 g], got "
-                             f"{self.peak_accel_m_s2!r}")
+            raise ValueError(
+                f"transport peak acceleration must be in (0, 2 g], got {self.peak_accel_m_s2!r}"
+            )
         if not (0.0 < self.distance_m <= 1.0):
             raise ValueError(f"transport distance must be in (0, 1] m, got {self.distance_m!r}")
         if not (0.0 <= self.pause_s <= 10.0):
@@ -261,7 +269,8 @@ class GripperPlant:
             raise ValueError("GripperPlant needs at least one object")
         if self.scalar and len(self.objects) != 1:
             raise ValueError(
-                f"a scalar GripperPlant takes exactly one object, got {len(self.objects)}")
+                f"a scalar GripperPlant takes exactly one object, got {len(self.objects)}"
+            )
         if not (0 < self.dt <= 0.01):
             raise ValueError(f"dt must be in (0, 0.01] s, got {self.dt!r}")
         o = self.objects
@@ -299,13 +308,26 @@ class GripperPlant:
         n = self.n
         gap = minimum(self.width + self.gripper.initial_clearance_m, self.gripper.travel_m)
         self.state = PlantState(
-            gap=gap, finger_velocity=full(n, 0.0), v=full(n, 0.0), w=full(n, 0.0),
-            slip=full(n, 0.0), theta=full(n, 0.0), creep=full(n, 0.0),
-            lift_height=full(n, 0.0), lift_target=full(n, 0.0), object_height=full(n, 0.0),
+            gap=gap,
+            finger_velocity=full(n, 0.0),
+            v=full(n, 0.0),
+            w=full(n, 0.0),
+            slip=full(n, 0.0),
+            theta=full(n, 0.0),
+            creep=full(n, 0.0),
+            lift_height=full(n, 0.0),
+            lift_target=full(n, 0.0),
+            object_height=full(n, 0.0),
             on_base=not_(falses(n)),
-            lifting=falses(n), lifted_off=falses(n), peak_force=full(n, 0.0),
-            crushed=falses(n), lost=falses(n), transport_t0=full(n, math.nan),
-            transport_slip0=full(n, 0.0), arm_accel=full(n, 0.0))
+            lifting=falses(n),
+            lifted_off=falses(n),
+            peak_force=full(n, 0.0),
+            crushed=falses(n),
+            lost=falses(n),
+            transport_t0=full(n, math.nan),
+            transport_slip0=full(n, 0.0),
+            arm_accel=full(n, 0.0),
+        )
         self._transporting = False  # any transport under way (skips the profile if not)
 
     def set_contact_force(self, force_n: Value) -> None:
@@ -363,10 +385,18 @@ class GripperPlant:
         surface2 = base + self.mouse_x2 * theta
         if out is None:
             return PlantOutput(
-                force=f, surface1=surface1, surface2=surface2, in_contact=f > 0.0,
-                v=copy(s.v), w=copy(s.w), deformation=f / self.k_obj, gap=copy(s.gap),
+                force=f,
+                surface1=surface1,
+                surface2=surface2,
+                in_contact=f > 0.0,
+                v=copy(s.v),
+                w=copy(s.w),
+                deformation=f / self.k_obj,
+                gap=copy(s.gap),
                 finger_velocity=copy(s.finger_velocity),
-                object_height=copy(s.object_height), on_base=copy(s.on_base))
+                object_height=copy(s.object_height),
+                on_base=copy(s.on_base),
+            )
         out.force = f
         out.surface1 = surface1
         out.surface2 = surface2
@@ -471,7 +501,8 @@ class GripperPlant:
         if lp.mode is LiftMode.REMOVE_BASE:
             s.lost |= (s.slip > gp.pad_length_m) & free
         else:  # in transport the pads' length is what holds the object, not the base
-            s.lost |= isfinite(s.transport_t0) & free & (
-                s.slip - s.transport_slip0 > gp.pad_length_m)
+            s.lost |= (
+                isfinite(s.transport_t0) & free & (s.slip - s.transport_slip0 > gp.pad_length_m)
+            )
         s.t += dt
         return self._outputs(f, self._reused)

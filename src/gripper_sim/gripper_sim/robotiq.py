@@ -88,8 +88,7 @@ OBJECT_STATUS = {
     2: "fingers stopped by a contact while closing",
     3: "fingers at the requested position",
 }
-GRIPPER_STATE = {0: "reset", 1: "activation in progress", 2: "not used",
-                 3: "activation completed"}
+GRIPPER_STATE = {0: "reset", 1: "activation in progress", 2: "not used", 3: "activation completed"}
 FAULTS = {
     0x00: "no fault",
     0x05: "action delayed: the activation must be completed first",
@@ -158,17 +157,31 @@ class Request:
 
     def registers(self) -> list[int]:
         """The three registers written from 0x03E8."""
-        action = ((ACT if self.activate else 0) | (GTO if self.go_to else 0)
-                  | (ATR if self.auto_release else 0) | (ARD if self.release_opening else 0))
-        return [_pack(action, 0), _pack(0, _byte(self.position, "position")),
-                _pack(_byte(self.speed, "speed"), _byte(self.force, "force"))]
+        action = (
+            (ACT if self.activate else 0)
+            | (GTO if self.go_to else 0)
+            | (ATR if self.auto_release else 0)
+            | (ARD if self.release_opening else 0)
+        )
+        return [
+            _pack(action, 0),
+            _pack(0, _byte(self.position, "position")),
+            _pack(_byte(self.speed, "speed"), _byte(self.force, "force")),
+        ]
 
     @classmethod
     def from_registers(cls, registers: Sequence[int]) -> Request:
         """Decode the three output registers (reserved bits are ignored)."""
         action, _, _, position, speed, force = _unpack(registers)
-        return cls(bool(action & ACT), bool(action & GTO), bool(action & ATR),
-                   bool(action & ARD), position, speed, force)
+        return cls(
+            bool(action & ACT),
+            bool(action & GTO),
+            bool(action & ATR),
+            bool(action & ARD),
+            position,
+            speed,
+            force,
+        )
 
 
 @dataclass(frozen=True)
@@ -186,18 +199,32 @@ class Status:
 
     def registers(self) -> list[int]:
         """The three registers read from 0x07D0."""
-        status = ((ACT if self.activated else 0) | (GTO if self.going else 0)
-                  | (self.state & 3) << 4 | (self.object & 3) << 6)
-        return [_pack(status, 0), _pack(_byte(self.fault, "fault"),
-                                        _byte(self.position_echo, "position echo")),
-                _pack(_byte(self.position, "position"), _byte(self.current, "current"))]
+        status = (
+            (ACT if self.activated else 0)
+            | (GTO if self.going else 0)
+            | (self.state & 3) << 4
+            | (self.object & 3) << 6
+        )
+        return [
+            _pack(status, 0),
+            _pack(_byte(self.fault, "fault"), _byte(self.position_echo, "position echo")),
+            _pack(_byte(self.position, "position"), _byte(self.current, "current")),
+        ]
 
     @classmethod
     def from_registers(cls, registers: Sequence[int]) -> Status:
         """Decode the three input registers."""
         status, _, fault, echo, position, current = _unpack(registers)
-        return cls(bool(status & ACT), bool(status & GTO), (status >> 4) & 3,
-                   (status >> 6) & 3, fault, echo, position, current)
+        return cls(
+            bool(status & ACT),
+            bool(status & GTO),
+            (status >> 4) & 3,
+            (status >> 6) & 3,
+            fault,
+            echo,
+            position,
+            current,
+        )
 
     @property
     def ready(self) -> bool:
@@ -325,8 +352,9 @@ class PositionStreamer:
         """Start from the measured ``position`` (after activation or a reconnection)."""
         self._target = float(position)
 
-    def step(self, velocity_m_s: float, dt_s: float, position: int,
-             limits: DriverLimits) -> Request:
+    def step(
+        self, velocity_m_s: float, dt_s: float, position: int, limits: DriverLimits
+    ) -> Request:
         """The request for this cycle.
 
         ``velocity_m_s`` is the closing velocity (positive closes), ``dt_s`` the time since
@@ -342,17 +370,20 @@ class PositionStreamer:
             lead = max(abs(rate) * self.lookahead_s, 1.0)
             # never behind the fingers in the commanded direction (a reversal acts at once);
             # within half a count the fraction is kept, so rounding does not ratchet
-            base = (max(self._target, position - 0.5) if v > 0
-                    else min(self._target, position + 0.5))
+            base = max(self._target, position - 0.5) if v > 0 else min(self._target, position + 0.5)
             target = base + rate * max(0.0, dt_s)
             target = min(position + lead, max(position - lead, target))
         target = min(float(highest), max(float(lowest), target))
         self._target = target
         request = min(highest, max(lowest, math.floor(target + 0.5)))
         speed = abs(v) if v != 0.0 else limits.max_speed_m_s
-        return Request(activate=True, go_to=True, position=request,
-                       speed=register_at_most(speed, self.model.speed_m_s),
-                       force=register_at_most(limits.max_force_n, self.model.force_n))
+        return Request(
+            activate=True,
+            go_to=True,
+            position=request,
+            speed=register_at_most(speed, self.model.speed_m_s),
+            force=register_at_most(limits.max_force_n, self.model.force_n),
+        )
 
 
 # --------------------------------------------------------------------------- the I/O
@@ -377,13 +408,19 @@ class RobotiqSettings:
             raise ValueError(f"slave_id must be in 1..247, got {self.slave_id!r}")
         if not self.baud_rate > 0:
             raise ValueError(f"baud_rate must be > 0, got {self.baud_rate!r}")
-        for name in ("stroke_m", "io_rate_hz", "reconnect_s", "reply_timeout_s",
-                     "activation_timeout_s"):
+        for name in (
+            "stroke_m",
+            "io_rate_hz",
+            "reconnect_s",
+            "reply_timeout_s",
+            "activation_timeout_s",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value!r}")
-        if not (math.isfinite(self.current_to_force_n_per_ma)
-                and self.current_to_force_n_per_ma >= 0):
+        if not (
+            math.isfinite(self.current_to_force_n_per_ma) and self.current_to_force_n_per_ma >= 0
+        ):
             raise ValueError("current_to_force_n_per_ma must be >= 0")
 
 
@@ -414,9 +451,13 @@ class RobotiqGripper:
         Monotonic seconds.
     """
 
-    def __init__(self, settings: RobotiqSettings, limits: Callable[[], DriverLimits],
-                 log: Callable[[int, str], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        settings: RobotiqSettings,
+        limits: Callable[[], DriverLimits],
+        log: Callable[[int, str], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.settings = settings
         self.model = model_for_stroke(settings.stroke_m)
         self._limits = limits
@@ -501,8 +542,9 @@ class RobotiqGripper:
         now = self._clock()
         if math.isfinite(self._cycle_t) and now > self._cycle_t:
             rate = 1.0 / (now - self._cycle_t)
-            self.cycle_rate_hz = rate if self.cycle_rate_hz == 0.0 else \
-                0.9 * self.cycle_rate_hz + 0.1 * rate
+            self.cycle_rate_hz = (
+                rate if self.cycle_rate_hz == 0.0 else 0.9 * self.cycle_rate_hz + 0.1 * rate
+            )
         self._cycle_t = now
         try:
             self.cycle(now)
@@ -534,12 +576,16 @@ class RobotiqGripper:
         elif self.phase == "activating":
             status = self._read()
             if status is not None and status.ready:
-                self._log(20, f"gripper activated ({self.model.name}, slave "
-                              f"{self.settings.slave_id} on {self.settings.port})")
+                self._log(
+                    20,
+                    f"gripper activated ({self.model.name}, slave "
+                    f"{self.settings.slave_id} on {self.settings.port})",
+                )
                 self._start_streaming(status, now)
             elif now - self._phase_t > self.settings.activation_timeout_s:
-                self.reason = (f"activation did not complete within "
-                               f"{self.settings.activation_timeout_s:g} s")
+                self.reason = (
+                    f"activation did not complete within {self.settings.activation_timeout_s:g} s"
+                )
                 self._log(40, self.reason)
                 self._activate(now)
         elif self.phase == "fault":
@@ -569,8 +615,11 @@ class RobotiqGripper:
         if status.major_fault:
             self._enter_fault(status, now)
         elif not status.ready:
-            self._log(30, f"gripper not activated any more (gSTA {status.state}, "
-                          f"gACT {int(status.activated)}); activating")
+            self._log(
+                30,
+                f"gripper not activated any more (gSTA {status.state}, "
+                f"gACT {int(status.activated)}); activating",
+            )
             self._activate(now)
 
     def _start_streaming(self, status: Status, now: float) -> None:
@@ -592,8 +641,9 @@ class RobotiqGripper:
         if self.phase != "fault":
             self.faults += 1
             self.last_fault = fault_text(status.fault)
-            self._log(40, f"gripper fault {self.last_fault}; resetting in "
-                          f"{self.settings.reconnect_s:g} s")
+            self._log(
+                40, f"gripper fault {self.last_fault}; resetting in {self.settings.reconnect_s:g} s"
+            )
         self.phase = "fault"
         self._phase_t = now
 
@@ -604,8 +654,10 @@ class RobotiqGripper:
         since = max(self._last_reply_t, self._open_t)
         silence = max(self.settings.reconnect_s, SILENT_REPLIES * self.settings.reply_timeout_s)
         if now - since >= silence:
-            raise PortLostError(f"no reply from slave {self.settings.slave_id} for "
-                                f"{now - since:.1f} s (last: {self.last_error or 'none'})")
+            raise PortLostError(
+                f"no reply from slave {self.settings.slave_id} for "
+                f"{now - since:.1f} s (last: {self.last_error or 'none'})"
+            )
 
     # --- transactions -----------------------------------------------------------------------
     def _trace(self, sending: bool, data: bytes) -> bytes:
@@ -631,8 +683,10 @@ class RobotiqGripper:
             raise PortLostError(exc.strerror or str(exc)) from None
         if response.isError():
             self.exception_replies += 1
-            self._error(f"exception reply {getattr(response, 'exception_code', '?')} to "
-                        f"function {response.function_code & 0x7F}")
+            self._error(
+                f"exception reply {getattr(response, 'exception_code', '?')} to "
+                f"function {response.function_code & 0x7F}"
+            )
             return None
         self._last_reply_t = self._clock()
         return response
@@ -644,8 +698,7 @@ class RobotiqGripper:
         if not data:
             self.timeouts += 1
             self._error(f"no reply within {self.settings.reply_timeout_s * 1e3:.0f} ms")
-        elif len(data) < 4 or not FramerRTU.check_CRC(data[:-2],
-                                                      int.from_bytes(data[-2:], "big")):
+        elif len(data) < 4 or not FramerRTU.check_CRC(data[:-2], int.from_bytes(data[-2:], "big")):
             self.crc_errors += 1
             self._error(f"reply with a bad CRC ({len(data)} bytes)")
         else:
@@ -660,7 +713,8 @@ class RobotiqGripper:
         slave = self.settings.slave_id
         registers = request.registers()
         response = self._transact(
-            lambda c: c.write_registers(OUTPUT_ADDRESS, registers, device_id=slave))
+            lambda c: c.write_registers(OUTPUT_ADDRESS, registers, device_id=slave)
+        )
         if response is None:
             return False
         self.last_request = request
@@ -669,8 +723,8 @@ class RobotiqGripper:
     def _read(self) -> Status | None:
         slave = self.settings.slave_id
         response = self._transact(
-            lambda c: c.read_holding_registers(INPUT_ADDRESS, count=REGISTER_COUNT,
-                                               device_id=slave))
+            lambda c: c.read_holding_registers(INPUT_ADDRESS, count=REGISTER_COUNT, device_id=slave)
+        )
         if response is None:
             return None
         try:
@@ -702,9 +756,16 @@ class RobotiqGripper:
         from pymodbus.client import ModbusSerialClient
 
         s = self.settings
-        client = ModbusSerialClient(s.port, baudrate=s.baud_rate, bytesize=8, parity="N",
-                                    stopbits=1, timeout=s.reply_timeout_s, retries=0,
-                                    trace_packet=self._trace)
+        client = ModbusSerialClient(
+            s.port,
+            baudrate=s.baud_rate,
+            bytesize=8,
+            parity="N",
+            stopbits=1,
+            timeout=s.reply_timeout_s,
+            retries=0,
+            trace_packet=self._trace,
+        )
         if not client.connect():
             client.close()
             self.open_error = _why_not(s.port)
@@ -726,8 +787,11 @@ class RobotiqGripper:
         self.reason = reason
         self.open_error = ""
         self._next_open = self._clock() + self.settings.reconnect_s
-        self._log(40, f"gripper link on {self.settings.port} lost: {reason}; retrying every "
-                      f"{self.settings.reconnect_s:g} s")
+        self._log(
+            40,
+            f"gripper link on {self.settings.port} lost: {reason}; retrying every "
+            f"{self.settings.reconnect_s:g} s",
+        )
 
     def _close_port(self) -> None:
         client, self._client = self._client, None
@@ -749,8 +813,10 @@ class RobotiqGripper:
             return 2, f"serial port {s.port} cannot be opened: {self.open_error}; {retry}"
         status = self.status
         if self.phase == "fault" and status is not None:
-            return 2, (f"gripper fault {fault_text(status.fault)}; resetting (rACT 0 -> 1) "
-                       f"every {s.reconnect_s:g} s, {self.fault_resets} resets so far")
+            return 2, (
+                f"gripper fault {fault_text(status.fault)}; resetting (rACT 0 -> 1) "
+                f"every {s.reconnect_s:g} s, {self.fault_resets} resets so far"
+            )
         if self.phase in ("connected", "activating"):
             if self.reason.startswith("activation did not"):
                 return 2, f"{self.reason}; activating again"
@@ -758,16 +824,22 @@ class RobotiqGripper:
         if status is not None and status.fault_code:
             return 1, f"gripper fault {fault_text(status.fault)}"
         if self._clock() - self._last_error_t < RECENT_ERRORS_S:
-            return 1, (f"link errors: {self.crc_errors} CRC errors, {self.timeouts} "
-                       f"timeouts, {self.malformed_replies + self.exception_replies} other "
-                       f"(last: {self.last_error})")
+            return 1, (
+                f"link errors: {self.crc_errors} CRC errors, {self.timeouts} "
+                f"timeouts, {self.malformed_replies + self.exception_replies} other "
+                f"(last: {self.last_error})"
+            )
         limits = self._limits()
-        if limits.max_speed_m_s < self.model.speed_m_s[0] or \
-                limits.max_force_n < self.model.force_n[0]:
-            return 1, (f"limits below the {self.model.name}'s slowest speed "
-                       f"{self.model.speed_m_s[0]:g} m/s or smallest force "
-                       f"{self.model.force_n[0]:g} N: the fingers step at that speed, the "
-                       f"gripper's own force limit is its smallest")
+        if (
+            limits.max_speed_m_s < self.model.speed_m_s[0]
+            or limits.max_force_n < self.model.force_n[0]
+        ):
+            return 1, (
+                f"limits below the {self.model.name}'s slowest speed "
+                f"{self.model.speed_m_s[0]:g} m/s or smallest force "
+                f"{self.model.force_n[0]:g} N: the fingers step at that speed, the "
+                f"gripper's own force limit is its smallest"
+            )
         return 0, f"streaming position requests to the {self.model.name}"
 
     def diagnostics(self) -> dict:
@@ -775,31 +847,46 @@ class RobotiqGripper:
         status = self.status
         request = self.last_request
         values = {
-            "port": self.settings.port, "port_state": self.port_state,
-            "gripper_state": self.phase, "model": self.model.name,
-            "slave_id": self.settings.slave_id, "port_opens": self.opens,
-            "activations": self.activations, "faults": self.faults,
-            "fault_resets": self.fault_resets, "last_fault": self.last_fault,
-            "transactions": self.transactions, "crc_errors": self.crc_errors,
-            "timeouts": self.timeouts, "malformed_replies": self.malformed_replies,
+            "port": self.settings.port,
+            "port_state": self.port_state,
+            "gripper_state": self.phase,
+            "model": self.model.name,
+            "slave_id": self.settings.slave_id,
+            "port_opens": self.opens,
+            "activations": self.activations,
+            "faults": self.faults,
+            "fault_resets": self.fault_resets,
+            "last_fault": self.last_fault,
+            "transactions": self.transactions,
+            "crc_errors": self.crc_errors,
+            "timeouts": self.timeouts,
+            "malformed_replies": self.malformed_replies,
             "exception_replies": self.exception_replies,
-            "io_rate_hz": round(self.cycle_rate_hz, 1), "last_error": self.last_error,
+            "io_rate_hz": round(self.cycle_rate_hz, 1),
+            "last_error": self.last_error,
         }
         if status is not None:
-            values.update({
-                "fault": fault_text(status.fault), "object": OBJECT_STATUS[status.object],
-                "object_detected": status.object_detected,
-                "activation": GRIPPER_STATE[status.state], "position": status.position,
-                "position_request_echo": status.position_echo,
-                "current_ma": status.current_ma})
+            values.update(
+                {
+                    "fault": fault_text(status.fault),
+                    "object": OBJECT_STATUS[status.object],
+                    "object_detected": status.object_detected,
+                    "activation": GRIPPER_STATE[status.state],
+                    "position": status.position,
+                    "position_request_echo": status.position_echo,
+                    "current_ma": status.current_ma,
+                }
+            )
         if request is not None:
-            values.update({"position_request": request.position,
-                           "speed_register": request.speed,
-                           "force_register": request.force,
-                           "speed_limit_m_s": register_value(request.speed,
-                                                             self.model.speed_m_s),
-                           "force_limit_n": register_value(request.force,
-                                                           self.model.force_n)})
+            values.update(
+                {
+                    "position_request": request.position,
+                    "speed_register": request.speed,
+                    "force_register": request.force,
+                    "speed_limit_m_s": register_value(request.speed, self.model.speed_m_s),
+                    "force_limit_n": register_value(request.force, self.model.force_n),
+                }
+            )
         return values
 
 

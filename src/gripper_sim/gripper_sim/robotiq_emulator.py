@@ -133,11 +133,16 @@ class GripperPhysics:
         if t - self._last_comm > COMM_TIMEOUT_S and self.activated and self.fault == 0:
             self.fault = 0x09
         going = self.request.go_to and self.activated
-        return Status(activated=self.activated, going=going, state=self.state,
-                      object=self.object if going else 0, fault=self.fault,
-                      position_echo=self.request.position,
-                      position=min(255, max(0, round(self.position))),
-                      current=min(255, max(0, round(self.current_ma() / 10.0))))
+        return Status(
+            activated=self.activated,
+            going=going,
+            state=self.state,
+            object=self.object if going else 0,
+            fault=self.fault,
+            position_echo=self.request.position,
+            position=min(255, max(0, round(self.position))),
+            current=min(255, max(0, round(self.current_ma() / 10.0))),
+        )
 
     def touch(self, t: float) -> None:
         """A request of any kind arrived (it resets the 1 s communication timer)."""
@@ -186,8 +191,12 @@ class GripperPhysics:
             self._move_toward(goal, model.speed_m_s[0] * counts_per_m * dt, 0)
             if self.position == goal:
                 self.fault = 0x0F
-        elif (self.activated and self.state == ACTIVATION_COMPLETED and self.request.go_to
-              and self.fault < MAJOR_FAULT):
+        elif (
+            self.activated
+            and self.state == ACTIVATION_COMPLETED
+            and self.request.go_to
+            and self.fault < MAJOR_FAULT
+        ):
             speed = register_value(self.request.speed, model.speed_m_s) * counts_per_m
             self._move_toward(float(self.request.position), speed * dt, self.request.force)
 
@@ -262,9 +271,14 @@ class RobotiqEmulator:
         Seconds for the physics (monotonic).
     """
 
-    def __init__(self, config: EmulatorConfig | None = None, slave_id: int = DEFAULT_SLAVE_ID,
-                 link: str | os.PathLike | None = None, baud_rate: int = DEFAULT_BAUD_RATE,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        config: EmulatorConfig | None = None,
+        slave_id: int = DEFAULT_SLAVE_ID,
+        link: str | os.PathLike | None = None,
+        baud_rate: int = DEFAULT_BAUD_RATE,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.physics = GripperPhysics(config, clock())
         self.slave_id = int(slave_id)
         self.link = Path(link) if link is not None else None
@@ -302,8 +316,7 @@ class RobotiqEmulator:
             raise FileExistsError(f"{self.link} exists and is not a symlink: not replacing it")
         self._inner = _Pair.open()
         self._plug()
-        self._thread = threading.Thread(target=self._run, name="robotiq_emulator",
-                                        daemon=True)
+        self._thread = threading.Thread(target=self._run, name="robotiq_emulator", daemon=True)
         self._thread.start()
         if not self._ready.wait(timeout_s) or self._error is not None:
             self.stop()
@@ -415,14 +428,27 @@ class RobotiqEmulator:
 
         device = SimDevice(
             self.slave_id,
-            simdata=[SimData(OUTPUT_ADDRESS, count=BLOCK_REGISTERS, values=0,
-                             datatype=DataType.REGISTERS),
-                     SimData(INPUT_ADDRESS, count=BLOCK_REGISTERS, values=0,
-                             datatype=DataType.REGISTERS, readonly=True)],
-            action=self._action)
-        self._server = ModbusSerialServer(device, framer=FramerType.RTU,
-                                          port=self._inner.path, baudrate=self.baud_rate or
-                                          DEFAULT_BAUD_RATE, trace_packet=self._trace)
+            simdata=[
+                SimData(
+                    OUTPUT_ADDRESS, count=BLOCK_REGISTERS, values=0, datatype=DataType.REGISTERS
+                ),
+                SimData(
+                    INPUT_ADDRESS,
+                    count=BLOCK_REGISTERS,
+                    values=0,
+                    datatype=DataType.REGISTERS,
+                    readonly=True,
+                ),
+            ],
+            action=self._action,
+        )
+        self._server = ModbusSerialServer(
+            device,
+            framer=FramerType.RTU,
+            port=self._inner.path,
+            baudrate=self.baud_rate or DEFAULT_BAUD_RATE,
+            trace_packet=self._trace,
+        )
         await self._server.serve_forever(background=True)
         loop = asyncio.get_running_loop()
         loop.add_reader(self._inner.master, self._copy, "reply")
@@ -510,9 +536,15 @@ class RobotiqEmulator:
             return bytes(self._noise.getrandbits(8) for _ in data)
         return data[:-1] + bytes([data[-1] ^ 0xFF])
 
-    async def _action(self, function_code: int, start_address: int, address: int,
-                      count: int, registers: list[int],
-                      set_values: list[int] | list[bool] | None) -> None:
+    async def _action(
+        self,
+        function_code: int,
+        start_address: int,
+        address: int,
+        count: int,
+        registers: list[int],
+        set_values: list[int] | list[bool] | None,
+    ) -> None:
         """Every access: step the physics, take the written request, refresh the status."""
         now = self._clock()
         out = OUTPUT_ADDRESS - start_address
@@ -521,7 +553,7 @@ class RobotiqEmulator:
             self.requests += 1
             self.physics.touch(now)
             if set_values:
-                written = list(registers[out:out + REGISTER_COUNT])
+                written = list(registers[out : out + REGISTER_COUNT])
                 for i, value in enumerate(set_values):
                     k = address - OUTPUT_ADDRESS + i
                     if 0 <= k < REGISTER_COUNT:
@@ -529,31 +561,41 @@ class RobotiqEmulator:
                 request = Request.from_registers(written)
                 self.physics.write(now, request)
                 self.writes.append((now, request))
-            registers[status_at:status_at + REGISTER_COUNT] = \
-                self.physics.status(now).registers()
+            registers[status_at : status_at + REGISTER_COUNT] = self.physics.status(now).registers()
         return None
 
 
 # --------------------------------------------------------------------------- command line
 def main(argv: list[str] | None = None) -> int:
     """Serve an emulated gripper until Ctrl-C; print the port's path."""
-    parser = argparse.ArgumentParser(prog="python -m gripper_sim.robotiq_emulator",
-                                     description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m gripper_sim.robotiq_emulator", description=__doc__.split("\n\n")[0]
+    )
     parser.add_argument("--link", help="make this symlink point at the port")
     parser.add_argument("--slave-id", type=int, default=DEFAULT_SLAVE_ID)
-    parser.add_argument("--baud-rate", type=int, default=DEFAULT_BAUD_RATE,
-                        help="pace the bytes at this rate (0: no pacing)")
-    parser.add_argument("--object-width", type=float, default=0.04,
-                        help="width of the object between the fingers, m (0: none)")
-    parser.add_argument("--stiffness", type=float, default=10000.0,
-                        help="object stiffness, N/m")
+    parser.add_argument(
+        "--baud-rate",
+        type=int,
+        default=DEFAULT_BAUD_RATE,
+        help="pace the bytes at this rate (0: no pacing)",
+    )
+    parser.add_argument(
+        "--object-width",
+        type=float,
+        default=0.04,
+        help="width of the object between the fingers, m (0: none)",
+    )
+    parser.add_argument("--stiffness", type=float, default=10000.0, help="object stiffness, N/m")
     parser.add_argument("--activation-s", type=float, default=1.0)
     args = parser.parse_args(argv)
-    config = EmulatorConfig(object_width_m=args.object_width or None,
-                            object_stiffness_n_m=args.stiffness,
-                            activation_s=args.activation_s)
-    emulator = RobotiqEmulator(config, slave_id=args.slave_id, link=args.link,
-                               baud_rate=args.baud_rate)
+    config = EmulatorConfig(
+        object_width_m=args.object_width or None,
+        object_stiffness_n_m=args.stiffness,
+        activation_s=args.activation_s,
+    )
+    emulator = RobotiqEmulator(
+        config, slave_id=args.slave_id, link=args.link, baud_rate=args.baud_rate
+    )
     port = emulator.start()
     print(port, flush=True)
     try:

@@ -84,37 +84,90 @@ class GripperSimNode(Node):
     """The plant of (3.4), (3.5), (3.7) in real time, with its ground truth on sim/*."""
 
     PARAMS: ClassVar[list[ParamSpec]] = [
-        ParamSpec("object", "box1", "object from the catalog, or 'random'",
-                  choices=OBJECT_CHOICES, read_only=True),
+        ParamSpec(
+            "object",
+            "box1",
+            "object from the catalog, or 'random'",
+            choices=OBJECT_CHOICES,
+            read_only=True,
+        ),
         ParamSpec("seed", 0, "seed of the random object", 0, 2**31 - 1, read_only=True),
-        ParamSpec("lift_mode", "arm", "arm: the fingers rise at lift_speed; remove_base: "
-                  "the base is taken away at once", choices=tuple(m.value for m in LiftMode),
-                  read_only=True),
-        ParamSpec("lift_speed", 0.005, "arm lift speed", 1e-4, 0.2, unit="m/s",
-                  read_only=True),
-        ParamSpec("lift_height", 0.02, "arm lift height", 1e-3, 0.5, unit="m",
-                  read_only=True),
-        ParamSpec("max_speed", 0.05, "finger speed limit of the simulated gripper", 1e-3,
-                  1.0, unit="m/s", read_only=True),
-        ParamSpec("travel", 0.09, "finger travel (largest opening)", 0.01, 0.3, unit="m",
-                  read_only=True),
-        ParamSpec("publish_clock", False, "publish /clock (simulated time from 0) every step",
-                  read_only=True),
-        ParamSpec("state_rate_hz", 500.0, "rate of sim/gripper/state", 10.0, 1000.0,
-                  unit="Hz", read_only=True),
-        ParamSpec("fsr_rate_hz", contract.FSR_RATE_HZ, "sampling rate of the simulated FSR: "
-                  "sim/fsr_force every 1000/rate steps", 1.0, 1000.0, unit="Hz",
-                  read_only=True),
-        ParamSpec("command_timeout", 0.1, "the simulated gripper stops without a velocity "
-                  "command for this long", 0.01, 5.0, unit="s"),
-        ParamSpec("max_catch_up_steps", 10, "most 1 ms steps per timer tick; a longer stall "
-                  "is skipped", 1, 1000),
-        ParamSpec("lockstep", False, "step on the command of the previous step (needs "
-                  "publish_clock; the others run with use_sim_time)", read_only=True),
-        ParamSpec("lockstep_timeout", 0.02, "lockstep: step anyway after this long without "
-                  "the command", 0.001, 1.0, unit="s"),
-        frame_id_spec(contract.FSR_FRAME, "fsr_frame_id", "sim/fsr_force and "
-                      "sim/contact_force"),
+        ParamSpec(
+            "lift_mode",
+            "arm",
+            "arm: the fingers rise at lift_speed; remove_base: the base is taken away at once",
+            choices=tuple(m.value for m in LiftMode),
+            read_only=True,
+        ),
+        ParamSpec("lift_speed", 0.005, "arm lift speed", 1e-4, 0.2, unit="m/s", read_only=True),
+        ParamSpec("lift_height", 0.02, "arm lift height", 1e-3, 0.5, unit="m", read_only=True),
+        ParamSpec(
+            "max_speed",
+            0.05,
+            "finger speed limit of the simulated gripper",
+            1e-3,
+            1.0,
+            unit="m/s",
+            read_only=True,
+        ),
+        ParamSpec(
+            "travel", 0.09, "finger travel (largest opening)", 0.01, 0.3, unit="m", read_only=True
+        ),
+        ParamSpec(
+            "publish_clock",
+            False,
+            "publish /clock (simulated time from 0) every step",
+            read_only=True,
+        ),
+        ParamSpec(
+            "state_rate_hz",
+            500.0,
+            "rate of sim/gripper/state",
+            10.0,
+            1000.0,
+            unit="Hz",
+            read_only=True,
+        ),
+        ParamSpec(
+            "fsr_rate_hz",
+            contract.FSR_RATE_HZ,
+            "sampling rate of the simulated FSR: sim/fsr_force every 1000/rate steps",
+            1.0,
+            1000.0,
+            unit="Hz",
+            read_only=True,
+        ),
+        ParamSpec(
+            "command_timeout",
+            0.1,
+            "the simulated gripper stops without a velocity command for this long",
+            0.01,
+            5.0,
+            unit="s",
+        ),
+        ParamSpec(
+            "max_catch_up_steps",
+            10,
+            "most 1 ms steps per timer tick; a longer stall is skipped",
+            1,
+            1000,
+        ),
+        ParamSpec(
+            "lockstep",
+            False,
+            "step on the command of the previous step (needs "
+            "publish_clock; the others run with use_sim_time)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "lockstep_timeout",
+            0.02,
+            "lockstep: step anyway after this long without the command",
+            0.001,
+            1.0,
+            unit="s",
+        ),
+        frame_id_spec(contract.FSR_FRAME, "fsr_frame_id", "sim/fsr_force and sim/contact_force"),
         frame_id_spec(contract.FINGER_FRAME, "finger_frame_id", "sim/surface and sim/slip"),
         frame_id_spec(contract.GRIPPER_FRAME, "gripper_frame_id", "sim/gripper/state"),
         FRAME_PREFIX,
@@ -138,39 +191,65 @@ class GripperSimNode(Node):
         self.fsr_every = max(1, round(1000.0 / p["fsr_rate_hz"]))
         fsr_frame, finger_frame = frame_id(p, "fsr_frame_id"), frame_id(p, "finger_frame_id")
         self._pub_fsr = StampedPublisher(
-            self, contract.SIM_FSR_FORCE.type, contract.SIM_FSR_FORCE.name,
-            for_topic(contract.SIM_FSR_FORCE), fsr_frame)
+            self,
+            contract.SIM_FSR_FORCE.type,
+            contract.SIM_FSR_FORCE.name,
+            for_topic(contract.SIM_FSR_FORCE),
+            fsr_frame,
+        )
         self._pub_force = StampedPublisher(
-            self, contract.SIM_CONTACT_FORCE.type, contract.SIM_CONTACT_FORCE.name,
-            for_topic(contract.SIM_CONTACT_FORCE), fsr_frame)
+            self,
+            contract.SIM_CONTACT_FORCE.type,
+            contract.SIM_CONTACT_FORCE.name,
+            for_topic(contract.SIM_CONTACT_FORCE),
+            fsr_frame,
+        )
         self._pub_surface = StampedPublisher(
-            self, contract.SIM_SURFACE.type, contract.SIM_SURFACE.name,
-            for_topic(contract.SIM_SURFACE), finger_frame)
+            self,
+            contract.SIM_SURFACE.type,
+            contract.SIM_SURFACE.name,
+            for_topic(contract.SIM_SURFACE),
+            finger_frame,
+        )
         self._pub_slip = StampedPublisher(
-            self, contract.SIM_SLIP.type, contract.SIM_SLIP.name, for_topic(contract.SIM_SLIP),
-            finger_frame)
-        self._pub_state = StampedPublisher(self, SIM_GRIPPER_STATE_TYPE, SIM_GRIPPER_STATE,
-                                           for_topic(contract.SIM_GRIPPER_STATE),
-                                           frame_id(p, "gripper_frame_id"))
+            self,
+            contract.SIM_SLIP.type,
+            contract.SIM_SLIP.name,
+            for_topic(contract.SIM_SLIP),
+            finger_frame,
+        )
+        self._pub_state = StampedPublisher(
+            self,
+            SIM_GRIPPER_STATE_TYPE,
+            SIM_GRIPPER_STATE,
+            for_topic(contract.SIM_GRIPPER_STATE),
+            frame_id(p, "gripper_frame_id"),
+        )
         self._m_clock = Clock()
         self._pub_object = create_publisher(
-            self, String, contract.SIM_OBJECT.name, for_topic(contract.SIM_OBJECT))
-        self._pub_clock = (create_publisher(self, Clock, "/clock", RELIABLE)
-                           if self.sim_time else None)
+            self, String, contract.SIM_OBJECT.name, for_topic(contract.SIM_OBJECT)
+        )
+        self._pub_clock = (
+            create_publisher(self, Clock, "/clock", RELIABLE) if self.sim_time else None
+        )
         if self.lockstep:
             # Over DDS even in one process: the next step then runs from the executor,
             # after the other nodes' callbacks of this one (in-process, the steps would
             # follow each other inside the first publish).
-            stamped_subscription(self, _TWIST, SIM_VELOCITY_COMMAND,
-                                 reader_for(contract.SIM_VELOCITY_COMMAND),
-                                 self._on_command, in_process=False)
+            stamped_subscription(
+                self,
+                _TWIST,
+                SIM_VELOCITY_COMMAND,
+                reader_for(contract.SIM_VELOCITY_COMMAND),
+                self._on_command,
+                in_process=False,
+            )
         else:
-            self._command = StampedReader(self, _TWIST, SIM_VELOCITY_COMMAND,
-                                          reader_for(contract.SIM_VELOCITY_COMMAND))
-        self.create_service(Trigger, contract.SIM_LIFT, self._on_lift,
-                            qos_profile=SERVICE)
-        self.create_service(Trigger, contract.SIM_RESET, self._on_reset,
-                            qos_profile=SERVICE)
+            self._command = StampedReader(
+                self, _TWIST, SIM_VELOCITY_COMMAND, reader_for(contract.SIM_VELOCITY_COMMAND)
+            )
+        self.create_service(Trigger, contract.SIM_LIFT, self._on_lift, qos_profile=SERVICE)
+        self.create_service(Trigger, contract.SIM_RESET, self._on_reset, qos_profile=SERVICE)
         self.v_cmd = 0.0
         self._cmd_ns = -1
         self.skipped_steps = 0
@@ -185,8 +264,11 @@ class GripperSimNode(Node):
         self._stepped_mono = self._mono0
         self._publish_object()
         if self.lockstep:  # a wall-clock timer: sim time only moves when we step
-            self.create_timer(self.params["lockstep_timeout"] / 4, self._lockstep_tick,
-                              clock=RosClock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(
+                self.params["lockstep_timeout"] / 4,
+                self._lockstep_tick,
+                clock=RosClock(clock_type=ClockType.STEADY_TIME),
+            )
         else:
             # Steps on absolute deadlines of the monotonic clock (an rclpy timer's period
             # drifts, which would make every step late by up to a period).
@@ -194,14 +276,17 @@ class GripperSimNode(Node):
             # Step k is due at start_ns + k ms (monotonic); its stamp is that instant on
             # the node clock.
             self._mono0 = periodic.start_ns
-            self._t0_ns = self.get_clock().now().nanoseconds - (time.monotonic_ns()
-                                                               - periodic.start_ns)
-        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
-                             hardware_id="sim")
+            self._t0_ns = self.get_clock().now().nanoseconds - (
+                time.monotonic_ns() - periodic.start_ns
+            )
+        self.health = Health(
+            self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ, hardware_id="sim"
+        )
         self.get_logger().info(
             f"object {self.object.name}: F_gt = {self.object.f_gt_n:.2f} N, lift "
             f"{lift.mode.value} at {lift.speed_m_s * 1e3:g} mm/s"
-            f"{', publishing /clock' if self.sim_time else ''}")
+            f"{', publishing /clock' if self.sim_time else ''}"
+        )
 
     # ------------------------------------------------------------------ set-up
     def _on_params(self, values: dict) -> None:
@@ -209,10 +294,14 @@ class GripperSimNode(Node):
 
     def _publish_object(self) -> None:
         lift = self.plant.lift
-        info = {**self.object.to_dict(), "lift_mode": lift.mode.value,
-                "lift_speed_m_s": lift.speed_m_s, "lift_height_m": lift.height_m,
-                "max_speed_m_s": self.plant.gripper.max_speed_m_s,
-                "travel_m": self.plant.gripper.travel_m}
+        info = {
+            **self.object.to_dict(),
+            "lift_mode": lift.mode.value,
+            "lift_speed_m_s": lift.speed_m_s,
+            "lift_height_m": lift.height_m,
+            "max_speed_m_s": self.plant.gripper.max_speed_m_s,
+            "travel_m": self.plant.gripper.travel_m,
+        }
         self._pub_object.publish(String(data=json.dumps(info)))
 
     # ------------------------------------------------------------------ services
@@ -225,8 +314,11 @@ class GripperSimNode(Node):
         self.plant.start_lift()
         lift = self.plant.lift
         resp.success = True
-        resp.message = (f"lift started ({lift.mode.value}, {lift.speed_m_s * 1e3:g} mm/s)"
-                        if lift.mode is LiftMode.ARM else "base removed")
+        resp.message = (
+            f"lift started ({lift.mode.value}, {lift.speed_m_s * 1e3:g} mm/s)"
+            if lift.mode is LiftMode.ARM
+            else "base removed"
+        )
         self.get_logger().info(resp.message)
         return resp
 
@@ -296,8 +388,7 @@ class GripperSimNode(Node):
             self._next_fsr_step = (self.steps // self.fsr_every + 1) * self.fsr_every
             self._pub_fsr.publish(ns, (0.0, 0.0, force, 0.0, 0.0, 0.0))
         # The mice's truth: the loop's next hop waits on it.
-        self._pub_surface.publish(ns, (out.surface1, out.surface2,
-                                       1.0 if out.in_contact else 0.0))
+        self._pub_surface.publish(ns, (out.surface1, out.surface2, 1.0 if out.in_contact else 0.0))
         self._pub_force.publish(ns, (0.0, 0.0, force, 0.0, 0.0, 0.0))
         # sim/slip carries the largest |v| and |w| of the steps since its last sample, so a
         # motion shorter than its 10 ms period is not lost to a settling measurement
@@ -306,8 +397,9 @@ class GripperSimNode(Node):
         if abs(out.w) > abs(self._peak_w):
             self._peak_w = out.w
         if self.steps % TRUTH_EVERY == 0:
-            self._pub_slip.publish(ns, (out.deformation, self._peak_v, out.object_height,
-                                        0.0, 0.0, self._peak_w))
+            self._pub_slip.publish(
+                ns, (out.deformation, self._peak_v, out.object_height, 0.0, 0.0, self._peak_w)
+            )
             self._peak_v = self._peak_w = 0.0
         if self.steps % self.state_every == 0:
             self._pub_state.publish(ns, (out.gap, -out.finger_velocity, force))
@@ -318,22 +410,37 @@ class GripperSimNode(Node):
         self._lags = []
         if lags:
             n = len(lags)
-            self._lag = (lags[n // 2] * 1e-9, lags[min(n - 1, int(0.99 * n))] * 1e-9,
-                         lags[-1] * 1e-9)
+            self._lag = (
+                lags[n // 2] * 1e-9,
+                lags[min(n - 1, int(0.99 * n))] * 1e-9,
+                lags[-1] * 1e-9,
+            )
         return self._lag
 
     def _report(self) -> tuple[int, str, dict]:
         s = self.plant.state
         lag_p50, lag_p99, lag_max = self.step_lag()
-        values = {"object": self.object.name, "f_gt_n": self.object.f_gt_n,
-                  "force_n": self.plant.force(), "peak_force_n": s.peak_force,
-                  "sim_time_s": self.steps * DT_S, "skipped_steps": self.skipped_steps,
-                  "lockstep": self.lockstep, "lockstep_timeouts": self.lockstep_timeouts,
-                  "step_lag_p50_ms": lag_p50 * 1e3, "step_lag_p99_ms": lag_p99 * 1e3,
-                  "step_lag_max_ms": lag_max * 1e3,
-                  "on_base": s.on_base, "lifting": s.lifting, "lifted_off": s.lifted_off,
-                  "object_height_m": s.object_height, "slip_angle_rad": s.theta,
-                  "crushed": s.crushed, "lost": s.lost, "velocity_command_m_s": self.v_cmd}
+        values = {
+            "object": self.object.name,
+            "f_gt_n": self.object.f_gt_n,
+            "force_n": self.plant.force(),
+            "peak_force_n": s.peak_force,
+            "sim_time_s": self.steps * DT_S,
+            "skipped_steps": self.skipped_steps,
+            "lockstep": self.lockstep,
+            "lockstep_timeouts": self.lockstep_timeouts,
+            "step_lag_p50_ms": lag_p50 * 1e3,
+            "step_lag_p99_ms": lag_p99 * 1e3,
+            "step_lag_max_ms": lag_max * 1e3,
+            "on_base": s.on_base,
+            "lifting": s.lifting,
+            "lifted_off": s.lifted_off,
+            "object_height_m": s.object_height,
+            "slip_angle_rad": s.theta,
+            "crushed": s.crushed,
+            "lost": s.lost,
+            "velocity_command_m_s": self.v_cmd,
+        }
         if s.crushed:
             return 1, "object crushed", values
         if s.lost:

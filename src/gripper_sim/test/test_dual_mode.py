@@ -53,11 +53,11 @@ def _phase(k: int):
 def _record(rec: dict, plant: GripperPlant, out: PlantOutput) -> None:
     # Array states may change in place in the next step: keep copies.
     for name in OUTPUT_FIELDS:
-        rec["out." + name].append(np.copy(getattr(out, name)) if plant.n else
-                                  getattr(out, name))
+        rec["out." + name].append(np.copy(getattr(out, name)) if plant.n else getattr(out, name))
     for name in STATE_FIELDS:
-        rec["state." + name].append(np.copy(getattr(plant.state, name)) if plant.n else
-                                    getattr(plant.state, name))
+        rec["state." + name].append(
+            np.copy(getattr(plant.state, name)) if plant.n else getattr(plant.state, name)
+        )
 
 
 @functools.cache
@@ -67,8 +67,14 @@ def _scalar_run(name: str, mode: LiftMode, index: int = 0) -> dict:
     obj = OBJECTS[name]
     plant = GripperPlant([obj], lift=LIFTS[mode], scalar=True)
     jitter = np.random.default_rng(7 + index).uniform(-0.003, 0.003, STEPS).tolist()
-    rec = {key: [] for key in ("cmd", *("out." + f for f in OUTPUT_FIELDS),
-                                *("state." + f for f in STATE_FIELDS))}
+    rec = {
+        key: []
+        for key in (
+            "cmd",
+            *("out." + f for f in OUTPUT_FIELDS),
+            *("state." + f for f in STATE_FIELDS),
+        )
+    }
     out = plant.output()
     reused = None
     for k in range(STEPS):
@@ -109,8 +115,14 @@ def _array_run(names: tuple[str, ...], mode: LiftMode, n: int) -> dict:
     assert plant.n == n
     cmds = np.array([run["cmd"] for run in runs]).T
     f_gt = np.array([o.f_gt_n for o in objs])
-    rec = {key: [] for key in ("cmd", *("out." + f for f in OUTPUT_FIELDS),
-                                *("state." + f for f in STATE_FIELDS))}
+    rec = {
+        key: []
+        for key in (
+            "cmd",
+            *("out." + f for f in OUTPUT_FIELDS),
+            *("state." + f for f in STATE_FIELDS),
+        )
+    }
     lift_steps = LIFT_STEP + 37 * np.arange(n)
     for k in range(STEPS):
         if (lift_steps == k).any():
@@ -163,12 +175,18 @@ def _branches(rec: dict, lift: LiftParams) -> dict[str, bool]:
         "left the base": (r["state.lifted_off"] & free).any(),
         "crushed": r["state.crushed"][RESET_STEP - 1],
         "reset": not r["state.crushed"][-1],
-        **({"slides on the base": (on_base & (v > 0)).any(),
-            "lift done": (lifting[:-1] & ~lifting[1:]).any(),
-            "landed": (r["state.lifted_off"] & on_base).any()}
-           if lift.mode is LiftMode.ARM else
-           {"lost": r["state.lost"].any(),
-            "theta at its limit": (r["state.theta"] == math.pi / 2).any()}),
+        **(
+            {
+                "slides on the base": (on_base & (v > 0)).any(),
+                "lift done": (lifting[:-1] & ~lifting[1:]).any(),
+                "landed": (r["state.lifted_off"] & on_base).any(),
+            }
+            if lift.mode is LiftMode.ARM
+            else {
+                "lost": r["state.lost"].any(),
+                "theta at its limit": (r["state.theta"] == math.pi / 2).any(),
+            }
+        ),
     }
 
 
@@ -200,8 +218,15 @@ def test_scalar_plant_works_on_python_floats_and_bools():
             assert {type(x) for x in values} == {kind}, key
     plant = GripperPlant([OBJECTS["rolled_offset"]], scalar=True)
     assert plant.n is None
-    for value in (plant.force(), plant.f_gt, plant.kappa, plant.mass, plant.g_eff,
-                  plant.mouse_x1, plant.mouse_x2):
+    for value in (
+        plant.force(),
+        plant.f_gt,
+        plant.kappa,
+        plant.mass,
+        plant.g_eff,
+        plant.mouse_x1,
+        plant.mouse_x2,
+    ):
         assert type(value) is float
     plant.set_contact_force(np.float64(2.0))
     assert type(plant.state.gap) is float
@@ -247,15 +272,17 @@ def test_a_scalar_plant_takes_exactly_one_object():
 
 
 # ---------------------------------------------------------------------- driver limits
-LIM = DriverLimits(max_speed_m_s=0.05, max_force_n=30.0, min_gap_m=0.002, max_gap_m=0.09,
-                   force_margin_n=0.5)
+LIM = DriverLimits(
+    max_speed_m_s=0.05, max_force_n=30.0, min_gap_m=0.002, max_gap_m=0.09, force_margin_n=0.5
+)
 
 
 def _driver_inputs(count: int = 4000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(11)
     v = rng.uniform(-0.1, 0.1, count)
-    force = np.where(rng.random(count) < 0.5, rng.uniform(29.3, 30.2, count),
-                     rng.uniform(0.0, 40.0, count))
+    force = np.where(
+        rng.random(count) < 0.5, rng.uniform(29.3, 30.2, count), rng.uniform(0.0, 40.0, count)
+    )
     gap = rng.uniform(-0.005, 0.1, count)
     special = rng.integers(0, 12, count)
     v = np.where(special == 0, np.nan, np.where(special == 1, np.inf, v))
@@ -270,23 +297,30 @@ def test_limit_command_is_the_same_on_floats_and_arrays():
     v, force, gap = _driver_inputs()
     batch = limit_command(v, force, gap, LIM)
     assert batch.shape == v.shape
-    scalar = [limit_command(a, b, c, LIM)
-              for a, b, c in zip(v.tolist(), force.tolist(), gap.tolist(), strict=True)]
+    scalar = [
+        limit_command(a, b, c, LIM)
+        for a, b, c in zip(v.tolist(), force.tolist(), gap.tolist(), strict=True)
+    ]
     assert {type(x) for x in scalar} == {float}
-    ones = np.concatenate([limit_command(v[i:i + 1], force[i:i + 1], gap[i:i + 1], LIM)
-                           for i in range(len(v))])
+    ones = np.concatenate(
+        [limit_command(v[i : i + 1], force[i : i + 1], gap[i : i + 1], LIM) for i in range(len(v))]
+    )
     np.testing.assert_allclose(batch, scalar, rtol=RTOL, atol=ATOL)
     np.testing.assert_allclose(ones, scalar, rtol=RTOL, atol=ATOL)
     # Mixed arguments: one force and one gap for every command.
     mixed = limit_command(v, 29.8, 0.05, LIM)
     np.testing.assert_allclose(
-        mixed, [limit_command(a, 29.8, 0.05, LIM) for a in v.tolist()], rtol=RTOL, atol=ATOL)
+        mixed, [limit_command(a, 29.8, 0.05, LIM) for a in v.tolist()], rtol=RTOL, atol=ATOL
+    )
     # Every branch was taken.
     out = np.array(scalar)
     finite_v = np.isfinite(v)
     clipped = np.clip(np.where(finite_v, v, 0.0), -0.05, 0.05)
-    band = ((force > LIM.stop_force_n - LIM.stopping_band_n) & (force < LIM.stop_force_n)
-            & (gap > LIM.min_gap_m))
+    band = (
+        (force > LIM.stop_force_n - LIM.stopping_band_n)
+        & (force < LIM.stop_force_n)
+        & (gap > LIM.min_gap_m)
+    )
     assert (out[~finite_v] == 0.0).all() and (~finite_v).any()
     assert (out[(~np.isfinite(force)) & (out > 0)].size == 0) and (~np.isfinite(force)).any()
     assert ((out > 0) & (out < clipped) & band).any()  # closing slowed in the band
@@ -303,5 +337,6 @@ def test_limit_command_returns_python_floats_for_numpy_scalars_and_ints():
     assert limit_command(1, 5, 0.05, LIM) == 0.05
     # Sequences are arrays; the middle of the stopping band: half the speed.
     mid = LIM.stop_force_n - LIM.stopping_band_n / 2
-    np.testing.assert_allclose(limit_command([0.01, 1.0], [5.0, mid], 0.05, LIM),
-                               [0.01, 0.025], rtol=RTOL)
+    np.testing.assert_allclose(
+        limit_command([0.01, 1.0], [5.0, mid], 0.05, LIM), [0.01, 0.025], rtol=RTOL
+    )

@@ -37,9 +37,11 @@ DELAY_S = 0.01  # the driver's default delay_s (checked below)
 DELAY_STEPS = round(DELAY_S / DT)
 # (reading age, command delay, hold) in steps; age + delay + hold = the whole delay,
 # the hold counting the step itself.
-TIMINGS = [(r, c, h) for r, c, h in itertools.product(range(DELAY_STEPS), range(3),
-                                                       (1, 2, 5))
-           if r + c + h == DELAY_STEPS] + [(0, 0, 1), (1, 1, 1), (2, 1, 5)]
+TIMINGS = [
+    (r, c, h)
+    for r, c, h in itertools.product(range(DELAY_STEPS), range(3), (1, 2, 5))
+    if r + c + h == DELAY_STEPS
+] + [(0, 0, 1), (1, 1, 1), (2, 1, 5)]
 
 
 def sequences(steps: int) -> dict[str, np.ndarray]:
@@ -55,11 +57,20 @@ def sequences(steps: int) -> dict[str, np.ndarray]:
     }
 
 
-def run(obj, commands: np.ndarray, age: int, delay: int, hold: int, limits=LIM,
-        gripper: GripperParams | None = None, start_force: float | None = None) -> np.ndarray:
+def run(
+    obj,
+    commands: np.ndarray,
+    age: int,
+    delay: int,
+    hold: int,
+    limits=LIM,
+    gripper: GripperParams | None = None,
+    start_force: float | None = None,
+) -> np.ndarray:
     """The true contact force after every step of the driver + plant loop, N."""
-    plant = GripperPlant([obj], gripper or GripperParams(max_speed_m_s=limits.max_speed_m_s),
-                         dt=DT, scalar=True)
+    plant = GripperPlant(
+        [obj], gripper or GripperParams(max_speed_m_s=limits.max_speed_m_s), dt=DT, scalar=True
+    )
     if start_force is not None:
         plant.set_contact_force(start_force)
     readings = deque([(plant.force(), plant.state.gap)] * (age + 1), maxlen=age + 1)
@@ -100,8 +111,7 @@ def test_the_limit_holds_from_inside_the_band_and_for_a_faster_gripper():
     fast = replace(LIM, max_speed_m_s=0.1)
     for timing in TIMINGS:
         forces = run(OBJECTS["rigid"], np.full(1500, 1.0), *timing, limits=fast)
-        assert LIM.stop_force_n - 0.1 <= forces.max() <= LIM.max_force_n, (timing,
-                                                                            forces.max())
+        assert LIM.stop_force_n - 0.1 <= forces.max() <= LIM.max_force_n, (timing, forces.max())
     quick = GripperParams(actuator_tau_s=0.002)  # the driver's 4 ms lag is an upper bound
     for timing in TIMINGS:
         forces = run(OBJECTS["rigid"], np.full(1500, 1.0), *timing, gripper=quick)
@@ -123,8 +133,13 @@ def test_the_braking_line_leaves_full_speed_below_the_stopping_band():
 
 
 def test_limits_validate_the_stopping_model():
-    for bad in (dict(contact_stiffness_n_per_m=0.0), dict(contact_stiffness_n_per_m=np.inf),
-                dict(actuator_tau_s=-0.001), dict(delay_s=2.0),
-                dict(actuator_tau_s=0.0, delay_s=0.0), dict(max_force_n=0.5)):
+    for bad in (
+        dict(contact_stiffness_n_per_m=0.0),
+        dict(contact_stiffness_n_per_m=np.inf),
+        dict(actuator_tau_s=-0.001),
+        dict(delay_s=2.0),
+        dict(actuator_tau_s=0.0, delay_s=0.0),
+        dict(max_force_n=0.5),
+    ):
         with pytest.raises(ValueError):
             DriverLimits(**bad)

@@ -22,18 +22,34 @@ REMOVE = LiftParams(mode=LiftMode.REMOVE_BASE)
 
 
 def test_catalog_f_gt_equals_the_thesis():
-    published = {"box1": 5.10, "sand_bottle_284": 4.20, "box2": 3.30, "box3": 5.40,
-                 "sand_bottle_113": 6.80, "water_bottle_113": 8.00, "water_bottle_cyl": 4.10,
-                 "box3_rolled30": 4.0, "half_bottle": 1.8, "full_bottle": 3.1}
+    published = {
+        "box1": 5.10,
+        "sand_bottle_284": 4.20,
+        "box2": 3.30,
+        "box3": 5.40,
+        "sand_bottle_113": 6.80,
+        "water_bottle_113": 8.00,
+        "water_bottle_cyl": 4.10,
+        "box3_rolled30": 4.0,
+        "half_bottle": 1.8,
+        "full_bottle": 3.1,
+    }
     assert set(CHAPTER3) | set(CHAPTER2) == set(published)
     for name, f_gt in published.items():
         assert get_object(name).f_gt_n == pytest.approx(f_gt, abs=1e-9), name
 
 
 def test_catalog_masses_and_motion_follow_the_thesis():
-    masses = {"box1": 0.340, "sand_bottle_284": 0.284, "box2": 0.068, "box3": 0.113,
-              "sand_bottle_113": 0.113, "water_bottle_113": 0.113, "water_bottle_cyl": 0.275,
-              "box3_rolled30": 0.113}
+    masses = {
+        "box1": 0.340,
+        "sand_bottle_284": 0.284,
+        "box2": 0.068,
+        "box3": 0.113,
+        "sand_bottle_113": 0.113,
+        "water_bottle_113": 0.113,
+        "water_bottle_cyl": 0.275,
+        "box3_rolled30": 0.113,
+    }
     for name, m in masses.items():
         assert CATALOG[name].mass_kg == m
     for name in ("box1", "sand_bottle_284", "water_bottle_cyl", *CHAPTER2):
@@ -54,11 +70,28 @@ def test_unknown_object_lists_the_names():
 
 def test_bad_object_parameters_are_rejected():
     with pytest.raises(ValueError, match="mass_kg"):
-        GraspObject("x", mass_kg=-1, mu=1, beta_m=0.01, com_offset_m=0, inertia_kgm2=1e-4,
-                    stiffness_n_per_m=1e3, crush_force_n=10)
+        GraspObject(
+            "x",
+            mass_kg=-1,
+            mu=1,
+            beta_m=0.01,
+            com_offset_m=0,
+            inertia_kgm2=1e-4,
+            stiffness_n_per_m=1e3,
+            crush_force_n=10,
+        )
     with pytest.raises(ValueError, match="roll"):
-        GraspObject("x", mass_kg=1, mu=1, beta_m=0.01, com_offset_m=0, inertia_kgm2=1e-4,
-                    stiffness_n_per_m=1e3, crush_force_n=10, roll_rad=2.0)
+        GraspObject(
+            "x",
+            mass_kg=1,
+            mu=1,
+            beta_m=0.01,
+            com_offset_m=0,
+            inertia_kgm2=1e-4,
+            stiffness_n_per_m=1e3,
+            crush_force_n=10,
+            roll_rad=2.0,
+        )
 
 
 def test_random_objects_are_reproducible_and_within_ranges():

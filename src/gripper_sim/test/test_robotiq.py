@@ -59,31 +59,48 @@ def rtu(body: bytes) -> bytes:
 
 
 # --------------------------------------------------------------------------- register map
-@pytest.mark.parametrize(("manual", "request_"), [
-    ("09 10 03 E8 00 03 06 00 00 00 00 00 00 73 30", Request()),  # activation: clear rACT
-    ("09 10 03 E8 00 03 06 09 00 00 FF FF FF 42 29",  # close at full speed and force
-     Request(activate=True, go_to=True, position=255, speed=255, force=255)),
-    ("09 10 03 E8 00 03 06 09 00 00 00 FF FF 72 19",  # open at full speed and force
-     Request(activate=True, go_to=True, position=0, speed=255, force=255)),
-])
+@pytest.mark.parametrize(
+    ("manual", "request_"),
+    [
+        ("09 10 03 E8 00 03 06 00 00 00 00 00 00 73 30", Request()),  # activation: clear rACT
+        (
+            "09 10 03 E8 00 03 06 09 00 00 FF FF FF 42 29",  # close at full speed and force
+            Request(activate=True, go_to=True, position=255, speed=255, force=255),
+        ),
+        (
+            "09 10 03 E8 00 03 06 09 00 00 00 FF FF 72 19",  # open at full speed and force
+            Request(activate=True, go_to=True, position=0, speed=255, force=255),
+        ),
+    ],
+)
 def test_requests_encode_to_the_manuals_frames(manual: str, request_: Request) -> None:
     pdu = parse(frame(manual), server_side=True)
     assert pdu.function_code == 16 and pdu.address == OUTPUT_ADDRESS and pdu.dev_id == 9
     assert list(pdu.registers) == request_.registers()
     assert Request.from_registers(pdu.registers) == request_
     body = bytes([9, 16, 0x03, 0xE8, 0, 3, 6]) + b"".join(
-        r.to_bytes(2, "big") for r in request_.registers())
+        r.to_bytes(2, "big") for r in request_.registers()
+    )
     assert rtu(body) == frame(manual)
 
 
-@pytest.mark.parametrize(("manual", "expected"), [
-    ("09 04 06 B9 00 00 FF BD 00 5C 9A",  # grasp completed: stopped on contact, 189/255
-     Status(True, True, 3, 2, 0, 255, 0xBD, 0)),
-    ("09 04 06 39 00 00 00 BB 10 71 06",  # opening: in motion at 187/255, 160 mA
-     Status(True, True, 3, 0, 0, 0, 0xBB, 0x10)),
-    ("09 04 06 F9 00 00 00 0D 00 17 AA",  # opened: at the requested position, 13/255
-     Status(True, True, 3, 3, 0, 0, 0x0D, 0)),
-])
+@pytest.mark.parametrize(
+    ("manual", "expected"),
+    [
+        (
+            "09 04 06 B9 00 00 FF BD 00 5C 9A",  # grasp completed: stopped on contact, 189/255
+            Status(True, True, 3, 2, 0, 255, 0xBD, 0),
+        ),
+        (
+            "09 04 06 39 00 00 00 BB 10 71 06",  # opening: in motion at 187/255, 160 mA
+            Status(True, True, 3, 0, 0, 0, 0xBB, 0x10),
+        ),
+        (
+            "09 04 06 F9 00 00 00 0D 00 17 AA",  # opened: at the requested position, 13/255
+            Status(True, True, 3, 3, 0, 0, 0x0D, 0),
+        ),
+    ],
+)
 def test_status_decodes_from_the_manuals_replies(manual: str, expected: Status) -> None:
     pdu = parse(frame(manual), server_side=False)
     assert pdu.function_code == 4
@@ -94,14 +111,18 @@ def test_status_decodes_from_the_manuals_replies(manual: str, expected: Status) 
     assert status.object_detected == (expected.object == 2)
 
 
-@pytest.mark.parametrize(("request_frame", "in_progress", "completed"), [
-    # 2019 edition: function 4 (read input registers)
-    ("09 04 07 D0 00 01 30 0F", "09 04 02 11 00 54 A1", "09 04 02 31 00 4D 61"),
-    # 2016 edition: function 3 (read holding registers), what the backend sends
-    ("09 03 07 D0 00 01 85 CF", "09 03 02 11 00 55 D5", "09 03 02 31 00 4C 15"),
-])
-def test_manual_activation_status_reads(request_frame: str, in_progress: str,
-                                        completed: str) -> None:
+@pytest.mark.parametrize(
+    ("request_frame", "in_progress", "completed"),
+    [
+        # 2019 edition: function 4 (read input registers)
+        ("09 04 07 D0 00 01 30 0F", "09 04 02 11 00 54 A1", "09 04 02 31 00 4D 61"),
+        # 2016 edition: function 3 (read holding registers), what the backend sends
+        ("09 03 07 D0 00 01 85 CF", "09 03 02 11 00 55 D5", "09 03 02 31 00 4C 15"),
+    ],
+)
+def test_manual_activation_status_reads(
+    request_frame: str, in_progress: str, completed: str
+) -> None:
     read = parse(frame(request_frame), server_side=True)
     assert (read.address, read.count) == (INPUT_ADDRESS, 1)
     first = parse(frame(in_progress), server_side=False).registers[0]
@@ -129,8 +150,10 @@ def test_every_bit_field_round_trips() -> None:
     for bits in range(16):
         r = Request(*(bool(bits >> i & 1) for i in range(4)), position=3, speed=7, force=9)
         assert Request.from_registers(r.registers()) == r
-    action = Request(activate=True, go_to=True, auto_release=True,
-                     release_opening=True).registers()[0] >> 8
+    action = (
+        Request(activate=True, go_to=True, auto_release=True, release_opening=True).registers()[0]
+        >> 8
+    )
     assert action == 0b0011_1001  # rACT bit 0, rGTO bit 3, rATR bit 4, rARD bit 5
 
 
@@ -162,8 +185,7 @@ def test_models_and_positions() -> None:
         assert position_of_gap(gap_of_position(p, STROKE), STROKE) == pytest.approx(p)
 
 
-@pytest.mark.parametrize("span", [MODEL_2F85.speed_m_s, MODEL_2F85.force_n,
-                                  MODEL_2F140.force_n])
+@pytest.mark.parametrize("span", [MODEL_2F85.speed_m_s, MODEL_2F85.force_n, MODEL_2F140.force_n])
 def test_register_at_most_is_the_largest_not_above(span: tuple[float, float]) -> None:
     lo, hi = span
     for k in range(2001):
@@ -235,8 +257,9 @@ def test_a_stalled_gripper_does_not_wind_up_and_a_reversal_acts_at_once() -> Non
 @pytest.mark.parametrize("max_speed", [0.03, 0.05, 0.15, 0.5])
 @pytest.mark.parametrize("max_force", [20.0, 30.0, 111.0])
 def test_no_request_exceeds_the_limits(max_speed: float, max_force: float) -> None:
-    limits = DriverLimits(max_speed_m_s=max_speed, max_force_n=max_force, min_gap_m=0.01,
-                          max_gap_m=0.07)
+    limits = DriverLimits(
+        max_speed_m_s=max_speed, max_force_n=max_force, min_gap_m=0.01, max_gap_m=0.07
+    )
     lowest, highest = travel_counts(limits, STROKE)
     s = PositionStreamer(MODEL_2F85, 0.03)
     s.reset(0)
@@ -247,8 +270,7 @@ def test_no_request_exceeds_the_limits(max_speed: float, max_force: float) -> No
         assert register_value(r.speed, MODEL_2F85.speed_m_s) <= max_speed
         assert register_value(r.force, MODEL_2F85.force_n) <= max_force
         speed = min(abs(v), max_speed) if math.isfinite(v) and v != 0.0 else max_speed
-        assert register_value(r.speed, MODEL_2F85.speed_m_s) <= max(
-            speed, MODEL_2F85.speed_m_s[0])
+        assert register_value(r.speed, MODEL_2F85.speed_m_s) <= max(speed, MODEL_2F85.speed_m_s[0])
         p = r.position
     assert gap_of_position(p, STROKE) >= 0.01
 
@@ -287,12 +309,16 @@ def test_fingers_move_at_the_speed_register_and_stop_at_the_request() -> None:
 
 @pytest.mark.parametrize("force_register", [0, 60, 200])
 def test_fingers_stall_on_the_object_with_a_current_that_grows_with_the_squeeze(
-        force_register: int) -> None:
-    config = EmulatorConfig(activation_s=0.5, object_width_m=0.04, object_stiffness_n_m=5000.0,
-                            current_per_newton_ma=10.0)
+    force_register: int,
+) -> None:
+    config = EmulatorConfig(
+        activation_s=0.5,
+        object_width_m=0.04,
+        object_stiffness_n_m=5000.0,
+        current_per_newton_ma=10.0,
+    )
     g = _activated(config)
-    g.write(1.0, Request(activate=True, go_to=True, position=255, speed=255,
-                         force=force_register))
+    g.write(1.0, Request(activate=True, go_to=True, position=255, speed=255, force=force_register))
     s = g.status(3.0)
     force = register_value(force_register, MODEL_2F85.force_n)
     assert s.object == 2 and s.object_detected
@@ -349,9 +375,11 @@ def rig(tmp_path):
     emulator.start()
     limits = {"now": LIMITS}
     events: list[tuple[int, str]] = []
-    gripper = RobotiqGripper(RobotiqSettings(port=emulator.port, reconnect_s=0.3),
-                             lambda: limits["now"], log=lambda lv, text: events.append(
-                                 (lv, text)))
+    gripper = RobotiqGripper(
+        RobotiqSettings(port=emulator.port, reconnect_s=0.3),
+        lambda: limits["now"],
+        log=lambda lv, text: events.append((lv, text)),
+    )
     gripper.start()
     try:
         assert _wait(lambda: gripper.phase == "ready", 5.0), (gripper.health(), events)
@@ -421,8 +449,9 @@ def test_crc_errors_and_timeouts_are_counted_and_the_link_recovers(rig) -> None:
     emulator.mangle_replies("crc", 3)
     emulator.mangle_replies("noise", 2)
     emulator.mangle_replies("drop", 2)
-    assert _wait(lambda: gripper.crc_errors >= 5 and gripper.timeouts >= 2, 3.0), \
+    assert _wait(lambda: gripper.crc_errors >= 5 and gripper.timeouts >= 2, 3.0), (
         gripper.diagnostics()
+    )
     assert emulator.replies_mangled == 7
     level, message = gripper.health()
     assert level == 1 and "CRC errors" in message and "timeouts" in message
@@ -439,8 +468,10 @@ def test_cable_pull_and_replug_reconnect_without_a_new_activation(rig) -> None:
     assert "lost" in message and emulator.port in message and "retrying" in message
     assert gripper.state() is None
     emulator.replug()
-    assert _wait(lambda: gripper.phase == "ready" and gripper.opens == 2, 3.0), \
-        (gripper.health(), events)
+    assert _wait(lambda: gripper.phase == "ready" and gripper.opens == 2, 3.0), (
+        gripper.health(),
+        events,
+    )
     assert gripper.activations == 1  # still activated: no calibration stroke
     assert gripper.state() is not None
 
@@ -466,8 +497,9 @@ def test_a_major_fault_is_reported_and_reset(rig) -> None:
 
 def test_a_wrong_slave_id_is_no_reply_and_an_error(tmp_path) -> None:
     with RobotiqEmulator(EmulatorConfig(activation_s=0.2)) as emulator:
-        gripper = RobotiqGripper(RobotiqSettings(port=emulator.port, slave_id=8,
-                                                 reconnect_s=0.3), lambda: LIMITS)
+        gripper = RobotiqGripper(
+            RobotiqSettings(port=emulator.port, slave_id=8, reconnect_s=0.3), lambda: LIMITS
+        )
         gripper.start()
         try:
             assert _wait(lambda: gripper.health()[0] == 2, 3.0), gripper.health()

@@ -27,8 +27,13 @@ def sim_and_fsr():
     sim = GripperSimNode(context=context)
     probe = Node("fsr_probe", context=context)
     stamps: list[int] = []
-    stamped_subscription(probe, contract.SIM_FSR_FORCE.type, contract.SIM_FSR_FORCE.name,
-                         for_topic(contract.SIM_FSR_FORCE), lambda ns, _v: stamps.append(ns))
+    stamped_subscription(
+        probe,
+        contract.SIM_FSR_FORCE.type,
+        contract.SIM_FSR_FORCE.name,
+        for_topic(contract.SIM_FSR_FORCE),
+        lambda ns, _v: stamps.append(ns),
+    )
     try:
         yield sim, stamps
     finally:

@@ -67,13 +67,18 @@ class Analysis:
 def _full_gaussian_log_likelihood(x: np.ndarray) -> float:
     from scipy import stats
 
-    return float(np.sum(stats.multivariate_normal(x.mean(axis=0),
-                                                  np.cov(x, rowvar=False)).logpdf(x)))
+    return float(
+        np.sum(stats.multivariate_normal(x.mean(axis=0), np.cov(x, rowvar=False)).logpdf(x))
+    )
 
 
-def run_analysis(data: LoadedData, group_threshold: float = LARGE_R,
-                 cumulative: float = DEFAULT_CUMULATIVE, kind: str = "gaussian",
-                 n_rotated: int | None = None) -> Analysis:
+def run_analysis(
+    data: LoadedData,
+    group_threshold: float = LARGE_R,
+    cumulative: float = DEFAULT_CUMULATIVE,
+    kind: str = "gaussian",
+    n_rotated: int | None = None,
+) -> Analysis:
     """Run tables 4.2-4.8, the factor groups, the joint model and the thesis comparison.
 
     Parameters
@@ -99,12 +104,15 @@ def run_analysis(data: LoadedData, group_threshold: float = LARGE_R,
         return _run_analysis(data, group_threshold, cumulative, kind, n_rotated)
     except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
         text = str(exc).strip().splitlines()
-        raise DataError(f"{data.source}: the analysis failed numerically "
-                        f"({type(exc).__name__}: {text[0] if text else 'no detail'})") from None
+        raise DataError(
+            f"{data.source}: the analysis failed numerically "
+            f"({type(exc).__name__}: {text[0] if text else 'no detail'})"
+        ) from None
 
 
-def _run_analysis(data: LoadedData, group_threshold: float, cumulative: float, kind: str,
-                  n_rotated: int | None) -> Analysis:
+def _run_analysis(
+    data: LoadedData, group_threshold: float, cumulative: float, kind: str, n_rotated: int | None
+) -> Analysis:
     frame = data.frame[list(FACTORS)]
     pearson = pearson_matrix(frame)
     groups = find_groups(pearson, group_threshold)
@@ -145,19 +153,23 @@ def compare_with_thesis(analysis: Analysis) -> dict[str, Any]:
         (vision if VISION_DEPTH & set(row[:2]) else core).append((diff, row[0], row[1]))
         thesis_label = row[4].lower()
         strength_agree += ours.pearson_strength == thesis_label or (
-            thesis_label == "small" and ours.pearson_strength == "negligible")
+            thesis_label == "small" and ours.pearson_strength == "negligible"
+        )
     names = analysis.factors
     ev = analysis.pca.eigenvalues
-    pc1_aligned, _, _ = align_columns(analysis.pca.eigenvectors[:, :1], tv.TABLE_4_5[:, :1],
-                                      permute=False)
+    pc1_aligned, _, _ = align_columns(
+        analysis.pca.eigenvectors[:, :1], tv.TABLE_4_5[:, :1], permute=False
+    )
     out: dict[str, Any] = {"tolerances": dict(TOLERANCES)}
     for key, items in (("pearson_r_core", core), ("pearson_r_vision_depth", vision)):
         worst = max(items)
         out[key] = {"max_abs_diff": float(worst[0]), "at": [worst[1], worst[2]]}
     n_ev = min(len(ev), len(tv.TABLE_4_4))
     ev_diff = np.abs(ev[:n_ev] - tv.TABLE_4_4[:n_ev, 0])
-    out["eigenvalues"] = {"max_abs_diff": float(ev_diff.max()),
-                          "at": [f"PC{int(np.argmax(ev_diff)) + 1}"]}
+    out["eigenvalues"] = {
+        "max_abs_diff": float(ev_diff.max()),
+        "at": [f"PC{int(np.argmax(ev_diff)) + 1}"],
+    }
     out["pc1"] = _max_diff(pc1_aligned, tv.TABLE_4_5[:, :1], names)
     rotated = analysis.varimax.rotated
     if rotated.shape[1] == tv.TABLE_4_7.shape[1]:
@@ -166,18 +178,19 @@ def compare_with_thesis(analysis: Analysis) -> dict[str, Any]:
         out["varimax"]["column_order"] = [int(o) + 1 for o in order]
         rows = [i for i, f in enumerate(names) if f not in VISION_DEPTH]
         out["varimax_rows_without_vision_depth"] = _max_diff(
-            aligned[rows], tv.TABLE_4_7[rows], [names[i] for i in rows])
+            aligned[rows], tv.TABLE_4_7[rows], [names[i] for i in rows]
+        )
     else:
         out["varimax"] = {"max_abs_diff": None, "at": None, "column_order": None}
         out["varimax_rows_without_vision_depth"] = {"max_abs_diff": None, "at": None}
     for key, tol in TOLERANCES.items():
         value = out[key]["max_abs_diff"]
         out[key]["within_tolerance"] = value is not None and value <= tol
-    out["groups_match"] = ({frozenset(g) for g in analysis.groups}
-                           == {frozenset(g) for g in tv.GROUPS})
+    out["groups_match"] = {frozenset(g) for g in analysis.groups} == {
+        frozenset(g) for g in tv.GROUPS
+    }
     out["n_components_match"] = analysis.pca.n_components == tv.N_COMPONENTS_KEPT
-    out["pearson_strength_agreement"] = {"agree": int(strength_agree),
-                                         "of": len(tv.TABLE_4_3)}
+    out["pearson_strength_agreement"] = {"agree": int(strength_agree), "of": len(tv.TABLE_4_3)}
     return out
 
 
@@ -190,14 +203,17 @@ def summary(analysis: Analysis) -> dict[str, Any]:
         "rows_dropped_nan": analysis.data.rows_dropped_nan,
         "groups": [list(g) for g in analysis.groups],
         "independence_p_value": ind.p_value,
-        "largest_cross_group_r": {"a": ind.largest_cross_group[0],
-                                  "b": ind.largest_cross_group[1],
-                                  "r": ind.largest_cross_group[2]},
+        "largest_cross_group_r": {
+            "a": ind.largest_cross_group[0],
+            "b": ind.largest_cross_group[1],
+            "r": ind.largest_cross_group[2],
+        },
         "eigenvalues": [round(float(v), 4) for v in analysis.pca.eigenvalues],
         "n_components": analysis.pca.n_components,
         "cumulative_kept": float(analysis.pca.cumulative[analysis.pca.n_components - 1]),
         "log_likelihood": analysis.model.log_likelihood(analysis.data.frame),
         "thesis_within_tolerance": all(
-            analysis.comparison[k]["within_tolerance"] for k in TOLERANCES),
+            analysis.comparison[k]["within_tolerance"] for k in TOLERANCES
+        ),
         "groups_match_thesis": analysis.comparison["groups_match"],
     }

@@ -50,30 +50,58 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hf_analysis",
         description="Human-factors statistics of thesis chapter 4 (tables 4.2-4.8, factor "
-                    "groups, factorised joint distribution, conditional prediction).")
+        "groups, factorised joint distribution, conditional prediction).",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
-    analyze = sub.add_parser("analyze", help="run the analysis on a CSV and write a report",
-                             description="Write report.md, table CSVs, PNG figures, "
-                                         "results.json and model.json to --out.")
-    analyze.add_argument("csv", nargs="?", default=None,
-                         help="input CSV with columns RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP "
-                              "(default: the shipped synthetic dataset)")
+    analyze = sub.add_parser(
+        "analyze",
+        help="run the analysis on a CSV and write a report",
+        description="Write report.md, table CSVs, PNG figures, "
+        "results.json and model.json to --out.",
+    )
+    analyze.add_argument(
+        "csv",
+        nargs="?",
+        default=None,
+        help="input CSV with columns RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP "
+        "(default: the shipped synthetic dataset)",
+    )
     analyze.add_argument("--out", required=True, type=Path, help="output directory")
-    analyze.add_argument("--group-threshold", type=_fraction, default=LARGE_R,
-                         help="|r| joining two factors into a group (default %(default)s)")
-    analyze.add_argument("--cumulative", type=_fraction, default=DEFAULT_CUMULATIVE,
-                         help="variance share the kept PCs explain (default %(default)s)")
-    analyze.add_argument("--kind", choices=KINDS, default="gaussian",
-                         help="distribution fitted per group (default %(default)s)")
+    analyze.add_argument(
+        "--group-threshold",
+        type=_fraction,
+        default=LARGE_R,
+        help="|r| joining two factors into a group (default %(default)s)",
+    )
+    analyze.add_argument(
+        "--cumulative",
+        type=_fraction,
+        default=DEFAULT_CUMULATIVE,
+        help="variance share the kept PCs explain (default %(default)s)",
+    )
+    analyze.add_argument(
+        "--kind",
+        choices=KINDS,
+        default="gaussian",
+        help="distribution fitted per group (default %(default)s)",
+    )
     analyze.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    infer = sub.add_parser("infer", help="predict unmeasured factors of a new participant",
-                           description="Conditional mean and interval of every unmeasured "
-                                       "factor under the fitted model.")
-    infer.add_argument("--model", required=True, type=Path,
-                       help="output directory of 'analyze' (or its model.json)")
+    infer = sub.add_parser(
+        "infer",
+        help="predict unmeasured factors of a new participant",
+        description="Conditional mean and interval of every unmeasured "
+        "factor under the fitted model.",
+    )
+    infer.add_argument(
+        "--model",
+        required=True,
+        type=Path,
+        help="output directory of 'analyze' (or its model.json)",
+    )
     infer.add_argument("--given", default="", help="measured factors, e.g. RT=310,SpO=22")
-    infer.add_argument("--level", type=float, default=0.95,
-                       help="interval probability (default %(default)s)")
+    infer.add_argument(
+        "--level", type=float, default=0.95, help="interval probability (default %(default)s)"
+    )
     infer.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return parser
 
@@ -84,17 +112,25 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     data = load_csv(args.csv)
     analysis = run_analysis(data, args.group_threshold, args.cumulative, args.kind)
     try:
-        write_outputs(analysis, args.out, with_figures=not args.no_figures,
-                      elapsed_s=time.perf_counter() - start)
+        write_outputs(
+            analysis,
+            args.out,
+            with_figures=not args.no_figures,
+            elapsed_s=time.perf_counter() - start,
+        )
     except OSError as exc:
         raise UsageError(f"cannot write to {args.out}: {exc.strerror or exc}") from None
     cmp = analysis.comparison
-    print(f"{len(data.frame)} rows used ({data.rows_dropped_nan} dropped for missing values); "
-          f"groups: " + " ".join("{" + ",".join(g) + "}" for g in analysis.groups))
-    print(f"PCA keeps {analysis.pca.n_components} components "
-          f"({100 * analysis.pca.cumulative[analysis.pca.n_components - 1]:.1f} %); "
-          f"independence of groups p = {analysis.independence.p_value:.3g}; "
-          f"groups match thesis: {cmp['groups_match']}")
+    print(
+        f"{len(data.frame)} rows used ({data.rows_dropped_nan} dropped for missing values); "
+        f"groups: " + " ".join("{" + ",".join(g) + "}" for g in analysis.groups)
+    )
+    print(
+        f"PCA keeps {analysis.pca.n_components} components "
+        f"({100 * analysis.pca.cumulative[analysis.pca.n_components - 1]:.1f} %); "
+        f"independence of groups p = {analysis.independence.p_value:.3g}; "
+        f"groups match thesis: {cmp['groups_match']}"
+    )
     print(f"wrote {Path(args.out) / REPORT_FILE}")
     return 0
 
@@ -128,8 +164,10 @@ def cmd_infer(args: argparse.Namespace) -> int:
         if p.source == "given":
             print(f"{p.factor:<7}{'given':<13}{p.mean:>12.4g}")
         else:
-            print(f"{p.factor:<7}{p.source:<13}{p.mean:>12.4g}{p.sd:>11.4g}   "
-                  f"[{p.lower:.4g}, {p.upper:.4g}]")
+            print(
+                f"{p.factor:<7}{p.source:<13}{p.mean:>12.4g}{p.sd:>11.4g}   "
+                f"[{p.lower:.4g}, {p.upper:.4g}]"
+            )
     return 0
 
 

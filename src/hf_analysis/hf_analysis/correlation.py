@@ -57,9 +57,18 @@ def pair_tests(data: pd.DataFrame) -> list[PairTest]:
         x, y = data[a].to_numpy(), data[b].to_numpy()
         pr = stats.pearsonr(x, y)
         sr = stats.spearmanr(x, y)
-        out.append(PairTest(a, b, float(pr.statistic), float(pr.pvalue),
-                            cohen_strength(pr.statistic), float(sr.statistic),
-                            float(sr.pvalue), cohen_strength(sr.statistic)))
+        out.append(
+            PairTest(
+                a,
+                b,
+                float(pr.statistic),
+                float(pr.pvalue),
+                cohen_strength(pr.statistic),
+                float(sr.statistic),
+                float(sr.pvalue),
+                cohen_strength(sr.statistic),
+            )
+        )
     return out
 
 

@@ -70,17 +70,21 @@ def _to_numeric(column: pd.Series, name: str) -> pd.Series:
     bad = numeric.isna() & column.notna()
     if bad.any():
         row = int(np.flatnonzero(bad.to_numpy())[0])
-        raise DataError(f"column {name}: non-numeric value {column.iloc[row]!r} "
-                        f"in data row {row + 1}")
+        raise DataError(
+            f"column {name}: non-numeric value {column.iloc[row]!r} in data row {row + 1}"
+        )
     values = numeric.to_numpy(dtype=float)
     out_of_range = np.flatnonzero(np.isinf(values) | (np.abs(values) > MAX_ABS))
     if out_of_range.size:
         row = int(out_of_range[0])
         if np.isinf(values[row]):
-            raise DataError(f"column {name}: infinite value {column.iloc[row]!r} in data row "
-                            f"{row + 1}")
-        raise DataError(f"column {name}: value {column.iloc[row]!r} in data row {row + 1} is "
-                        f"too large (beyond {MAX_ABS:g} the variance overflows)")
+            raise DataError(
+                f"column {name}: infinite value {column.iloc[row]!r} in data row {row + 1}"
+            )
+        raise DataError(
+            f"column {name}: value {column.iloc[row]!r} in data row {row + 1} is "
+            f"too large (beyond {MAX_ABS:g} the variance overflows)"
+        )
     return numeric.astype(float)
 
 
@@ -94,11 +98,15 @@ def _check_spread(complete: pd.DataFrame, source: str) -> None:
         std = float(np.std(x))
         magnitude = float(np.max(np.abs(x)))
         if std == 0.0:
-            raise DataError(f"{source}: column {f}: its variance underflows (values of "
-                            f"magnitude {magnitude:.3g}): nothing to correlate")
+            raise DataError(
+                f"{source}: column {f}: its variance underflows (values of "
+                f"magnitude {magnitude:.3g}): nothing to correlate"
+            )
         if std < MIN_RELATIVE_SPREAD * magnitude:
-            raise DataError(f"{source}: column {f} is nearly constant (standard deviation "
-                            f"{std:.3g} on values up to {magnitude:.3g}): nothing to correlate")
+            raise DataError(
+                f"{source}: column {f} is nearly constant (standard deviation "
+                f"{std:.3g} on values up to {magnitude:.3g}): nothing to correlate"
+            )
 
 
 def _check_independent(complete: pd.DataFrame, source: str) -> None:
@@ -113,14 +121,18 @@ def _check_independent(complete: pd.DataFrame, source: str) -> None:
     off = np.abs(corr - np.eye(len(names)))
     i, j = np.unravel_index(int(np.argmax(off)), off.shape)
     if off[i, j] >= 1.0 - 1e-9:
-        raise DataError(f"{source}: columns {names[i]} and {names[j]} are perfectly "
-                        f"correlated (r = {corr[i, j]:+.6f}): the covariance matrix is "
-                        f"singular")
+        raise DataError(
+            f"{source}: columns {names[i]} and {names[j]} are perfectly "
+            f"correlated (r = {corr[i, j]:+.6f}): the covariance matrix is "
+            f"singular"
+        )
     weights = np.abs(eigenvectors[:, 0])
     involved = [names[k] for k in np.flatnonzero(weights >= 0.1 * weights.max())]
-    raise DataError(f"{source}: columns {', '.join(involved)} are linearly dependent (the "
-                    f"correlation matrix is singular, smallest eigenvalue "
-                    f"{eigenvalues[0]:.2g})")
+    raise DataError(
+        f"{source}: columns {', '.join(involved)} are linearly dependent (the "
+        f"correlation matrix is singular, smallest eigenvalue "
+        f"{eigenvalues[0]:.2g})"
+    )
 
 
 def _check_scales(complete: pd.DataFrame, source: str) -> None:
@@ -135,10 +147,12 @@ def _check_scales(complete: pd.DataFrame, source: str) -> None:
         return
     std = complete.std()
     big, small = std.idxmax(), std.idxmin()
-    raise DataError(f"{source}: columns {big} (standard deviation {std[big]:.3g}) and "
-                    f"{small} ({std[small]:.3g}) differ in scale by {std[big] / std[small]:.2g}: "
-                    f"the covariance matrix is singular in floating point; give them in units "
-                    f"closer to each other")
+    raise DataError(
+        f"{source}: columns {big} (standard deviation {std[big]:.3g}) and "
+        f"{small} ({std[small]:.3g}) differ in scale by {std[big] / std[small]:.2g}: "
+        f"the covariance matrix is singular in floating point; give them in units "
+        f"closer to each other"
+    )
 
 
 def validate_frame(frame: pd.DataFrame, source: str = "<data>") -> LoadedData:
@@ -146,8 +160,9 @@ def validate_frame(frame: pd.DataFrame, source: str = "<data>") -> LoadedData:
     frame = frame.rename(columns=lambda c: str(c).strip())
     missing = [f for f in FACTORS if f not in frame.columns]
     if missing:
-        raise DataError(f"{source}: missing column(s) {', '.join(missing)} "
-                        f"(required: {', '.join(FACTORS)})")
+        raise DataError(
+            f"{source}: missing column(s) {', '.join(missing)} (required: {', '.join(FACTORS)})"
+        )
     rows_read = len(frame)
     if rows_read == 0:
         raise DataError(f"{source}: no data rows")
@@ -157,8 +172,10 @@ def validate_frame(frame: pd.DataFrame, source: str = "<data>") -> LoadedData:
         raise DataError(f"{source}: column(s) {', '.join(empty)} have no values")
     complete = numeric.dropna().reset_index(drop=True)
     if len(complete) <= len(FACTORS):
-        raise DataError(f"{source}: {len(complete)} complete rows; at least "
-                        f"{len(FACTORS) + 1} are needed for {len(FACTORS)} factors")
+        raise DataError(
+            f"{source}: {len(complete)} complete rows; at least "
+            f"{len(FACTORS) + 1} are needed for {len(FACTORS)} factors"
+        )
     _check_spread(complete, source)
     _check_independent(complete, source)
     _check_scales(complete, source)

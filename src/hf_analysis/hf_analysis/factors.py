@@ -18,16 +18,18 @@ class Factor:
 FACTOR_INFO: tuple[Factor, ...] = (
     Factor("RT", "Reaction time", "simple visual reaction time test", "ms"),
     Factor("SpO", "Spatial orientation", "Cube Comparison test", "score (right minus wrong)"),
-    Factor("SpV", "Spatial visualisation", "Paper Folding test",
-           "score (right minus wrong/4)"),
-    Factor("VP", "Visual perception", "Motor-Free Visual Perception Test (MVPT)",
-           "standard score (norm mean 100, SD 15)"),
+    Factor("SpV", "Spatial visualisation", "Paper Folding test", "score (right minus wrong/4)"),
+    Factor(
+        "VP",
+        "Visual perception",
+        "Motor-Free Visual Perception Test (MVPT)",
+        "standard score (norm mean 100, SD 15)",
+    ),
     Factor("WM", "Working memory", "NAB backward digit span", "digits (longest span)"),
     Factor("GD", "Gross dexterity", "Purdue Pegboard (right + left + both hands)", "pins"),
     Factor("FD", "Fine dexterity", "Purdue Pegboard assembly", "pieces in 60 s"),
     Factor("WV", "Weakest vision", "Snellen chart, worse eye", "decimal acuity (1.0 = 20/20)"),
-    Factor("SV", "Strongest vision", "Snellen chart, better eye",
-           "decimal acuity (1.0 = 20/20)"),
+    Factor("SV", "Strongest vision", "Snellen chart, better eye", "decimal acuity (1.0 = 20/20)"),
     Factor("DP", "Depth perception", "Randot Stereotest", "log10 stereo threshold (arcsec)"),
 )
 

@@ -53,8 +53,15 @@ def correlation_heatmap(corr: pd.DataFrame, path: Path) -> Path:
     for i in range(len(names)):
         for j in range(len(names)):
             value = corr.iat[i, j]
-            ax.text(j, i, f"{value:.2f}", ha="center", va="center", fontsize=7,
-                    color="white" if abs(value) > 0.6 else "black")
+            ax.text(
+                j,
+                i,
+                f"{value:.2f}",
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="white" if abs(value) > 0.6 else "black",
+            )
     fig.colorbar(image, ax=ax, label="Pearson r")
     ax.set_title("Pearson correlation of the human factors")
     return _save(fig, path)
@@ -75,23 +82,26 @@ def scree_plot(result: PCAResult, path: Path) -> Path:
     twin.axvline(result.n_components, color="#de2d26", ls="--", lw=1)
     twin.set_ylabel("cumulative variance, %")
     twin.set_ylim(0, 105)
-    ax.set_title(f"Scree plot: {result.n_components} components kept "
-                 f"(cumulative >= {100 * result.threshold:.0f} %)")
+    ax.set_title(
+        f"Scree plot: {result.n_components} components kept "
+        f"(cumulative >= {100 * result.threshold:.0f} %)"
+    )
     return _save(fig, path)
 
 
-def loading_plot(names: list[str], result: PCAResult, rotated: VarimaxResult,
-                 path: Path) -> Path:
+def loading_plot(names: list[str], result: PCAResult, rotated: VarimaxResult, path: Path) -> Path:
     """Factor correlations with PC1/PC2 (table 4.6) and the rotated coefficients (table 4.7)."""
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5.5), constrained_layout=True)
     theta = np.linspace(0, 2 * np.pi, 200)
     left.plot(np.cos(theta), np.sin(theta), color="grey", lw=0.8)
     c = result.score_correlation
     for i, name in enumerate(names):
-        left.arrow(0, 0, c[i, 0], c[i, 1], color="#3182bd", head_width=0.02,
-                   length_includes_head=True)
-        left.annotate(name, (c[i, 0], c[i, 1]), fontsize=9, xytext=(3, 3),
-                      textcoords="offset points")
+        left.arrow(
+            0, 0, c[i, 0], c[i, 1], color="#3182bd", head_width=0.02, length_includes_head=True
+        )
+        left.annotate(
+            name, (c[i, 0], c[i, 1]), fontsize=9, xytext=(3, 3), textcoords="offset points"
+        )
     left.set_aspect("equal")
     left.set_xlim(-1.1, 1.1)
     left.set_ylim(-1.1, 1.1)
@@ -106,8 +116,7 @@ def loading_plot(names: list[str], result: PCAResult, rotated: VarimaxResult,
     right.set_yticks(range(len(names)), names)
     for i in range(len(names)):
         for j in range(k):
-            right.text(j, i, f"{rotated.rotated[i, j]:.2f}", ha="center", va="center",
-                       fontsize=8)
+            right.text(j, i, f"{rotated.rotated[i, j]:.2f}", ha="center", va="center", fontsize=8)
     fig.colorbar(image, ax=right, label="coefficient")
     right.set_title("Varimax-rotated coefficients")
     return _save(fig, path)

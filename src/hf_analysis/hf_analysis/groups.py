@@ -70,9 +70,9 @@ def independence_test(data: pd.DataFrame, groups: list[tuple[str, ...]]) -> Inde
     logdet_blocks, start = 0.0, 0
     group_of = np.empty(p, dtype=int)
     for k, size in enumerate(sizes):
-        block = corr[start:start + size, start:start + size]
+        block = corr[start : start + size, start : start + size]
         logdet_blocks += np.linalg.slogdet(block)[1]
-        group_of[start:start + size] = k
+        group_of[start : start + size] = k
         start += size
     log_ratio = float(logdet_full - logdet_blocks)
     f2 = p**2 - int(np.sum(sizes**2))
@@ -84,5 +84,6 @@ def independence_test(data: pd.DataFrame, groups: list[tuple[str, ...]]) -> Inde
     m = n - 1.5 - f3 / (3.0 * f2)
     statistic = max(-m * log_ratio, 0.0)
     df = f2 // 2
-    return IndependenceTest(float(statistic), df, float(stats.chi2.sf(statistic, df)),
-                            log_ratio, largest)
+    return IndependenceTest(
+        float(statistic), df, float(stats.chi2.sf(statistic, df)), log_ratio, largest
+    )

@@ -39,16 +39,25 @@ class Prediction:
 class GroupModel:
     """The fitted distribution of one group of factors."""
 
-    def __init__(self, factors: tuple[str, ...], points: np.ndarray, kind: str = "gaussian",
-                 mean: np.ndarray | None = None, cov: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        factors: tuple[str, ...],
+        points: np.ndarray,
+        kind: str = "gaussian",
+        mean: np.ndarray | None = None,
+        cov: np.ndarray | None = None,
+    ) -> None:
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {KINDS}, not {kind!r}")
         self.factors = tuple(factors)
         self.kind = kind
         self.points = np.asarray(points, dtype=float).reshape(-1, len(factors))
         self.mean = self.points.mean(axis=0) if mean is None else np.asarray(mean, float)
-        self.cov = (np.atleast_2d(np.cov(self.points, rowvar=False, ddof=1))
-                    if cov is None else np.atleast_2d(np.asarray(cov, float)))
+        self.cov = (
+            np.atleast_2d(np.cov(self.points, rowvar=False, ddof=1))
+            if cov is None
+            else np.atleast_2d(np.asarray(cov, float))
+        )
         self._kde = stats.gaussian_kde(self.points.T) if kind == "kde" else None
 
     @property
@@ -74,8 +83,17 @@ class GroupModel:
         """Predictions of this group's factors given the measured ones among them."""
         idx_g = [i for i, f in enumerate(self.factors) if f in given]
         idx_u = [i for i, f in enumerate(self.factors) if f not in given]
-        out = [Prediction(self.factors[i], given[self.factors[i]], 0.0, given[self.factors[i]],
-                          given[self.factors[i]], "given") for i in idx_g]
+        out = [
+            Prediction(
+                self.factors[i],
+                given[self.factors[i]],
+                0.0,
+                given[self.factors[i]],
+                given[self.factors[i]],
+                "given",
+            )
+            for i in idx_g
+        ]
         if not idx_u:
             return out
         source = "conditional" if idx_g else "marginal"
@@ -86,15 +104,20 @@ class GroupModel:
             centres, weights, cov = self.points, np.ones(len(self.points)), self._kde.covariance
         means, cond_cov, weights = _condition_mixture(centres, weights, cov, idx_g, idx_u, x_g)
         for col, i in enumerate(idx_u):
-            mean, sd, lo, hi = _mixture_summary(means[:, col], np.sqrt(cond_cov[col, col]),
-                                                weights, level)
+            mean, sd, lo, hi = _mixture_summary(
+                means[:, col], np.sqrt(cond_cov[col, col]), weights, level
+            )
             out.append(Prediction(self.factors[i], mean, sd, lo, hi, source))
         return out
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable parameters (the KDE keeps its data points)."""
-        d: dict[str, Any] = {"factors": list(self.factors), "kind": self.kind,
-                             "mean": self.mean.tolist(), "cov": self.cov.tolist()}
+        d: dict[str, Any] = {
+            "factors": list(self.factors),
+            "kind": self.kind,
+            "mean": self.mean.tolist(),
+            "cov": self.cov.tolist(),
+        }
         if self.kind == "kde":
             d["points"] = self.points.tolist()
         return d
@@ -107,9 +130,14 @@ class GroupModel:
         return cls(tuple(d["factors"]), points, kind, d["mean"], d["cov"])
 
 
-def _condition_mixture(centres: np.ndarray, weights: np.ndarray, cov: np.ndarray,
-                       idx_g: list[int], idx_u: list[int], x_g: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _condition_mixture(
+    centres: np.ndarray,
+    weights: np.ndarray,
+    cov: np.ndarray,
+    idx_g: list[int],
+    idx_u: list[int],
+    x_g: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Condition a mixture of Gaussians sharing ``cov`` on ``x[idx_g] = x_g``."""
     if not idx_g:
         return centres[:, idx_u], cov[np.ix_(idx_u, idx_u)], weights / weights.sum()
@@ -120,13 +148,15 @@ def _condition_mixture(centres: np.ndarray, weights: np.ndarray, cov: np.ndarray
     means = centres[:, idx_u] + resid @ gain.T
     cond_cov = cov[np.ix_(idx_u, idx_u)] - gain @ s_ug.T
     logw = np.log(weights) + stats.multivariate_normal(np.zeros(len(idx_g)), s_gg).logpdf(
-        resid).reshape(-1)
+        resid
+    ).reshape(-1)
     w = np.exp(logw - logw.max())
     return means, cond_cov, w / w.sum()
 
 
-def _mixture_summary(means: np.ndarray, sd: float, weights: np.ndarray,
-                     level: float) -> tuple[float, float, float, float]:
+def _mixture_summary(
+    means: np.ndarray, sd: float, weights: np.ndarray, level: float
+) -> tuple[float, float, float, float]:
     """Mean, SD and central ``level`` interval of a 1-D Gaussian mixture with common ``sd``."""
     mean = float(weights @ means)
     var = float(weights @ (means - mean) ** 2) + sd**2
@@ -154,8 +184,9 @@ class FactorisedJoint:
             raise ValueError("a factor belongs to more than one group")
 
     @classmethod
-    def fit(cls, data: pd.DataFrame, groups: list[tuple[str, ...]],
-            kind: str = "gaussian") -> FactorisedJoint:
+    def fit(
+        cls, data: pd.DataFrame, groups: list[tuple[str, ...]], kind: str = "gaussian"
+    ) -> FactorisedJoint:
         """Fit one distribution of ``kind`` per group to the columns of ``data``."""
         return cls([GroupModel(tuple(g), data[list(g)].to_numpy(float), kind) for g in groups])
 
@@ -196,8 +227,9 @@ class FactorisedJoint:
             raise ValueError(f"level must be in (0, 1), not {level}")
         unknown = sorted(set(given) - set(self.factors))
         if unknown:
-            raise ValueError(f"unknown factor(s) {', '.join(unknown)}; "
-                             f"known: {', '.join(self.factors)}")
+            raise ValueError(
+                f"unknown factor(s) {', '.join(unknown)}; known: {', '.join(self.factors)}"
+            )
         bad = [k for k, v in given.items() if not np.isfinite(v)]
         if bad:
             raise ValueError(f"non-finite value for {', '.join(bad)}")
@@ -206,8 +238,11 @@ class FactorisedJoint:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable model."""
-        return {"model": "factorised_joint", "version": 1,
-                "groups": [g.to_dict() for g in self.groups]}
+        return {
+            "model": "factorised_joint",
+            "version": 1,
+            "groups": [g.to_dict() for g in self.groups],
+        }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> FactorisedJoint:

@@ -23,16 +23,16 @@ from hf_analysis.thesis_values import N_PARTICIPANTS, symmetrised_table_4_2
 SEED = 20_240_406
 
 MEANS: dict[str, float] = {
-    "RT": 330.0,   # ms, simple visual reaction time of adults
-    "SpO": 19.0,   # Cube Comparison, 42 items, right minus wrong
-    "SpV": 12.0,   # Paper Folding, 20 items, right minus wrong/4
-    "VP": 100.0,   # MVPT standard score
-    "WM": 5.5,     # longest backward digit span
-    "GD": 44.0,    # Purdue pins, right + left + both hands
-    "FD": 36.0,    # Purdue assembly pieces
-    "WV": 0.85,    # decimal acuity, worse eye
-    "SV": 1.15,    # decimal acuity, better eye
-    "DP": 1.6,     # log10 stereo threshold, 40 arcsec
+    "RT": 330.0,  # ms, simple visual reaction time of adults
+    "SpO": 19.0,  # Cube Comparison, 42 items, right minus wrong
+    "SpV": 12.0,  # Paper Folding, 20 items, right minus wrong/4
+    "VP": 100.0,  # MVPT standard score
+    "WM": 5.5,  # longest backward digit span
+    "GD": 44.0,  # Purdue pins, right + left + both hands
+    "FD": 36.0,  # Purdue assembly pieces
+    "WV": 0.85,  # decimal acuity, worse eye
+    "SV": 1.15,  # decimal acuity, better eye
+    "DP": 1.6,  # log10 stereo threshold, 40 arcsec
 }
 """Plausible means (the thesis publishes none); the covariance alone comes from table 4.2."""
 
@@ -98,15 +98,20 @@ def metadata(seed: int = SEED, n: int = N_PARTICIPANTS) -> dict:
         "projected_to_positive_definite": projected,
         "script": "python -m hf_analysis.make_dataset",
         "columns": {
-            f: {"label": INFO_BY_NAME[f].label, "test": INFO_BY_NAME[f].test,
-                "unit": INFO_BY_NAME[f].unit, "mean": MEANS[f]}
+            f: {
+                "label": INFO_BY_NAME[f].label,
+                "test": INFO_BY_NAME[f].test,
+                "unit": INFO_BY_NAME[f].unit,
+                "mean": MEANS[f],
+            }
             for f in FACTORS
         },
     }
 
 
-def write_dataset(csv_path: Path = CSV_PATH, meta_path: Path = META_PATH,
-                  seed: int = SEED) -> pd.DataFrame:
+def write_dataset(
+    csv_path: Path = CSV_PATH, meta_path: Path = META_PATH, seed: int = SEED
+) -> pd.DataFrame:
     """Write the CSV (full float precision) and its metadata JSON; return the data."""
     data = make_dataset(seed)
     csv_path.parent.mkdir(parents=True, exist_ok=True)
@@ -119,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     """Command line: ``python -m hf_analysis.make_dataset [--out CSV] [--seed N]``."""
     parser = argparse.ArgumentParser(
         prog="python -m hf_analysis.make_dataset",
-        description="Write the synthetic human-factors dataset (covariance = table 4.2).")
+        description="Write the synthetic human-factors dataset (covariance = table 4.2).",
+    )
     parser.add_argument("--out", type=Path, default=CSV_PATH, help="CSV path to write")
     parser.add_argument("--seed", type=int, default=SEED, help="random seed")
     args = parser.parse_args(argv)

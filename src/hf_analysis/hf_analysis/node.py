@@ -34,9 +34,12 @@ from hf_analysis.dataset import DataError, load_csv
 from hf_analysis.report import write_outputs
 
 SUMMARY_TOPIC = "hf_analysis/summary"
-SUMMARY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         history=HistoryPolicy.KEEP_LAST)
+SUMMARY_QOS = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 
 
 class HFAnalysisNode(Node):
@@ -44,15 +47,30 @@ class HFAnalysisNode(Node):
 
     def __init__(self) -> None:
         super().__init__("hf_analysis")
-        self.declare_parameter("input_csv", "", ParameterDescriptor(
-            description="CSV with columns RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP; empty = "
-                        "shipped synthetic dataset"))
-        self.declare_parameter("output_dir", "", ParameterDescriptor(
-            description="directory for report.md, tables, figures, results.json, "
-                        "model.json; empty = write nothing"))
-        self.declare_parameter("linger_s", 2.0, ParameterDescriptor(
-            description="seconds to keep the latched summary for late subscribers",
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)]))
+        self.declare_parameter(
+            "input_csv",
+            "",
+            ParameterDescriptor(
+                description="CSV with columns RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP; empty = "
+                "shipped synthetic dataset"
+            ),
+        )
+        self.declare_parameter(
+            "output_dir",
+            "",
+            ParameterDescriptor(
+                description="directory for report.md, tables, figures, results.json, "
+                "model.json; empty = write nothing"
+            ),
+        )
+        self.declare_parameter(
+            "linger_s",
+            2.0,
+            ParameterDescriptor(
+                description="seconds to keep the latched summary for late subscribers",
+                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)],
+            ),
+        )
         self.input_csv = str(self.get_parameter("input_csv").value)
         self.output_dir = str(self.get_parameter("output_dir").value)
         self.linger_s = float(self.get_parameter("linger_s").value)
@@ -71,7 +89,8 @@ class HFAnalysisNode(Node):
             f"{digest['rows_used']} rows; groups {digest['groups']}; PCA keeps "
             f"{digest['n_components']} ({100 * digest['cumulative_kept']:.1f} %); "
             f"independence p = {digest['independence_p_value']:.3g}"
-            + (f"; wrote {self.output_dir}" if self.output_dir else ""))
+            + (f"; wrote {self.output_dir}" if self.output_dir else "")
+        )
         return digest
 
     def linger(self) -> None:

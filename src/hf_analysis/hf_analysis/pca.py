@@ -17,14 +17,14 @@ DEFAULT_CUMULATIVE = 0.85
 class PCAResult:
     """Principal components of the correlation matrix (the standardised data)."""
 
-    eigenvalues: np.ndarray          # descending, table 4.4
-    proportion: np.ndarray           # eigenvalue / p
+    eigenvalues: np.ndarray  # descending, table 4.4
+    proportion: np.ndarray  # eigenvalue / p
     cumulative: np.ndarray
-    eigenvectors: np.ndarray         # p x p, columns = PCs, table 4.5
-    score_correlation: np.ndarray    # corr(factor i, score j), table 4.6
-    n_components: int                # kept by the cumulative-variance rule
+    eigenvectors: np.ndarray  # p x p, columns = PCs, table 4.5
+    score_correlation: np.ndarray  # corr(factor i, score j), table 4.6
+    n_components: int  # kept by the cumulative-variance rule
     threshold: float
-    scores: np.ndarray               # n x p
+    scores: np.ndarray  # n x p
 
 
 def standardise(x: np.ndarray) -> np.ndarray:
@@ -67,18 +67,26 @@ def pca(data: pd.DataFrame, threshold: float = DEFAULT_CUMULATIVE) -> PCAResult:
     proportion = eigval / eigval.sum()
     cumulative = np.cumsum(proportion)
     scores = z @ eigvec
-    return PCAResult(eigval, proportion, cumulative, eigvec, cross_correlation(x, scores),
-                     n_components_for(cumulative, threshold), threshold, scores)
+    return PCAResult(
+        eigval,
+        proportion,
+        cumulative,
+        eigvec,
+        cross_correlation(x, scores),
+        n_components_for(cumulative, threshold),
+        threshold,
+        scores,
+    )
 
 
 @dataclass(frozen=True)
 class VarimaxResult:
     """Varimax rotation of the first ``k`` eigenvector columns."""
 
-    rotated: np.ndarray             # p x k, table 4.7
-    rotation: np.ndarray            # k x k orthogonal, rotated = eigenvectors[:, :k] @ rotation
-    score_correlation: np.ndarray   # corr(factor i, rotated score j), table 4.8
-    scores: np.ndarray              # n x k
+    rotated: np.ndarray  # p x k, table 4.7
+    rotation: np.ndarray  # k x k orthogonal, rotated = eigenvectors[:, :k] @ rotation
+    score_correlation: np.ndarray  # corr(factor i, rotated score j), table 4.8
+    scores: np.ndarray  # n x k
 
 
 def varimax(loadings: np.ndarray, normalize: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -95,16 +103,16 @@ def varimax(loadings: np.ndarray, normalize: bool = True) -> tuple[np.ndarray, n
     return rotated * norms[:, None], rotation
 
 
-def rotate_components(data: pd.DataFrame, result: PCAResult, k: int | None = None
-                      ) -> VarimaxResult:
+def rotate_components(data: pd.DataFrame, result: PCAResult, k: int | None = None) -> VarimaxResult:
     """Varimax (Kaiser-normalised) rotation of PC1..PCk, columns ordered by rotated variance.
 
     Each column's sign is fixed so that its largest-magnitude coefficient is positive.
     """
     k = result.n_components if k is None else k
     if not 2 <= k <= len(result.eigenvalues):
-        raise ValueError(f"number of rotated components must be in [2, "
-                         f"{len(result.eigenvalues)}], not {k}")
+        raise ValueError(
+            f"number of rotated components must be in [2, {len(result.eigenvalues)}], not {k}"
+        )
     x = data.to_numpy(float)
     rotated, rotation = varimax(result.eigenvectors[:, :k])
     corr = np.corrcoef(x, rowvar=False)
@@ -117,8 +125,9 @@ def rotate_components(data: pd.DataFrame, result: PCAResult, k: int | None = Non
     return VarimaxResult(rotated, rotation, cross_correlation(x, scores), scores)
 
 
-def align_columns(ours: np.ndarray, reference: np.ndarray, permute: bool = True
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def align_columns(
+    ours: np.ndarray, reference: np.ndarray, permute: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Reorder and flip the columns of ``ours`` to best match ``reference``.
 
     Columns are matched by the largest total ``|cosine|`` (Hungarian assignment) when

@@ -12,8 +12,9 @@ CLI = [sys.executable, "-m", "hf_analysis.cli"]
 
 
 def _run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout,
-                          check=False)
+    return subprocess.run(
+        [*CLI, *args], capture_output=True, text=True, timeout=timeout, check=False
+    )
 
 
 @pytest.fixture(scope="module")
@@ -25,9 +26,17 @@ def out_dir(tmp_path_factory):
 
 
 def test_analyze_writes_report_tables_figures_and_results(out_dir):
-    for name in ("report.md", "results.json", "model.json", "fig_4_2_histograms.png",
-                 "correlation_heatmap.png", "scree.png", "loadings.png",
-                 "table_4_3_correlation_tests.csv", "table_4_7_varimax.csv"):
+    for name in (
+        "report.md",
+        "results.json",
+        "model.json",
+        "fig_4_2_histograms.png",
+        "correlation_heatmap.png",
+        "scree.png",
+        "loadings.png",
+        "table_4_3_correlation_tests.csv",
+        "table_4_7_varimax.csv",
+    ):
         assert (out_dir / name).stat().st_size > 0, name
     results = json.loads((out_dir / "results.json").read_text())
     assert results["input"]["rows_used"] == 93
@@ -55,12 +64,15 @@ def _assert_clean_error(result: subprocess.CompletedProcess, text: str) -> None:
     assert len(lines) == 1 and text in lines[0], result.stderr
 
 
-@pytest.mark.parametrize(("content", "text"), [
-    ("", "empty file"),
-    ("RT,SpO\n1,2\n", "missing column"),
-    ("RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP\n" + "1,2,3,4,x,6,7,8,9,10\n" * 12, "non-numeric"),
-    ("RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP\n" + "1,2,3,4,5,6,7,8,9,10\n" * 3, "complete rows"),
-])
+@pytest.mark.parametrize(
+    ("content", "text"),
+    [
+        ("", "empty file"),
+        ("RT,SpO\n1,2\n", "missing column"),
+        ("RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP\n" + "1,2,3,4,x,6,7,8,9,10\n" * 12, "non-numeric"),
+        ("RT,SpO,SpV,VP,WM,GD,FD,WV,SV,DP\n" + "1,2,3,4,5,6,7,8,9,10\n" * 3, "complete rows"),
+    ],
+)
 def test_bad_csv_exits_2_with_one_line(tmp_path, content, text):
     path = tmp_path / "bad.csv"
     path.write_text(content)
@@ -68,17 +80,22 @@ def test_bad_csv_exits_2_with_one_line(tmp_path, content, text):
 
 
 def test_bad_given_and_missing_model_exit_2(tmp_path, out_dir):
-    _assert_clean_error(_run("infer", "--model", str(out_dir), "--given", "RT=fast"),
-                        "not a number")
-    _assert_clean_error(_run("infer", "--model", str(out_dir), "--given", "Foo=1"),
-                        "unknown factor")
+    _assert_clean_error(
+        _run("infer", "--model", str(out_dir), "--given", "RT=fast"), "not a number"
+    )
+    _assert_clean_error(
+        _run("infer", "--model", str(out_dir), "--given", "Foo=1"), "unknown factor"
+    )
     _assert_clean_error(_run("infer", "--model", str(tmp_path)), "no such file")
 
 
-@pytest.mark.parametrize(("cell", "text"), [
-    ("1e308", "column SpV: value '1e308' in data row 5 is too large"),
-    ("inf", "column SpV: infinite value 'inf' in data row 5"),
-])
+@pytest.mark.parametrize(
+    ("cell", "text"),
+    [
+        ("1e308", "column SpV: value '1e308' in data row 5 is too large"),
+        ("inf", "column SpV: infinite value 'inf' in data row 5"),
+    ],
+)
 def test_out_of_range_cell_exits_2_naming_column_and_row(tmp_path, cell, text):
     from hf_analysis.dataset import shipped_dataset_path
 

@@ -37,8 +37,7 @@ def test_projection_fixes_an_indefinite_matrix():
 def test_regeneration_reproduces_the_shipped_csv(shipped):
     fresh = make_dataset(SEED)
     np.testing.assert_allclose(fresh.to_numpy(), shipped.values, rtol=1e-14, atol=1e-12)
-    np.testing.assert_allclose(fresh.mean().to_numpy(), [MEANS[f] for f in FACTORS],
-                               atol=1e-9)
+    np.testing.assert_allclose(fresh.mean().to_numpy(), [MEANS[f] for f in FACTORS], atol=1e-9)
 
 
 def test_metadata_labels_the_data_synthetic():
@@ -73,16 +72,21 @@ def test_rows_with_nan_are_dropped_and_counted(tmp_path, good):
     assert len(loaded.frame) == 91
 
 
-@pytest.mark.parametrize(("mutate", "message"), [
-    (lambda f: f.drop(columns=["SpV"]), "missing column(s) SpV"),
-    (lambda f: f.astype(object).assign(GD=lambda g: g.GD.where(g.index != 4, "abc")),
-     "non-numeric value 'abc' in data row 5"),
-    (lambda f: f.assign(FD=7.0), "FD are constant"),
-    (lambda f: f.head(10), "10 complete rows; at least 11"),
-    (lambda f: f.assign(DP=np.nan), "DP have no values"),
-    (lambda f: f.assign(RT=lambda g: g.RT.where(g.index != 0, np.inf)), "infinite"),
-    (lambda f: f.head(0), "no data rows"),
-])
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda f: f.drop(columns=["SpV"]), "missing column(s) SpV"),
+        (
+            lambda f: f.astype(object).assign(GD=lambda g: g.GD.where(g.index != 4, "abc")),
+            "non-numeric value 'abc' in data row 5",
+        ),
+        (lambda f: f.assign(FD=7.0), "FD are constant"),
+        (lambda f: f.head(10), "10 complete rows; at least 11"),
+        (lambda f: f.assign(DP=np.nan), "DP have no values"),
+        (lambda f: f.assign(RT=lambda g: g.RT.where(g.index != 0, np.inf)), "infinite"),
+        (lambda f: f.head(0), "no data rows"),
+    ],
+)
 def test_bad_input_is_a_clear_error(tmp_path, good, mutate, message):
     with pytest.raises(DataError) as info:
         load_csv(_write(tmp_path, mutate(good)))
@@ -101,24 +105,34 @@ def test_empty_and_missing_files(tmp_path):
 
 def _cell(column: str, row: int, value):
     """Replace one cell (0-based ``row``, i.e. data row ``row + 1``)."""
-    return lambda f: f.astype(object).assign(**{column: lambda g: g[column].where(
-        g.index != row, value)})
+    return lambda f: f.astype(object).assign(
+        **{column: lambda g: g[column].where(g.index != row, value)}
+    )
 
 
-@pytest.mark.parametrize(("mutate", "message"), [
-    (_cell("SpV", 4, "1e308"), "column SpV: value '1e308' in data row 5 is too large"),
-    (_cell("SpV", 4, "-1e200"), "column SpV: value '-1e200' in data row 5 is too large"),
-    (_cell("WM", 7, "1e309"), "column WM: infinite value '1e309' in data row 8"),
-    (_cell("WM", 7, "-inf"), "column WM: infinite value '-inf' in data row 8"),
-    (lambda f: f.assign(VP=lambda g: 5.0 + 1e-14 * (g.index % 2)), "column VP is nearly "
-     "constant"),
-    (lambda f: f.assign(VP=lambda g: g.VP * 1e-300), "column VP: its variance underflows"),
-    (lambda f: f.assign(WM=lambda g: g.VP), "columns VP and WM are perfectly correlated"),
-    (lambda f: f.assign(GD=lambda g: g.VP + 2 * g.WM), "columns VP, WM, GD are linearly "
-     "dependent"),
-    (lambda f: f.assign(VP=lambda g: g.VP * 1e140, WM=lambda g: g.WM * 1e-140),
-     "columns VP (standard deviation"),
-])
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (_cell("SpV", 4, "1e308"), "column SpV: value '1e308' in data row 5 is too large"),
+        (_cell("SpV", 4, "-1e200"), "column SpV: value '-1e200' in data row 5 is too large"),
+        (_cell("WM", 7, "1e309"), "column WM: infinite value '1e309' in data row 8"),
+        (_cell("WM", 7, "-inf"), "column WM: infinite value '-inf' in data row 8"),
+        (
+            lambda f: f.assign(VP=lambda g: 5.0 + 1e-14 * (g.index % 2)),
+            "column VP is nearly constant",
+        ),
+        (lambda f: f.assign(VP=lambda g: g.VP * 1e-300), "column VP: its variance underflows"),
+        (lambda f: f.assign(WM=lambda g: g.VP), "columns VP and WM are perfectly correlated"),
+        (
+            lambda f: f.assign(GD=lambda g: g.VP + 2 * g.WM),
+            "columns VP, WM, GD are linearly dependent",
+        ),
+        (
+            lambda f: f.assign(VP=lambda g: g.VP * 1e140, WM=lambda g: g.WM * 1e-140),
+            "columns VP (standard deviation",
+        ),
+    ],
+)
 def test_data_the_statistics_cannot_handle_is_a_clear_error(tmp_path, good, mutate, message):
     with pytest.raises(DataError) as info:
         load_csv(_write(tmp_path, mutate(good)))

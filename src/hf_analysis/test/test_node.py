@@ -57,9 +57,13 @@ def _wait_for_line(proc: subprocess.Popen, text: str, timeout: float) -> bool:
 
 
 def test_node_publishes_transient_local_summary_and_exits_0(ros_context, tmp_path):
-    proc = subprocess.Popen([*NODE, "--ros-args", "-p", f"output_dir:={tmp_path}",
-                             "-p", "linger_s:=30.0"], env=ENV, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*NODE, "--ros-args", "-p", f"output_dir:={tmp_path}", "-p", "linger_s:=30.0"],
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     node = None
     executor = None
     try:
@@ -67,10 +71,14 @@ def test_node_publishes_transient_local_summary_and_exits_0(ros_context, tmp_pat
         assert _wait_for_line(proc, "PCA keeps", 60), "node did not report its analysis"
         node = rclpy.create_node("hf_summary_listener", context=ros_context)
         received: list[str] = []
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(String, "hf_analysis/summary",
-                                 lambda m: received.append(m.data), qos)
+        qos = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        node.create_subscription(
+            String, "hf_analysis/summary", lambda m: received.append(m.data), qos
+        )
         executor = rclpy.executors.SingleThreadedExecutor(context=ros_context)
         executor.add_node(node)
         deadline = time.monotonic() + 30
@@ -93,9 +101,13 @@ def test_node_publishes_transient_local_summary_and_exits_0(ros_context, tmp_pat
 def test_node_bad_input_exits_nonzero(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("RT,SpO\n1,2\n")
-    proc = subprocess.Popen([*NODE, "--ros-args", "-p", f"input_csv:={bad}",
-                             "-p", "linger_s:=0.0"], env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*NODE, "--ros-args", "-p", f"input_csv:={bad}", "-p", "linger_s:=0.0"],
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         _, err = proc.communicate(timeout=60)
     finally:

@@ -13,9 +13,19 @@ from hf_analysis.groups import find_groups, independence_test
 from hf_analysis.pca import align_columns, n_components_for, varimax
 
 
-@pytest.mark.parametrize(("r", "label"), [
-    (0.05, "negligible"), (-0.0009, "negligible"), (0.10, "small"), (-0.29, "small"),
-    (0.30, "medium"), (-0.49, "medium"), (0.50, "large"), (-0.97, "large")])
+@pytest.mark.parametrize(
+    ("r", "label"),
+    [
+        (0.05, "negligible"),
+        (-0.0009, "negligible"),
+        (0.10, "small"),
+        (-0.29, "small"),
+        (0.30, "medium"),
+        (-0.49, "medium"),
+        (0.50, "large"),
+        (-0.97, "large"),
+    ],
+)
 def test_cohen_strength(r, label):
     assert cohen_strength(r) == label
 
@@ -32,7 +42,7 @@ def test_pair_tests_match_scipy(shipped):
 def test_groups_are_connected_components_not_cliques():
     names = ["a", "b", "c", "d"]
     corr = pd.DataFrame(np.eye(4), index=names, columns=names)
-    corr.loc["a", "b"] = corr.loc["b", "a"] = 0.6   # a-b and b-c large, a-c small
+    corr.loc["a", "b"] = corr.loc["b", "a"] = 0.6  # a-b and b-c large, a-c small
     corr.loc["b", "c"] = corr.loc["c", "b"] = -0.7
     corr.loc["a", "c"] = corr.loc["c", "a"] = 0.2
     assert find_groups(corr) == [("a", "b", "c"), ("d",)]

@@ -79,9 +79,13 @@ def test_varimax_table_4_7_rows_without_vision_and_depth_within_0_03(analysis):
     assert _varimax_diff(analysis.varimax.rotated)[rows].max() <= 0.03
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known gap: WV on rotated PC6 is -0.288 vs the thesis' -0.243 (0.045); the table-4.2 "
-    "rounding of the WV/SV/DP variances moves it, see the next test and the README"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "known gap: WV on rotated PC6 is -0.288 vs the thesis' -0.243 (0.045); the table-4.2 "
+        "rounding of the WV/SV/DP variances moves it, see the next test and the README"
+    ),
+)
 def test_varimax_table_4_7_within_0_03(analysis):
     assert _varimax_diff(analysis.varimax.rotated).max() <= 0.03
 
@@ -105,8 +109,13 @@ def test_varimax_of_thesis_correlations_reproduces_table_4_7_within_0_03():
 def test_groups_equal_thesis(analysis):
     assert {frozenset(g) for g in analysis.groups} == {frozenset(g) for g in tv.GROUPS}
     assert {frozenset(g) for g in analysis.groups} == {
-        frozenset({"SpO", "SpV", "VP"}), frozenset({"GD", "FD"}), frozenset({"WV", "SV"}),
-        frozenset({"RT"}), frozenset({"WM"}), frozenset({"DP"})}
+        frozenset({"SpO", "SpV", "VP"}),
+        frozenset({"GD", "FD"}),
+        frozenset({"WV", "SV"}),
+        frozenset({"RT"}),
+        frozenset({"WM"}),
+        frozenset({"DP"}),
+    }
 
 
 def test_comparison_in_results_agrees_with_tests(analysis):

@@ -222,8 +222,15 @@ class MouseDecoder:
         self.last_time = (sec, usec)
         self.frames += 1
         mpc = m.meters_per_count
-        return PositionSample(self.sensor, sec, usec, self.counts_y * mpc, self.counts_x * mpc,
-                              self.counts_y, self.counts_x)
+        return PositionSample(
+            self.sensor,
+            sec,
+            usec,
+            self.counts_y * mpc,
+            self.counts_x * mpc,
+            self.counts_y,
+            self.counts_x,
+        )
 
     @property
     def y_m(self) -> float:
@@ -238,8 +245,9 @@ class PairDecoder:
     (``on_sample(stamp, y1, y2)``) gets the other mouse's last value.
     """
 
-    def __init__(self, mapping1: AxisMapping = AxisMapping(),
-                 mapping2: AxisMapping = AxisMapping()) -> None:
+    def __init__(
+        self, mapping1: AxisMapping = AxisMapping(), mapping2: AxisMapping = AxisMapping()
+    ) -> None:
         self.decoders = (MouseDecoder(1, mapping1), MouseDecoder(2, mapping2))
 
     def feed(self, sensor: int, event: RawEvent) -> PositionSample | None:

@@ -65,7 +65,8 @@ def require_evdev():
     except ImportError as exc:
         raise EvdevUnavailableError(
             f"the evdev mouse source needs python-evdev: install evdev "
-            f"(pip install {EVDEV_PIN}) ({exc})") from None
+            f"(pip install {EVDEV_PIN}) ({exc})"
+        ) from None
     return evdev
 
 
@@ -94,24 +95,29 @@ class DeviceInfo:
             return f"{self.path}: cannot open ({self.error})"
         axes = ",".join(self.rel_axes) or "no relative axes"
         links = "".join(f"\n    {link}" for link in self.links)
-        return (f"{self.path}: name:{self.name!s} phys:{self.phys or '-'} "
-                f"uniq:{self.uniq or '-'} id {self.vendor:04x}:{self.product:04x} "
-                f"[{axes}]{' MOUSE' if self.is_mouse else ''}{links}")
+        return (
+            f"{self.path}: name:{self.name!s} phys:{self.phys or '-'} "
+            f"uniq:{self.uniq or '-'} id {self.vendor:04x}:{self.product:04x} "
+            f"[{axes}]{' MOUSE' if self.is_mouse else ''}{links}"
+        )
 
 
 def parse_selector(selector: str) -> tuple[str, str]:
     """``(kind, value)`` of a selector: kind is ``path``, ``uniq``, ``phys`` or ``name``."""
     text = selector.strip()
     if not text:
-        raise SelectorError("a mouse selector is empty; use uniq:, phys:, name: or a "
-                            "/dev/input path (see --list-devices)")
+        raise SelectorError(
+            "a mouse selector is empty; use uniq:, phys:, name: or a "
+            "/dev/input path (see --list-devices)"
+        )
     if text.startswith("/"):
         return "path", text
     kind, sep, value = text.partition(":")
     if sep and kind in _SELECTOR_KINDS and value:
         return kind, value
-    raise SelectorError(f"mouse selector {selector!r} must be uniq:ID, phys:PATH, name:NAME "
-                        f"or a /dev/input path")
+    raise SelectorError(
+        f"mouse selector {selector!r} must be uniq:ID, phys:PATH, name:NAME or a /dev/input path"
+    )
 
 
 def _links_by_target(dirs: Sequence[str] = _LINK_DIRS) -> dict[str, list[str]]:
@@ -134,17 +140,25 @@ def list_devices(input_dir: str = "/dev/input") -> list[DeviceInfo]:
     evdev = require_evdev()
     links = _links_by_target()
     infos = []
-    for path in sorted(glob.glob(os.path.join(input_dir, "event*")),
-                       key=lambda p: (len(p), p)):
+    for path in sorted(glob.glob(os.path.join(input_dir, "event*")), key=lambda p: (len(p), p)):
         try:
             dev = evdev.InputDevice(path, readonly=True)
         except OSError as exc:
             infos.append(DeviceInfo(path, "", "", "", error=exc.strerror or str(exc)))
             continue
         try:
-            infos.append(DeviceInfo(path, dev.name, dev.phys or "", dev.uniq or "",
-                                    dev.info.vendor, dev.info.product, _rel_axes(dev),
-                                    tuple(links.get(os.path.realpath(path), ()))))
+            infos.append(
+                DeviceInfo(
+                    path,
+                    dev.name,
+                    dev.phys or "",
+                    dev.uniq or "",
+                    dev.info.vendor,
+                    dev.info.product,
+                    _rel_axes(dev),
+                    tuple(links.get(os.path.realpath(path), ())),
+                )
+            )
         finally:
             dev.close()
     return infos
@@ -169,12 +183,15 @@ def match_device(selector: str, infos: Sequence[DeviceInfo]) -> DeviceInfo:
     mice = [i for i in found if i.is_mouse]
     if not mice:
         what = found[0].error or f"it has {', '.join(found[0].rel_axes) or 'no REL axes'}"
-        raise SelectorError(f"{selector!r} is {found[0].path}, not a mouse with REL_X and "
-                            f"REL_Y ({what})")
+        raise SelectorError(
+            f"{selector!r} is {found[0].path}, not a mouse with REL_X and REL_Y ({what})"
+        )
     if len(mice) > 1:
         paths = ", ".join(i.path for i in mice)
-        raise SelectorError(f"{selector!r} matches {len(mice)} mice ({paths}); use uniq: or "
-                            f"phys: (see --list-devices)")
+        raise SelectorError(
+            f"{selector!r} matches {len(mice)} mice ({paths}); use uniq: or "
+            f"phys: (see --list-devices)"
+        )
     return mice[0]
 
 
@@ -190,8 +207,10 @@ class EvdevMouse:
                 self._dev.grab()
             except OSError as exc:
                 self._dev.close()
-                raise OSError(exc.errno, f"cannot grab {path} exclusively (another program "
-                                         f"holds it: {exc.strerror})") from None
+                raise OSError(
+                    exc.errno,
+                    f"cannot grab {path} exclusively (another program holds it: {exc.strerror})",
+                ) from None
 
     def fileno(self) -> int:
         """File descriptor to wait on with ``select``."""
@@ -214,8 +233,10 @@ class EvdevMouse:
 
 def _reason(exc: BaseException) -> str:
     if isinstance(exc, PermissionError):
-        return (f"permission denied ({exc.filename or exc}); add the user to the 'input' "
-                f"group or install a udev rule")
+        return (
+            f"permission denied ({exc.filename or exc}); add the user to the 'input' "
+            f"group or install a udev rule"
+        )
     if isinstance(exc, OSError) and exc.strerror:
         return exc.strerror
     return str(exc)
@@ -248,11 +269,16 @@ class EvdevMousePair:
         A selector is malformed or both name the same thing.
     """
 
-    def __init__(self, selectors: Sequence[str],
-                 mappings: Sequence[AxisMapping] = (AxisMapping(), AxisMapping()),
-                 on_sample: Callable[[PositionSample], None] | None = None,
-                 grab: bool = True, retry_s: float = 1.0, input_dir: str = "/dev/input",
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        selectors: Sequence[str],
+        mappings: Sequence[AxisMapping] = (AxisMapping(), AxisMapping()),
+        on_sample: Callable[[PositionSample], None] | None = None,
+        grab: bool = True,
+        retry_s: float = 1.0,
+        input_dir: str = "/dev/input",
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         require_evdev()
         if len(selectors) != 2 or len(mappings) != 2:
             raise SelectorError("two selectors and two mappings are needed (mouse 1, mouse 2)")
@@ -264,8 +290,9 @@ class EvdevMousePair:
         self.on_sample = on_sample
         self.grab = grab
         self.input_dir = input_dir
-        self.links = tuple(LinkMonitor(f"mouse {i + 1} ({s})", retry_s)
-                           for i, s in enumerate(self.selectors))
+        self.links = tuple(
+            LinkMonitor(f"mouse {i + 1} ({s})", retry_s) for i, s in enumerate(self.selectors)
+        )
         self._devices: list[EvdevMouse | None] = [None, None]
         self._clock = clock
         self._reader = PollThread(self.poll, "evdev_mice")
@@ -323,10 +350,10 @@ class EvdevMousePair:
         try:
             info = match_device(self.selectors[i], list_devices(self.input_dir))
             other = self._devices[1 - i]
-            if other is not None and os.path.realpath(other.path) == os.path.realpath(
-                    info.path):
-                raise SelectorError(f"{self.selectors[i]!r} is {info.path}, the device of "
-                                    f"mouse {2 - i} already")
+            if other is not None and os.path.realpath(other.path) == os.path.realpath(info.path):
+                raise SelectorError(
+                    f"{self.selectors[i]!r} is {info.path}, the device of mouse {2 - i} already"
+                )
             self._devices[i] = EvdevMouse(info.path, self.grab)
         except (SelectorError, OSError) as exc:
             link.attempt_failed(now, _reason(exc))
@@ -372,11 +399,19 @@ class EvdevMousePair:
 def _main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m slip_sensor.evdev_device",
-        description="List input devices, or watch two mice as the slip sensor reads them.")
-    parser.add_argument("--list-devices", action="store_true",
-                        help="print every input device with its selectors and REL axes")
-    parser.add_argument("--watch", nargs=2, metavar=("MOUSE1", "MOUSE2"),
-                        help="print positions (mm) of two mice given by selectors")
+        description="List input devices, or watch two mice as the slip sensor reads them.",
+    )
+    parser.add_argument(
+        "--list-devices",
+        action="store_true",
+        help="print every input device with its selectors and REL axes",
+    )
+    parser.add_argument(
+        "--watch",
+        nargs=2,
+        metavar=("MOUSE1", "MOUSE2"),
+        help="print positions (mm) of two mice given by selectors",
+    )
     parser.add_argument("--dpi", type=float, default=4000.0, help="resolution (default 4000)")
     parser.add_argument("--no-grab", action="store_true", help="do not grab the mice")
     parser.add_argument("--input-dir", default="/dev/input", help=argparse.SUPPRESS)
@@ -390,19 +425,27 @@ def _main(argv: list[str] | None = None) -> int:
                 print(f"no input devices under {args.input_dir}")
             return 0
         mapping = AxisMapping(dpi=args.dpi)
-        pair = EvdevMousePair(args.watch, (mapping, mapping),
-                              on_sample=lambda s: print(
-                                  f"{s.t:.6f} mouse{s.sensor} y={s.y_m * 1e3:+.4f} mm "
-                                  f"x={s.x_m * 1e3:+.4f} mm", flush=True),
-                              grab=not args.no_grab, input_dir=args.input_dir)
+        pair = EvdevMousePair(
+            args.watch,
+            (mapping, mapping),
+            on_sample=lambda s: print(
+                f"{s.t:.6f} mouse{s.sensor} y={s.y_m * 1e3:+.4f} mm x={s.x_m * 1e3:+.4f} mm",
+                flush=True,
+            ),
+            grab=not args.no_grab,
+            input_dir=args.input_dir,
+        )
         last = None
         try:
             while True:
                 pair.poll(0.2)
                 status = pair.status()
                 if status != last:
-                    print(f"[{['OK', 'WARN', 'ERROR'][min(status[0], 2)]}] {status[1]}",
-                          file=sys.stderr, flush=True)
+                    print(
+                        f"[{['OK', 'WARN', 'ERROR'][min(status[0], 2)]}] {status[1]}",
+                        file=sys.stderr,
+                        flush=True,
+                    )
                     last = status
         except KeyboardInterrupt:
             return 0

@@ -64,17 +64,37 @@ class SlipFilterNode(Node):
     """Slip filter: smoothing, derivative, 45 Hz Butterworth, v = (v1+v2)/2, w = (v2-v1)/d."""
 
     PARAMS: ClassVar[list[ParamSpec]] = [
-        ParamSpec("rate_hz", MOUSE_RATE_HZ, "nominal mouse rate (Butterworth design)", 10.0,
-                  10000.0, unit="Hz", read_only=True),
-        ParamSpec("smoothing_alpha", 0.5, "exponential smoothing constant (1: none)", 1e-3,
-                  1.0, read_only=True),
-        ParamSpec("cutoff_hz", 45.0, "Butterworth cut-off", 0.1, 4999.0, unit="Hz",
-                  read_only=True),
+        ParamSpec(
+            "rate_hz",
+            MOUSE_RATE_HZ,
+            "nominal mouse rate (Butterworth design)",
+            10.0,
+            10000.0,
+            unit="Hz",
+            read_only=True,
+        ),
+        ParamSpec(
+            "smoothing_alpha",
+            0.5,
+            "exponential smoothing constant (1: none)",
+            1e-3,
+            1.0,
+            read_only=True,
+        ),
+        ParamSpec("cutoff_hz", 45.0, "Butterworth cut-off", 0.1, 4999.0, unit="Hz", read_only=True),
         ParamSpec("order", 3, "Butterworth order", 1, 12, read_only=True),
-        ParamSpec("separation", SENSOR_SEPARATION_M, "distance d between the mice (3.29)",
-                  1e-3, 1.0, unit="m", read_only=True),
-        frame_id_spec(contract.FINGER_FRAME, what="slip/velocity, slip/velocity_slow and "
-                      "slip/distance"),
+        ParamSpec(
+            "separation",
+            SENSOR_SEPARATION_M,
+            "distance d between the mice (3.29)",
+            1e-3,
+            1.0,
+            unit="m",
+            read_only=True,
+        ),
+        frame_id_spec(
+            contract.FINGER_FRAME, what="slip/velocity, slip/velocity_slow and slip/distance"
+        ),
         FRAME_PREFIX,
     ]
 
@@ -82,9 +102,13 @@ class SlipFilterNode(Node):
         super().__init__("slip_filter", **kwargs)
         p = self.params = declare(self, self.PARAMS)
         try:
-            fp = SlipFilterParams(rate_hz=p["rate_hz"], smoothing_alpha=p["smoothing_alpha"],
-                                  cutoff_hz=p["cutoff_hz"], order=p["order"],
-                                  separation_m=p["separation"])
+            fp = SlipFilterParams(
+                rate_hz=p["rate_hz"],
+                smoothing_alpha=p["smoothing_alpha"],
+                cutoff_hz=p["cutoff_hz"],
+                order=p["order"],
+                separation_m=p["separation"],
+            )
         except ValueError as exc:
             raise ParameterError(f"slip_filter parameters: {exc}") from None
         self.filter = SlipFilter(fp, n=None)
@@ -101,24 +125,43 @@ class SlipFilterNode(Node):
         self.malformed = 0
         self._reported_drops = 0
         frame = frame_id(p)
-        self._pub_vel = StampedPublisher(self, contract.SLIP_VELOCITY.type,
-                                         contract.SLIP_VELOCITY.name,
-                                         for_topic(contract.SLIP_VELOCITY), frame)
-        self._pub_slow = StampedPublisher(self, contract.SLIP_VELOCITY_SLOW.type,
-                                          contract.SLIP_VELOCITY_SLOW.name,
-                                          for_topic(contract.SLIP_VELOCITY_SLOW), frame)
-        self._pub_dist = StampedPublisher(self, contract.SLIP_DISTANCE.type,
-                                          contract.SLIP_DISTANCE.name,
-                                          for_topic(contract.SLIP_DISTANCE), frame)
-        self._mouse1 = StampedReader(self, contract.MOUSE1_POSITION.type,
-                                     contract.MOUSE1_POSITION.name, _DRAIN_QOS)
-        stamped_subscription(self, contract.MOUSE2_POSITION.type, contract.MOUSE2_POSITION.name,
-                             deep(reader_for(contract.MOUSE2_POSITION)), self._on_mouse2,
-                             self._on_malformed)
+        self._pub_vel = StampedPublisher(
+            self,
+            contract.SLIP_VELOCITY.type,
+            contract.SLIP_VELOCITY.name,
+            for_topic(contract.SLIP_VELOCITY),
+            frame,
+        )
+        self._pub_slow = StampedPublisher(
+            self,
+            contract.SLIP_VELOCITY_SLOW.type,
+            contract.SLIP_VELOCITY_SLOW.name,
+            for_topic(contract.SLIP_VELOCITY_SLOW),
+            frame,
+        )
+        self._pub_dist = StampedPublisher(
+            self,
+            contract.SLIP_DISTANCE.type,
+            contract.SLIP_DISTANCE.name,
+            for_topic(contract.SLIP_DISTANCE),
+            frame,
+        )
+        self._mouse1 = StampedReader(
+            self, contract.MOUSE1_POSITION.type, contract.MOUSE1_POSITION.name, _DRAIN_QOS
+        )
+        stamped_subscription(
+            self,
+            contract.MOUSE2_POSITION.type,
+            contract.MOUSE2_POSITION.name,
+            deep(reader_for(contract.MOUSE2_POSITION)),
+            self._on_mouse2,
+            self._on_malformed,
+        )
         self._rate_ref = (self.get_clock().now().nanoseconds, 0)
         self.rate_hz = 0.0
-        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
-                             hardware_id="slip_filter")
+        self.health = Health(
+            self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ, hardware_id="slip_filter"
+        )
 
     def _on_malformed(self, _exc: ValueError) -> None:
         self.malformed += 1
@@ -159,8 +202,7 @@ class SlipFilterNode(Node):
             y2 = jump2.accept(t_ns, y2)
         else:
             y1 = jump1.accept(t_ns, y1) if ok1 else jump1.reject(t_ns, y1)
-            y2 = jump2.accept(t_ns, y2) if jump2.plausible(t_ns, y2) else \
-                jump2.reject(t_ns, y2)
+            y2 = jump2.accept(t_ns, y2) if jump2.plausible(t_ns, y2) else jump2.reject(t_ns, y2)
             if y1 is None or y2 is None:
                 self.jump_pairs += 1
                 return
@@ -196,14 +238,21 @@ class SlipFilterNode(Node):
         self._rate_ref = (now, self.pairs)
         gate1, gate2 = self._gates
         jump1, jump2 = self._jumps
-        values = {"pairs": self.pairs, "rate_hz": self.rate_hz,
-                  "nonfinite_dropped": gate1.dropped[NONFINITE] + gate2.dropped[NONFINITE],
-                  "unpaired_dropped": self.unpaired, "late_dropped": self._order.late,
-                  "resyncs": self._order.resyncs, "jump_pairs_dropped": self.jump_pairs,
-                  "mouse1_jumps": jump1.jumps, "mouse2_jumps": jump2.jumps,
-                  "rebases": jump1.rebases + jump2.rebases,
-                  "malformed_dropped": self.malformed,
-                  **gate1.values("mouse1"), **gate2.values("mouse2")}
+        values = {
+            "pairs": self.pairs,
+            "rate_hz": self.rate_hz,
+            "nonfinite_dropped": gate1.dropped[NONFINITE] + gate2.dropped[NONFINITE],
+            "unpaired_dropped": self.unpaired,
+            "late_dropped": self._order.late,
+            "resyncs": self._order.resyncs,
+            "jump_pairs_dropped": self.jump_pairs,
+            "mouse1_jumps": jump1.jumps,
+            "mouse2_jumps": jump2.jumps,
+            "rebases": jump1.rebases + jump2.rebases,
+            "malformed_dropped": self.malformed,
+            **gate1.values("mouse1"),
+            **gate2.values("mouse2"),
+        }
         level, text = 0, "ok"
         if self.pairs == 0:
             level, text = 1, "waiting for both mouse streams"
@@ -213,7 +262,8 @@ class SlipFilterNode(Node):
         if jumps > self._reported_drops:
             level = max(level, 1)
             text = (f"{text}; " if text != "ok" else "") + (
-                f"{self.jump_pairs} pairs with a jump, {self._order.late} late pairs dropped")
+                f"{self.jump_pairs} pairs with a jump, {self._order.late} late pairs dropped"
+            )
         self._reported_drops = jumps
         level, text = merge_reports(level, text, list(self._gates))
         return level, text, values

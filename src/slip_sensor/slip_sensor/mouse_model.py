@@ -86,7 +86,6 @@ class MouseParams:
         return 0.0254 / self.dpi
 
 
-
 def _size(n: int | None) -> int | None:
     """``n`` checked: None (scalar mode) or a positive integer."""
     if n is None:
@@ -112,8 +111,9 @@ class MousePair:
         a scalar run only for ``i = 0``.
     """
 
-    def __init__(self, params: MouseParams = MouseParams(), n: int | None = 1,
-                 seed: int | None = None):
+    def __init__(
+        self, params: MouseParams = MouseParams(), n: int | None = 1, seed: int | None = None
+    ):
         self.n = _size(n)
         self.params = params
         self._noise = Noise(seed, self.n)
@@ -241,8 +241,9 @@ class MousePair:
         out = np.stack([p1, p2], axis=1)
         return out.reshape(2) if squeeze else out
 
-    def _arrays(self, y1: ArrayLike, y2: ArrayLike,
-                in_contact: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _arrays(
+        self, y1: ArrayLike, y2: ArrayLike, in_contact: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Array-mode inputs checked: two (n,) float arrays and a () or (n,) bool array."""
         shape = (self.n,)
         y1 = np.asarray(y1, dtype=float)

@@ -49,39 +49,111 @@ class SlipSensorNode(Node):
     """Two laser-mouse position streams at 1 kHz."""
 
     PARAMS: ClassVar[list[ParamSpec]] = [
-        ParamSpec("source", "sim", "where the mouse motion comes from", choices=SOURCES,
-                  read_only=True),
-        ParamSpec("dpi", float(DPI), "mouse resolution", 100.0, 50000.0, unit="counts/inch",
-                  read_only=True),
-        ParamSpec("spurious_count_prob", 1.0e-4, "probability of a +-1 count glitch per "
-                  "report", 0.0, 1.0, read_only=True),
-        ParamSpec("scale_std", 0.0, "relative spread of each mouse's resolution", 0.0, 0.49,
-                  read_only=True),
-        ParamSpec("seed", 1, "seed of the glitch generator (-1: fresh entropy)", -1,
-                  2**31 - 1, read_only=True),
+        ParamSpec(
+            "source", "sim", "where the mouse motion comes from", choices=SOURCES, read_only=True
+        ),
+        ParamSpec(
+            "dpi",
+            float(DPI),
+            "mouse resolution",
+            100.0,
+            50000.0,
+            unit="counts/inch",
+            read_only=True,
+        ),
+        ParamSpec(
+            "spurious_count_prob",
+            1.0e-4,
+            "probability of a +-1 count glitch per report",
+            0.0,
+            1.0,
+            read_only=True,
+        ),
+        ParamSpec(
+            "scale_std",
+            0.0,
+            "relative spread of each mouse's resolution",
+            0.0,
+            0.49,
+            read_only=True,
+        ),
+        ParamSpec(
+            "seed",
+            1,
+            "seed of the glitch generator (-1: fresh entropy)",
+            -1,
+            2**31 - 1,
+            read_only=True,
+        ),
         # replay
-        ParamSpec("replay_topic1", contract.MOUSE1_POSITION.name, "replay: the bag's mouse-1 "
-                  "topic", read_only=True),
-        ParamSpec("replay_topic2", contract.MOUSE2_POSITION.name, "replay: the bag's mouse-2 "
-                  "topic", read_only=True),
+        ParamSpec(
+            "replay_topic1",
+            contract.MOUSE1_POSITION.name,
+            "replay: the bag's mouse-1 topic",
+            read_only=True,
+        ),
+        ParamSpec(
+            "replay_topic2",
+            contract.MOUSE2_POSITION.name,
+            "replay: the bag's mouse-2 topic",
+            read_only=True,
+        ),
         *REPLAY_PARAMS,
         # evdev
-        ParamSpec("mouse1_device", "", "evdev: selector of mouse 1 (uniq:, phys:, name: or "
-                  "a /dev/input path)", read_only=True),
-        ParamSpec("mouse2_device", "", "evdev: selector of mouse 2, on the side of the "
-                  "object's centre of mass", read_only=True),
-        ParamSpec("mouse1_axis", "rel_y", "evdev: device axis of mouse 1 along the finger",
-                  choices=AXES, read_only=True),
-        ParamSpec("mouse2_axis", "rel_y", "evdev: device axis of mouse 2 along the finger",
-                  choices=AXES, read_only=True),
-        ParamSpec("mouse1_sign", 1, "evdev: +1 or -1 so that +y is along gravity (mouse 1)",
-                  -1, 1, read_only=True),
-        ParamSpec("mouse2_sign", 1, "evdev: +1 or -1 so that +y is along gravity (mouse 2)",
-                  -1, 1, read_only=True),
-        ParamSpec("grab", True, "evdev: grab the mice so they do not move the cursor",
-                  read_only=True),
-        ParamSpec("reconnect_s", 1.0, "evdev: seconds between looks for a missing mouse",
-                  0.05, 60.0, unit="s", read_only=True),
+        ParamSpec(
+            "mouse1_device",
+            "",
+            "evdev: selector of mouse 1 (uniq:, phys:, name: or a /dev/input path)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "mouse2_device",
+            "",
+            "evdev: selector of mouse 2, on the side of the object's centre of mass",
+            read_only=True,
+        ),
+        ParamSpec(
+            "mouse1_axis",
+            "rel_y",
+            "evdev: device axis of mouse 1 along the finger",
+            choices=AXES,
+            read_only=True,
+        ),
+        ParamSpec(
+            "mouse2_axis",
+            "rel_y",
+            "evdev: device axis of mouse 2 along the finger",
+            choices=AXES,
+            read_only=True,
+        ),
+        ParamSpec(
+            "mouse1_sign",
+            1,
+            "evdev: +1 or -1 so that +y is along gravity (mouse 1)",
+            -1,
+            1,
+            read_only=True,
+        ),
+        ParamSpec(
+            "mouse2_sign",
+            1,
+            "evdev: +1 or -1 so that +y is along gravity (mouse 2)",
+            -1,
+            1,
+            read_only=True,
+        ),
+        ParamSpec(
+            "grab", True, "evdev: grab the mice so they do not move the cursor", read_only=True
+        ),
+        ParamSpec(
+            "reconnect_s",
+            1.0,
+            "evdev: seconds between looks for a missing mouse",
+            0.05,
+            60.0,
+            unit="s",
+            read_only=True,
+        ),
         frame_id_spec(contract.FINGER_FRAME, what="both mouse position streams"),
         FRAME_PREFIX,
     ]
@@ -90,29 +162,56 @@ class SlipSensorNode(Node):
         super().__init__("slip_sensor", **kwargs)
         p = self.params = declare(self, self.PARAMS)
         try:
-            mouse = MouseParams(dpi=p["dpi"], spurious_count_prob=p["spurious_count_prob"],
-                                scale_std=p["scale_std"])
+            mouse = MouseParams(
+                dpi=p["dpi"], spurious_count_prob=p["spurious_count_prob"], scale_std=p["scale_std"]
+            )
         except ValueError as exc:
             raise ParameterError(f"slip_sensor parameters: {exc}") from None
         frame = frame_id(p)
-        self._pub1 = StampedPublisher(self, contract.MOUSE1_POSITION.type,
-                                      contract.MOUSE1_POSITION.name,
-                                      for_topic(contract.MOUSE1_POSITION), frame)
-        self._pub2 = StampedPublisher(self, contract.MOUSE2_POSITION.type,
-                                      contract.MOUSE2_POSITION.name,
-                                      for_topic(contract.MOUSE2_POSITION), frame)
+        self._pub1 = StampedPublisher(
+            self,
+            contract.MOUSE1_POSITION.type,
+            contract.MOUSE1_POSITION.name,
+            for_topic(contract.MOUSE1_POSITION),
+            frame,
+        )
+        self._pub2 = StampedPublisher(
+            self,
+            contract.MOUSE2_POSITION.type,
+            contract.MOUSE2_POSITION.name,
+            for_topic(contract.MOUSE2_POSITION),
+            frame,
+        )
         self.published = 0
         self.clock = FastClock(self)
         self._gate = SampleGate(MOUSE_POSITION, MOUSE_POSITION)
         replay = replay_config(p)
-        evdev = EvdevConfig(p["mouse1_device"], p["mouse2_device"], p["mouse1_axis"],
-                            p["mouse2_axis"], p["mouse1_sign"], p["mouse2_sign"], p["grab"],
-                            p["reconnect_s"])
-        self.source = make_source(p["source"], self, mouse,
-                                  None if p["seed"] < 0 else p["seed"], self._on_sample,
-                                  replay, (p["replay_topic1"], p["replay_topic2"]), evdev)
-        self.health = Health(self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ,
-                             hardware_id=f"mice/{self.source.name}")
+        evdev = EvdevConfig(
+            p["mouse1_device"],
+            p["mouse2_device"],
+            p["mouse1_axis"],
+            p["mouse2_axis"],
+            p["mouse1_sign"],
+            p["mouse2_sign"],
+            p["grab"],
+            p["reconnect_s"],
+        )
+        self.source = make_source(
+            p["source"],
+            self,
+            mouse,
+            None if p["seed"] < 0 else p["seed"],
+            self._on_sample,
+            replay,
+            (p["replay_topic1"], p["replay_topic2"]),
+            evdev,
+        )
+        self.health = Health(
+            self,
+            self._report,
+            rate_hz=contract.DIAGNOSTICS_RATE_HZ,
+            hardware_id=f"mice/{self.source.name}",
+        )
 
     def _on_sample(self, stamp_ns: int, y1: float, y2: float) -> None:
         if self._gate.check2(stamp_ns, self.clock.now_ns(), y1, y2) is not None:
@@ -124,8 +223,12 @@ class SlipSensorNode(Node):
 
     def _report(self) -> tuple[int, str, dict]:
         level, message = self.source.status()
-        values = {"source": self.source.name, "samples": self.published,
-                  **self.source.describe(), **self._gate.values("mice")}
+        values = {
+            "source": self.source.name,
+            "samples": self.published,
+            **self.source.describe(),
+            **self._gate.values("mice"),
+        }
         if self.published == 0 and level == 0:
             level, message = 1, f"no samples from source '{self.source.name}' yet"
         level, message = merge_reports(level, message, [self._gate])

@@ -184,8 +184,9 @@ class SlipEstimate:
 _STATE_KEYS = ("smoothed", "sos_zi", "distance", "angle", "initialised")
 
 
-def _sections_step(coefficients: list[tuple[float, ...]], state: list[list[Value]],
-                   x: Value) -> Value:
+def _sections_step(
+    coefficients: list[tuple[float, ...]], state: list[list[Value]], x: Value
+) -> Value:
     """One sample through cascaded second-order sections in transposed direct form II.
 
     ``coefficients`` holds ``(b0, b1, b2, a1, a2)`` of each section (``a0 = 1``), ``state``
@@ -265,6 +266,7 @@ class SlipFilter:
         ``sos_zi`` (n_sections, 2, n, 2): Butterworth section states (scipy ``zi`` layout
         for ``axis=0``); ``distance``, ``angle`` (n,): integrals; ``initialised`` (n,) bool.
         """
+
         def column(x: Value) -> np.ndarray:
             return np.array(x, dtype=float).reshape(-1)
 
@@ -273,8 +275,12 @@ class SlipFilter:
 
         return {
             "smoothed": columns(self._y1, self._y2),
-            "sos_zi": np.array([[columns(z1, z2) for z1, z2 in zip(s1, s2, strict=True)]
-                                for s1, s2 in zip(self._z1, self._z2, strict=True)]),
+            "sos_zi": np.array(
+                [
+                    [columns(z1, z2) for z1, z2 in zip(s1, s2, strict=True)]
+                    for s1, s2 in zip(self._z1, self._z2, strict=True)
+                ]
+            ),
             "distance": column(self._distance),
             "angle": column(self._angle),
             "initialised": np.array(self._init, dtype=bool).reshape(-1),
@@ -301,19 +307,34 @@ class SlipFilter:
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"state[{key!r}] must be finite")
             values[key] = value
-        self._store(values["smoothed"], values["sos_zi"], values["distance"], values["angle"],
-                    values["initialised"])
+        self._store(
+            values["smoothed"],
+            values["sos_zi"],
+            values["distance"],
+            values["angle"],
+            values["initialised"],
+        )
 
-    def _store(self, smoothed: np.ndarray, sos_zi: np.ndarray, distance: np.ndarray,
-               angle: np.ndarray, initialised: np.ndarray) -> None:
+    def _store(
+        self,
+        smoothed: np.ndarray,
+        sos_zi: np.ndarray,
+        distance: np.ndarray,
+        angle: np.ndarray,
+        initialised: np.ndarray,
+    ) -> None:
         """Take the state from arrays in the layout of :attr:`state` (copied)."""
         if self.n is None:
+
             def unpack(x: np.ndarray) -> Value:
                 return float(x[0])
+
             self._init = bool(initialised[0])
         else:
+
             def unpack(x: np.ndarray) -> Value:
                 return np.array(x, dtype=float)
+
             self._init = np.array(initialised, dtype=bool)
         self._y1 = unpack(smoothed[:, 0])
         self._y2 = unpack(smoothed[:, 1])

@@ -62,16 +62,22 @@ class SimMouseSource(MouseSource):
 
     name = "sim"
 
-    def __init__(self, node: Node, params: MouseParams, seed: int | None,
-                 on_sample: OnSample) -> None:
+    def __init__(
+        self, node: Node, params: MouseParams, seed: int | None, on_sample: OnSample
+    ) -> None:
         self._mice = MousePair(params, n=None, seed=seed)
         self._on_sample = on_sample
         self.samples = 0
         self.lift_off = 0
         self.malformed = 0
-        stamped_subscription(node, contract.SIM_SURFACE.type, contract.SIM_SURFACE.name,
-                             deep(reader_for(contract.SIM_SURFACE)), self._on_surface,
-                             self._on_malformed)
+        stamped_subscription(
+            node,
+            contract.SIM_SURFACE.type,
+            contract.SIM_SURFACE.name,
+            deep(reader_for(contract.SIM_SURFACE)),
+            self._on_surface,
+            self._on_malformed,
+        )
 
     def _on_malformed(self, _exc: ValueError) -> None:
         self.malformed += 1
@@ -96,8 +102,11 @@ class SimMouseSource(MouseSource):
 
     def describe(self) -> dict:
         """Counts of surface, lift-off and malformed samples."""
-        return {"surface_samples": self.samples, "lift_off_samples": self.lift_off,
-                "malformed_surface": self.malformed}
+        return {
+            "surface_samples": self.samples,
+            "lift_off_samples": self.lift_off,
+            "malformed_surface": self.malformed,
+        }
 
 
 class ReplayMouseSource(MouseSource):
@@ -105,11 +114,15 @@ class ReplayMouseSource(MouseSource):
 
     name = "replay"
 
-    def __init__(self, node: Node, cfg: ReplayConfig, topics: tuple[str, str],
-                 on_sample: OnSample) -> None:
+    def __init__(
+        self, node: Node, cfg: ReplayConfig, topics: tuple[str, str], on_sample: OnSample
+    ) -> None:
         self.replay = BagReplay.load(
-            cfg.bag, [("replay_topic1", topics[0]), ("replay_topic2", topics[1])],
-            contract.MOUSE1_POSITION.type, lambda m: m.point.y)
+            cfg.bag,
+            [("replay_topic1", topics[0]), ("replay_topic2", topics[1])],
+            contract.MOUSE1_POSITION.type,
+            lambda m: m.point.y,
+        )
         self._clock = node.get_clock()
         self.timeline = make_timeline(self.replay, cfg, self._clock.now().nanoseconds)
         self._on_sample = on_sample
@@ -169,25 +182,25 @@ class EvdevMouseSource(MouseSource):
             try:
                 parse_selector(selector)
             except SelectorError as exc:
-                raise ParameterError(f"parameter 'mouse{i}_device' = {selector!r}: {exc}"
-                                     ) from None
+                raise ParameterError(f"parameter 'mouse{i}_device' = {selector!r}: {exc}") from None
         mappings = []
-        for i, (axis, sign) in enumerate(((cfg.mouse1_axis, cfg.mouse1_sign),
-                                          (cfg.mouse2_axis, cfg.mouse2_sign)), start=1):
+        for i, (axis, sign) in enumerate(
+            ((cfg.mouse1_axis, cfg.mouse1_sign), (cfg.mouse2_axis, cfg.mouse2_sign)), start=1
+        ):
             try:
-                mappings.append(AxisMapping(axis=axis.removeprefix("rel_"), sign=sign,
-                                            dpi=dpi))
+                mappings.append(AxisMapping(axis=axis.removeprefix("rel_"), sign=sign, dpi=dpi))
             except ValueError as exc:
-                raise ParameterError(f"parameters 'mouse{i}_axis', 'mouse{i}_sign': {exc}"
-                                     ) from None
+                raise ParameterError(
+                    f"parameters 'mouse{i}_axis', 'mouse{i}_sign': {exc}"
+                ) from None
         try:
-            self.pair = EvdevMousePair(selectors, mappings, on_sample=None, grab=cfg.grab,
-                                       retry_s=cfg.reconnect_s)
+            self.pair = EvdevMousePair(
+                selectors, mappings, on_sample=None, grab=cfg.grab, retry_s=cfg.reconnect_s
+            )
         except EvdevUnavailableError as exc:
             raise ParameterError(f"parameter 'source' = 'evdev': {exc}") from None
         except SelectorError as exc:
-            raise ParameterError(f"parameters 'mouse1_device', 'mouse2_device': {exc}"
-                                 ) from None
+            raise ParameterError(f"parameters 'mouse1_device', 'mouse2_device': {exc}") from None
         self._clock = node.get_clock()
         self._on_sample = on_sample
         self.samples = 0
@@ -214,11 +227,16 @@ class EvdevMouseSource(MouseSource):
         self.pair.close()
 
 
-def make_source(name: str, node: Node, params: MouseParams, seed: int | None,
-                on_sample: OnSample, replay: ReplayConfig | None = None,
-                replay_topics: tuple[str, str] = (contract.MOUSE1_POSITION.name,
-                                                  contract.MOUSE2_POSITION.name),
-                evdev: EvdevConfig | None = None) -> MouseSource:
+def make_source(
+    name: str,
+    node: Node,
+    params: MouseParams,
+    seed: int | None,
+    on_sample: OnSample,
+    replay: ReplayConfig | None = None,
+    replay_topics: tuple[str, str] = (contract.MOUSE1_POSITION.name, contract.MOUSE2_POSITION.name),
+    evdev: EvdevConfig | None = None,
+) -> MouseSource:
     """The source called ``name``; ParameterError (naming the parameter) if it cannot run."""
     if name == "sim":
         return SimMouseSource(node, params, seed, on_sample)

@@ -134,8 +134,9 @@ def test_mouse_non_finite_input_raises_and_keeps_state(n):
                 pair.measure_pair(*sample(k, np.nan))
             with pytest.raises(ValueError, match="finite"):
                 pair.measure_pair(*sample(k, np.inf))
-        np.testing.assert_allclose(pair.measure_pair(*sample(k)),
-                                   reference.measure_pair(*sample(k)), **TOL)
+        np.testing.assert_allclose(
+            pair.measure_pair(*sample(k)), reference.measure_pair(*sample(k)), **TOL
+        )
 
 
 def _positions(seed: int, n: int = 1) -> np.ndarray:
@@ -239,8 +240,7 @@ def test_scalar_update_filter_and_state():
     first = [f.update(x[k], dt[k]) for k in range(100)]  # the (2,) wrapper
     for name in FIELDS:
         assert all(type(getattr(e, name)) is float for e in first)
-        np.testing.assert_allclose([getattr(e, name) for e in first], reference[name][:100],
-                                   **TOL)
+        np.testing.assert_allclose([getattr(e, name) for e in first], reference[name][:100], **TOL)
     saved = f.state
     assert saved["sos_zi"].shape == (2, 2, 1, 2) and saved["smoothed"].shape == (1, 2)
     g = SlipFilter(n=None)
@@ -249,8 +249,7 @@ def test_scalar_update_filter_and_state():
     # The block version in scalar mode: rounding of lfilter against the recursion only.
     block = g.filter(x[100:], dt=nominal[100:])
     for name in FIELDS:
-        np.testing.assert_allclose(getattr(block, name), reference[name][100:], rtol=0,
-                                   atol=1e-12)
+        np.testing.assert_allclose(getattr(block, name), reference[name][100:], rtol=0, atol=1e-12)
     assert type(g.update_pair(0.0, 0.0).v) is float  # the block left floats behind
 
 

@@ -67,8 +67,12 @@ def test_axis_and_sign_mapping():
 
 
 def test_events_of_one_frame_are_summed_and_stamped_at_syn_report():
-    events = [(5, 10, EV_REL, REL_Y, 2), (5, 10, EV_REL, REL_Y, 3),
-              (5, 10, EV_KEY, BTN_LEFT, 1), (5, 20, EV_SYN, SYN_REPORT, 0)]
+    events = [
+        (5, 10, EV_REL, REL_Y, 2),
+        (5, 10, EV_REL, REL_Y, 3),
+        (5, 10, EV_KEY, BTN_LEFT, 1),
+        (5, 20, EV_SYN, SYN_REPORT, 0),
+    ]
     (s,) = MouseDecoder(1).feed_many(events)
     assert s.counts_y == 5
     assert (s.sec, s.usec) == (5, 20)
@@ -76,8 +80,11 @@ def test_events_of_one_frame_are_summed_and_stamped_at_syn_report():
 
 def test_frames_without_motion_give_no_sample():
     dec = MouseDecoder(1)
-    events = [(1, 0, EV_KEY, BTN_LEFT, 1), (1, 0, EV_SYN, SYN_REPORT, 0),
-              (1, 5, EV_SYN, SYN_REPORT, 0)]
+    events = [
+        (1, 0, EV_KEY, BTN_LEFT, 1),
+        (1, 0, EV_SYN, SYN_REPORT, 0),
+        (1, 5, EV_SYN, SYN_REPORT, 0),
+    ]
     assert dec.feed_many(events) == []
     # cross-axis motion alone is a frame: y unchanged, x moves
     (s,) = dec.feed_many(frame(2, 0, dx=3))
@@ -86,12 +93,14 @@ def test_frames_without_motion_give_no_sample():
 
 def test_syn_dropped_discards_until_next_report():
     dec = MouseDecoder(1)
-    events = [*frame(1, 0, dy=10),
-              (1, 1000, EV_REL, REL_Y, 4),           # partial frame, lost by the drop
-              (1, 1500, EV_SYN, SYN_DROPPED, 0),
-              (1, 1600, EV_REL, REL_Y, 100),         # discarded up to the SYN_REPORT
-              (1, 1700, EV_SYN, SYN_REPORT, 0),
-              *frame(1, 2000, dy=1)]
+    events = [
+        *frame(1, 0, dy=10),
+        (1, 1000, EV_REL, REL_Y, 4),  # partial frame, lost by the drop
+        (1, 1500, EV_SYN, SYN_DROPPED, 0),
+        (1, 1600, EV_REL, REL_Y, 100),  # discarded up to the SYN_REPORT
+        (1, 1700, EV_SYN, SYN_REPORT, 0),
+        *frame(1, 2000, dy=1),
+    ]
     samples = dec.feed_many(events)
     assert [s.counts_y for s in samples] == [10, 11]
     assert [(s.sec, s.usec) for s in samples] == [(1, 0), (1, 2000)]
@@ -129,8 +138,9 @@ def test_resync_keeps_position_but_drops_partial_frame():
     assert s.counts_y == 8
 
 
-@pytest.mark.parametrize("kwargs", [{"axis": "z"}, {"sign": 0}, {"cross_sign": 2},
-                                    {"dpi": 0.0}, {"dpi": float("inf")}])
+@pytest.mark.parametrize(
+    "kwargs", [{"axis": "z"}, {"sign": 0}, {"cross_sign": 2}, {"dpi": 0.0}, {"dpi": float("inf")}]
+)
 def test_bad_mapping_is_rejected(kwargs):
     with pytest.raises(ValueError):
         AxisMapping(**kwargs)
@@ -153,12 +163,33 @@ def test_link_monitor_retry_schedule_and_status():
 
 
 MICE = [
-    DeviceInfo("/dev/input/event3", "Logitech MX Anywhere 2S", "usb-0000:00:14.0-1/input2:1",
-               "aa11", 0x46D, 0x406A, ("REL_X", "REL_Y")),
-    DeviceInfo("/dev/input/event4", "Logitech MX Anywhere 2S", "usb-0000:00:14.0-1/input2:2",
-               "bb22", 0x46D, 0x406A, ("REL_X", "REL_Y")),
-    DeviceInfo("/dev/input/event5", "Logitech USB Receiver", "usb-0000:00:14.0-1/input0",
-               "", 0x46D, 0xC52B, ()),
+    DeviceInfo(
+        "/dev/input/event3",
+        "Logitech MX Anywhere 2S",
+        "usb-0000:00:14.0-1/input2:1",
+        "aa11",
+        0x46D,
+        0x406A,
+        ("REL_X", "REL_Y"),
+    ),
+    DeviceInfo(
+        "/dev/input/event4",
+        "Logitech MX Anywhere 2S",
+        "usb-0000:00:14.0-1/input2:2",
+        "bb22",
+        0x46D,
+        0x406A,
+        ("REL_X", "REL_Y"),
+    ),
+    DeviceInfo(
+        "/dev/input/event5",
+        "Logitech USB Receiver",
+        "usb-0000:00:14.0-1/input0",
+        "",
+        0x46D,
+        0xC52B,
+        (),
+    ),
 ]
 
 
@@ -172,7 +203,9 @@ def test_selectors_match_one_mouse_or_explain():
     with pytest.raises(SelectorError, match="no input device"):
         match_device("uniq:cc33", MICE)
     assert parse_selector("/dev/input/by-id/usb-x-event-mouse") == (
-        "path", "/dev/input/by-id/usb-x-event-mouse")
+        "path",
+        "/dev/input/by-id/usb-x-event-mouse",
+    )
     for bad in ("", "serial:1", "name:", "Logitech"):
         with pytest.raises(SelectorError):
             parse_selector(bad)
@@ -205,9 +238,12 @@ def test_two_virtual_mice_end_to_end():
 
     mice = [make(1), make(2)]
     got = []
-    pair = EvdevMousePair([f"name:slip-test-mouse1-{tag}", f"name:slip-test-mouse2-{tag}"],
-                          (AxisMapping(), AxisMapping(sign=-1)), on_sample=got.append,
-                          retry_s=0.2)
+    pair = EvdevMousePair(
+        [f"name:slip-test-mouse1-{tag}", f"name:slip-test-mouse2-{tag}"],
+        (AxisMapping(), AxisMapping(sign=-1)),
+        on_sample=got.append,
+        retry_s=0.2,
+    )
 
     def wait_for(cond, timeout=5.0):
         deadline = time.monotonic() + timeout

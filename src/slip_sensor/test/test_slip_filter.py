@@ -137,6 +137,7 @@ def test_group_delay_matches_phase_slope():
 
 def _chain_bandwidth_hz(params: SlipFilterParams) -> float:
     """-3 dB frequency of the chain relative to an ideal differentiator."""
+
     def excess(f: float) -> float:
         gain = abs(chain_frequency_response(np.array([f]), params)[0]) / (2 * np.pi * f)
         return gain - 1 / np.sqrt(2)
@@ -144,8 +145,9 @@ def _chain_bandwidth_hz(params: SlipFilterParams) -> float:
     return optimize.brentq(excess, 1.0, params.rate_hz / 2 - 1.0, xtol=1e-6)
 
 
-@pytest.mark.parametrize(("alpha", "delay_ms", "bandwidth_hz"), [(0.5, 8.5, 42.8),
-                                                                 (0.2, 11.5, 31.6)])
+@pytest.mark.parametrize(
+    ("alpha", "delay_ms", "bandwidth_hz"), [(0.5, 8.5, 42.8), (0.2, 11.5, 31.6)]
+)
 def test_the_documented_delay_and_bandwidth_are_the_codes(alpha, delay_ms, bandwidth_hz):
     # The module docstring's figures: the default alpha = 0.5 (8.5 ms, 42.8 Hz) and the
     # smaller alpha = 0.2 it compares (11.5 ms, 31.6 Hz).
