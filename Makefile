@@ -24,6 +24,7 @@ test-unit: setup
 
 lint: setup
 	@$(VENV)/bin/ruff check .
+	@$(VENV)/bin/ruff format --check .
 
 eval: setup
 	@$(VENV)/bin/grasp_eval --scenario thesis-ch3 --out out/eval-ch3

@@ -46,8 +46,8 @@ EXPERIMENTS = (
     "water_bottle_cyl",
     "box3_rolled30",  # chapter 3
     "half_bottle",
-    "full_bottle",
-)  # chapter 2
+    "full_bottle",  # chapter 2
+)
 HOLD_S = 1.0
 SIZE_BUDGET_BYTES = 20 * 2**20
 ATTEMPTS = 2

@@ -14,6 +14,7 @@ echo "run_tests: ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
 
 echo "== ruff"
 "$VENV/bin/ruff" check . || exit 1
+"$VENV/bin/ruff" format --check . || exit 1
 
 echo "== pytest"
 "$VENV/bin/python" -m pytest "$@"
