@@ -62,7 +62,8 @@ CM = 0.01
 @dataclass
 class LawInput:
     """Measurements for one control tick: floats (scalar mode) or arrays of one entry per
-    object (scalars broadcast in array mode)."""
+    object (scalars broadcast in array mode).
+    """
 
     force: Value  # F_a measured, N
     v: Value  # translational slip velocity, m/s
@@ -85,6 +86,8 @@ class LawOutput:
 
 @dataclass(frozen=True)
 class Limits:
+    """The hardware limits a law respects: largest force demand, N, and gripper speed, m/s."""
+
     max_force_n: float = 25.0
     max_speed_m_s: float = 0.05
 
@@ -103,8 +106,9 @@ class ForceLaw:
 
     name = "law"
 
-    def __init__(self, n: int | None = 1, limits: Limits | None = None,
-                 inner_gain_cm: float = 0.95):
+    def __init__(
+        self, n: int | None = 1, limits: Limits | None = None, inner_gain_cm: float = 0.95
+    ):
         if n is not None and n < 1:
             raise ValueError("n must be >= 1 (or None for one object on floats)")
         if not inner_gain_cm > 0:
@@ -141,11 +145,13 @@ class ForceLaw:
 
     def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
         """The objects in ``mask`` enter HOLD after an adaptive regrasp, to hold ``force``
-        at slip angle ``theta``. The thesis' laws hold it as it is (nothing to do)."""
+        at slip angle ``theta``. The thesis' laws hold it as it is (nothing to do).
+        """
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
         """The force to hold on this tick where ``hold`` (the controller's HOLD_FORCE mode),
-        ``held`` elsewhere and by default: the thesis' laws hold a frozen force."""
+        ``held`` elsewhere and by default: the thesis' laws hold a frozen force.
+        """
         return held
 
     @property
@@ -194,8 +200,14 @@ class SwitchedAdaptiveLaw(ForceLaw):
 
     name = "switched"
 
-    def __init__(self, n: int | None = 1, gains: SwitchedGains | None = None,
-                 limits: Limits | None = None, footnote3: bool = False, g: float = G):
+    def __init__(
+        self,
+        n: int | None = 1,
+        gains: SwitchedGains | None = None,
+        limits: Limits | None = None,
+        footnote3: bool = False,
+        g: float = G,
+    ):
         self.gains = gains or SwitchedGains()
         self.footnote3 = footnote3
         self.g = g
@@ -212,6 +224,9 @@ class SwitchedAdaptiveLaw(ForceLaw):
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick of (3.27): F_d = max(F_d^v, F_d^w) (3.9), (3.14), (3.18), estimates by (3.11),
+        (3.16).
+        """
         gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
         v, w = as_size(x.v, n), as_size(x.w, n)
         v_ad = where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
@@ -235,7 +250,8 @@ class SwitchedAdaptiveLaw(ForceLaw):
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
         """(3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)), so a noise
-        spike of v or w at the moment of the switch is not frozen in."""
+        spike of v or w at the moment of the switch is not frozen in.
+        """
         return self.cap(maximum(out.a_hat_g, out.b_hat * cos(theta)))
 
 
@@ -280,9 +296,19 @@ class RelaxGains:
     hold_damping: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("k1", "k2", "k3", "gamma1", "rot_rate_per_s", "w_ref_rad_s",
-                     "relax_rate_per_s", "slip_step_m", "angle_step_rad", "min_force_n",
-                     "rest_s"):
+        for name in (
+            "k1",
+            "k2",
+            "k3",
+            "gamma1",
+            "rot_rate_per_s",
+            "w_ref_rad_s",
+            "relax_rate_per_s",
+            "slip_step_m",
+            "angle_step_rad",
+            "min_force_n",
+            "rest_s",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"RelaxGains.{name} must be > 0")
         if self.a_hat0_g < 0 or self.b_hat0 < 0:
@@ -317,8 +343,13 @@ class RelaxLaw(ForceLaw):
 
     name = "relax"
 
-    def __init__(self, n: int | None = 1, gains: RelaxGains | None = None,
-                 limits: Limits | None = None, g: float = G):
+    def __init__(
+        self,
+        n: int | None = 1,
+        gains: RelaxGains | None = None,
+        limits: Limits | None = None,
+        g: float = G,
+    ):
         self.gains = gains or RelaxGains()
         self.g = g
         super().__init__(n, limits, self.gains.k3)
@@ -344,6 +375,9 @@ class RelaxLaw(ForceLaw):
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One regrasp tick: F_d of (3.9), (3.14), (3.18), a_hat by (3.11), b_hat at a rotation-
+        speed rate; the slip-velocity peaks and the force at them are noted.
+        """
         gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
         v, w = as_size(x.v, n), as_size(x.w, n)
         cos_t = cos(as_size(x.theta, n))
@@ -355,7 +389,8 @@ class RelaxLaw(ForceLaw):
         f_dw = clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
         turning = clamp(w / gn.w_ref_rad_s, 0.0, 1.0)
         b_hat = self.b_hat = clamp(
-            b_hat + gn.rot_rate_per_s * maximum(b_hat, gn.b_hat0) * turning * dt, 0.0, fmax)
+            b_hat + gn.rot_rate_per_s * maximum(b_hat, gn.b_hat0) * turning * dt, 0.0, fmax
+        )
         f_d = maximum(f_dv, f_dw)  # (3.18)
         force = as_size(x.force, n)
         # At the peak of the slip velocity the slip stops accelerating: friction balances
@@ -381,8 +416,9 @@ class RelaxLaw(ForceLaw):
         # After a regrasp out of the relaxation: the slip force it found plus the margin,
         # one margin more on every such regrasp.
         found = mask & self.relaxed & (self.f_slip > 0)
-        self.f_slip = where(found, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)),
-                            self.f_slip)
+        self.f_slip = where(
+            found, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)), self.f_slip
+        )
         f = where(found, minimum(f, self.f_slip), f)
         self.f_h = where(mask, f, self.f_h)
         self.phase = where(mask, where(self.relaxed, KEEP, RELAX), self.phase)
@@ -395,6 +431,9 @@ class RelaxLaw(ForceLaw):
         self.lowering = self.lowering & not_(mask)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
+        """The relaxing, then kept hold force where ``hold`` (see the class docstring), ``held``
+        elsewhere.
+        """
         gn, n = self.gains, self.n
         phase = self.phase
         active = hold & (phase != ADAPT)
@@ -402,8 +441,9 @@ class RelaxLaw(ForceLaw):
             return held
         theta = as_size(x.theta, n)
         moved = self.moved + as_size(x.v, n) * dt
-        slipped = active & ((abs(moved) > gn.slip_step_m)
-                            | (abs(theta - self.theta_ref) > gn.angle_step_rad))
+        slipped = active & (
+            (abs(moved) > gn.slip_step_m) | (abs(theta - self.theta_ref) > gn.angle_step_rad)
+        )
         relaxing = active & (phase == RELAX)
         # The force is lowered only once the object has been at rest for rest_s (the
         # creep after the regrasp is not the micro-slip of a too low force).
@@ -426,8 +466,7 @@ class RelaxLaw(ForceLaw):
         self.interval = where(slipped, since, self.interval)
         bump = found | (active & (phase == KEEP) & accelerating)
         self.f_slip = where(found, f_h, self.f_slip)
-        f_h = where(bump, self.cap(f_h * (1.0 + gn.safety_margin)),
-                    where(lower, lowered, f_h))
+        f_h = where(bump, self.cap(f_h * (1.0 + gn.safety_margin)), where(lower, lowered, f_h))
         # The relaxation ends at the first micro-slip while lowering (or at the floor).
         at_floor = lower & (lowered <= gn.min_force_n)
         self.phase = where(found | at_floor, KEEP, phase)
@@ -444,15 +483,16 @@ class RelaxLaw(ForceLaw):
         # The estimates follow the hold force down (never up: slip raises them in REGRASP).
         g_eff = self.g * cos(as_size(x.phi, n))
         self.a_hat = where(active, minimum(self.a_hat, f_h / g_eff), self.a_hat)
-        self.b_hat = where(active, minimum(self.b_hat, f_h / maximum(cos(theta), 1e-3)),
-                           self.b_hat)
+        self.b_hat = where(active, minimum(self.b_hat, f_h / maximum(cos(theta), 1e-3)), self.b_hat)
         # The damping terms of (3.9) and (3.14) on top: slip raises the force at once.
-        damp = gn.hold_damping * (gn.k1 * maximum(as_size(x.v, n), 0.0)
-                                  + gn.k2 * maximum(as_size(x.w, n), 0.0))
+        damp = gn.hold_damping * (
+            gn.k1 * maximum(as_size(x.v, n), 0.0) + gn.k2 * maximum(as_size(x.w, n), 0.0)
+        )
         return where(active, self.cap(f_h + damp), held)
 
     @property
     def relaxing(self) -> Value:
+        """Whether an object's hold force is still being lowered towards micro-slip."""
         return self.phase == RELAX
 
 
@@ -470,17 +510,20 @@ class NestedGains:
 
     @classmethod
     def table_2_2(cls) -> NestedGains:
+        """The simulation gains of table 2.2."""
         return cls(k1=8.0, k2=20.0, gamma1=60.0, b_hat0=2.0)
 
 
 class NestedAdaptiveLaw(ForceLaw):
     """Simplified nested adaptive law (2.22): F_d = b_hat + k1 v, db_hat/dt = gamma1 v,
-    v_g = -k2 (F_a - F_d). Translational slip only (chapter 2)."""
+    v_g = -k2 (F_a - F_d). Translational slip only (chapter 2).
+    """
 
     name = "nested"
 
-    def __init__(self, n: int | None = 1, gains: NestedGains | None = None,
-                 limits: Limits | None = None):
+    def __init__(
+        self, n: int | None = 1, gains: NestedGains | None = None, limits: Limits | None = None
+    ):
         self.gains = gains or NestedGains()
         super().__init__(n, limits, self.gains.k2)
 
@@ -488,6 +531,7 @@ class NestedAdaptiveLaw(ForceLaw):
         return {"b_hat": full(self.n, self.gains.b_hat0)}
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick of (2.22): F_d = b_hat + k1 v, db_hat/dt = gamma1 v."""
         gn, n, fmax = self.gains, self.n, self._max_force
         v = as_size(x.v, n)
         b_hat = self.b_hat
@@ -535,16 +579,24 @@ class BacksteppingLaw(ForceLaw):
 
     name = "backstepping"
 
-    def __init__(self, n: int | None = 1, gains: BacksteppingGains | None = None,
-                 limits: Limits | None = None):
+    def __init__(
+        self,
+        n: int | None = 1,
+        gains: BacksteppingGains | None = None,
+        limits: Limits | None = None,
+    ):
         self.gains = gains or BacksteppingGains()
         super().__init__(n, limits, 1.0)
 
     def _initial_state(self, force: Value | None) -> dict[str, Value]:
         gn, n = self.gains, self.n
         theta1, theta2 = gn.theta_hat0
-        return {"b_hat": full(n, gn.b_hat0), "kappa_hat": full(n, gn.kappa_hat0),
-                "theta_hat_1": full(n, theta1), "theta_hat_2": full(n, theta2)}
+        return {
+            "b_hat": full(n, gn.b_hat0),
+            "kappa_hat": full(n, gn.kappa_hat0),
+            "theta_hat_1": full(n, theta1),
+            "theta_hat_2": full(n, theta2),
+        }
 
     @property
     def theta_hat(self) -> np.ndarray | tuple[float, float]:
@@ -554,6 +606,7 @@ class BacksteppingLaw(ForceLaw):
         return np.stack([self.theta_hat_1, self.theta_hat_2], axis=1)
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick of the backstepping law: (2.5), (2.11), (2.14), (2.19), (2.20)."""
         gn, n, fmax, vmax = self.gains, self.n, self._max_force, self._max_speed
         k1, bound = gn.k1, gn.theta_bound
         v, fa = as_size(x.v, n), as_size(x.force, n)
@@ -584,15 +637,23 @@ class FixedForceLaw(ForceLaw):
 
     name = "fixed"
 
-    def __init__(self, n: int | None = 1, force_n: float | None = None,
-                 limits: Limits | None = None, inner_gain_cm: float = 0.95):
+    def __init__(
+        self,
+        n: int | None = 1,
+        force_n: float | None = None,
+        limits: Limits | None = None,
+        inner_gain_cm: float = 0.95,
+    ):
         super().__init__(n, limits, inner_gain_cm)
         self.force_n = self._max_force if force_n is None else float(force_n)
         if not 0 < self.force_n <= self.limits.max_force_n:
-            raise ValueError(f"the fixed force must be in (0, max_force_n = "
-                             f"{self.limits.max_force_n:g}] N, got {self.force_n:g}")
+            raise ValueError(
+                f"the fixed force must be in (0, max_force_n = "
+                f"{self.limits.max_force_n:g}] N, got {self.force_n:g}"
+            )
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick: the inner loop towards the fixed force."""
         n = self.n
         f_d, zero = full(n, self.force_n), full(n, 0.0)
         return LawOutput(self.inner(as_size(x.force, n), f_d), f_d, f_d, zero, zero, zero)
@@ -614,8 +675,9 @@ class SlipServoLaw(ForceLaw):
 
     name = "slip_servo"
 
-    def __init__(self, n: int | None = 1, gains: SlipServoGains | None = None,
-                 limits: Limits | None = None):
+    def __init__(
+        self, n: int | None = 1, gains: SlipServoGains | None = None, limits: Limits | None = None
+    ):
         self.gains = gains or SlipServoGains()
         super().__init__(n, limits, self.gains.k_inner_cm)
 
@@ -624,11 +686,13 @@ class SlipServoLaw(ForceLaw):
         return {"f_d": full(n, math.nan) if force is None else copy(as_size(force, n))}
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
+        """One tick: F_d grows by ``factor_per_tick`` per ``tick_s`` while slipping, else holds."""
         gn, n = self.gains, self.n
         fa = as_size(x.force, n)
         f_d = where(isnan(self.f_d), fa, self.f_d)
         slipping = (abs(as_size(x.v, n)) > gn.slip_threshold_m_s) | (
-            abs(as_size(x.w, n)) > gn.w_threshold_rad_s)
+            abs(as_size(x.w, n)) > gn.w_threshold_rad_s
+        )
         grow = gn.factor_per_tick ** (dt / gn.tick_s)
         f_d = self.f_d = clamp(where(slipping, f_d * grow, f_d), 0.0, self._max_force)
         zero = full(n, 0.0)

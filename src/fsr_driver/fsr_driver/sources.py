@@ -93,9 +93,13 @@ class SimForceSource(ForceSource):
     def __init__(self, node: Node, params: FsrParams, seed: int | None) -> None:
         self._model = FsrModel(params, n=None, seed=seed)
         self.on_samples: Callable[[list[Sample]], None] | None = None
-        self._sub = stamped_subscription(node, contract.SIM_FSR_FORCE.type,
-                                         contract.SIM_FSR_FORCE.name,
-                                         reader_for(contract.SIM_FSR_FORCE), self._on_truth)
+        self._sub = stamped_subscription(
+            node,
+            contract.SIM_FSR_FORCE.type,
+            contract.SIM_FSR_FORCE.name,
+            reader_for(contract.SIM_FSR_FORCE),
+            self._on_truth,
+        )
         self.samples = 0
         self.nonfinite = 0
         self.saturated = 0
@@ -113,16 +117,22 @@ class SimForceSource(ForceSource):
             self.on_samples([(stamp_ns, reading.force_n)])
 
     def poll(self, now_ns: int) -> list[Sample]:
+        """Nothing: samples are published from the truth subscription's callback."""
         return []
 
     def status(self) -> tuple[int, str]:
+        """WARN until the first true-force sample, then OK."""
         if self.samples == 0:
             return 1, f"waiting for {contract.SIM_FSR_FORCE.name}"
         return 0, f"measuring {contract.SIM_FSR_FORCE.name}"
 
     def describe(self) -> dict:
-        return {"true_force_samples": self.samples, "nonfinite_truth": self.nonfinite,
-                "saturated_samples": self.saturated}
+        """Counts of measured, non-finite and saturated true-force samples."""
+        return {
+            "true_force_samples": self.samples,
+            "nonfinite_truth": self.nonfinite,
+            "saturated_samples": self.saturated,
+        }
 
 
 class ReplayForceSource(ForceSource):
@@ -133,21 +143,25 @@ class ReplayForceSource(ForceSource):
 
     def __init__(self, node: Node, cfg: ReplayConfig, topic: str) -> None:
         self.cfg = cfg
-        self.replay = BagReplay.load(cfg.bag, [("replay_topic", topic)],
-                                     contract.FSR_FORCE.type, lambda m: m.wrench.force.z)
+        self.replay = BagReplay.load(
+            cfg.bag, [("replay_topic", topic)], contract.FSR_FORCE.type, lambda m: m.wrench.force.z
+        )
         self.timeline = make_timeline(self.replay, cfg, node.get_clock().now().nanoseconds)
         self._now = 0
 
     def poll(self, now_ns: int) -> list[Sample]:
+        """The bag samples that fell due by ``now_ns`` (at most :data:`MAX_BURST`)."""
         self._now = now_ns
         idx, stamps = self.timeline.due(now_ns, MAX_BURST)
         forces = self.replay.values[idx, 0]
         return [(int(s), float(f)) for s, f in zip(stamps, forces, strict=True)]
 
     def status(self) -> tuple[int, str]:
+        """The replay's status (see :func:`grasp_bag.replay.replay_status`)."""
         return replay_status(self.timeline, self.replay, self._now)
 
     def describe(self) -> dict:
+        """The replay's key/values (see :func:`grasp_bag.replay.replay_describe`)."""
         return replay_describe(self.timeline, self.replay)
 
 
@@ -201,19 +215,22 @@ class HardwareForceSource(ForceSource):
         self._reads = getattr(core, "poll", None)
 
     def poll(self, now_ns: int) -> list[Sample]:
+        """The core's calibrated readings, stamped on the node clock at their receive time."""
         if self._reads is not None:
             self._reads(0.0)
         mono = self._clock()
-        return [(now_ns - max(0, round((mono - s.t) * 1e9)), s.force_n)
-                for s in self.core.drain()]
+        return [(now_ns - max(0, round((mono - s.t) * 1e9)), s.force_n) for s in self.core.drain()]
 
     def status(self) -> tuple[int, str]:
+        """The core's status."""
         return self.core.status()
 
     def describe(self) -> dict:
+        """The core's key/values."""
         return self.core.describe()
 
     def close(self) -> None:
+        """Close the core (its port or device)."""
         self.core.close()
 
 
@@ -224,12 +241,21 @@ def make_serial_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceSo
     from fsr_driver.serial_source import SerialForceSource
 
     if not hw.serial_port:
-        raise ParameterError("parameter 'serial_port' is empty: parameter 'source' = 'serial' "
-                             "needs the port's path (e.g. /dev/ttyUSB0)")
+        raise ParameterError(
+            "parameter 'serial_port' is empty: parameter 'source' = 'serial' "
+            "needs the port's path (e.g. /dev/ttyUSB0)"
+        )
     cal = load_calibration(hw.calibration_file, params, hw.reading_kind)
     try:
-        core = SerialForceSource(hw.serial_port, cal, hw.reading_kind, hw.serial_baudrate,
-                                 hw.adc_bits, retry_s=hw.reconnect_s, clock=time.monotonic)
+        core = SerialForceSource(
+            hw.serial_port,
+            cal,
+            hw.reading_kind,
+            hw.serial_baudrate,
+            hw.adc_bits,
+            retry_s=hw.reconnect_s,
+            clock=time.monotonic,
+        )
     except ValueError as exc:
         raise ParameterError(f"parameter 'source' = 'serial': {exc}") from None
     return HardwareForceSource(core, time.monotonic)
@@ -243,9 +269,14 @@ def make_phidget_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceS
 
     cal = load_calibration(hw.calibration_file, params, "ratio")
     try:
-        core = PhidgetForceSource(cal, hw.phidget_channel, hw.phidget_serial,
-                                  hw.phidget_hub_port, data_interval_ms=hw.data_interval_ms,
-                                  clock=time.monotonic)
+        core = PhidgetForceSource(
+            cal,
+            hw.phidget_channel,
+            hw.phidget_serial,
+            hw.phidget_hub_port,
+            data_interval_ms=hw.data_interval_ms,
+            clock=time.monotonic,
+        )
     except PhidgetUnavailableError as exc:
         raise ParameterError(f"parameter 'source' = 'phidget': {exc}") from None
     except ValueError as exc:
@@ -253,9 +284,15 @@ def make_phidget_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceS
     return HardwareForceSource(core, time.monotonic)
 
 
-def make_source(name: str, node: Node, params: FsrParams, seed: int | None,
-                replay: ReplayConfig | None = None, replay_topic: str = "fsr/force",
-                hardware: HardwareConfig | None = None) -> ForceSource:
+def make_source(
+    name: str,
+    node: Node,
+    params: FsrParams,
+    seed: int | None,
+    replay: ReplayConfig | None = None,
+    replay_topic: str = "fsr/force",
+    hardware: HardwareConfig | None = None,
+) -> ForceSource:
     """The source called ``name``; ParameterError (naming the parameter) if it cannot run."""
     if name == "sim":
         return SimForceSource(node, params, seed)

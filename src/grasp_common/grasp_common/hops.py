@@ -76,7 +76,8 @@ def _topic(node: Node, resolved_name: str) -> _Topic:
 
 def local_publishers(node: Node, resolved_name: str) -> int:
     """How many :class:`StampedPublisher` of ``resolved_name`` live in ``node``'s context
-    (this process's nodes composed with it)."""
+    (this process's nodes composed with it).
+    """
     entry = _TOPICS.get((id(node.context), resolved_name))
     return entry.publishers if entry is not None else 0
 
@@ -84,7 +85,8 @@ def local_publishers(node: Node, resolved_name: str) -> int:
 def add_tap(node: Node, resolved_name: str, tap: Tap) -> None:
     """Call ``tap(cdr_bytes)`` for every message this process's publishers of
     ``resolved_name`` publish (in the publishing thread, after their in-process
-    subscribers); undone with :func:`remove_tap`. See the module docstring."""
+    subscribers); undone with :func:`remove_tap`. See the module docstring.
+    """
     taps = _topic(node, resolved_name).taps
     if tap not in taps:
         taps.append(tap)
@@ -105,8 +107,15 @@ class StampedPublisher:
     :data:`grasp_common.cdr.STAMPED_FLOATS`).
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 frame_id: str = "", overrides: bool = True) -> None:
+    def __init__(
+        self,
+        node: Node,
+        typename: str,
+        topic: str,
+        qos: Any,
+        frame_id: str = "",
+        overrides: bool = True,
+    ) -> None:
         self.codec = StampedCodec(typename, frame_id)
         self.publisher = create_publisher(node, ros_type(typename), topic, qos, overrides)
         self._topic = _topic(node, self.publisher.topic_name)
@@ -117,11 +126,13 @@ class StampedPublisher:
         self._publish = raw_publish(self.publisher)
         self._next_check_ns = 0
         self._remote = True
-        self._matches: weakref.WeakKeyDictionary[_Receiver, bool] = (
-            weakref.WeakKeyDictionary())
+        self._matches: weakref.WeakKeyDictionary[_Receiver, bool] = weakref.WeakKeyDictionary()
         self.dds_published = 0
 
     def publish(self, stamp_ns: int, values: Sequence[float]) -> None:
+        """Deliver to the in-process subscribers and taps, and on DDS when a remote reader is
+        matched.
+        """
         for receiver in self._receivers:
             receiver.deliver(stamp_ns, values)
         if self._taps:
@@ -146,19 +157,20 @@ class StampedPublisher:
     def _local_readers(self) -> int:
         """The DDS readers of this process's hop subscribers that this writer's QoS (after
         overrides) matches: each holds one, and counts among the matched subscriptions only
-        if the profiles are compatible. Each pair is checked once (about 7 us)."""
+        if the profiles are compatible. Each pair is checked once (about 7 us).
+        """
         matches = self._matches
         count = 0
         for receiver in self._receivers:
             match = matches.get(receiver)
             if match is None:
-                match = matches[receiver] = compatible(self.publisher.qos_profile,
-                                                       receiver.qos)
+                match = matches[receiver] = compatible(self.publisher.qos_profile, receiver.qos)
             count += match
         return count
 
     @property
     def topic_name(self) -> str:
+        """The publisher's fully resolved topic name."""
         return self.publisher.topic_name
 
 
@@ -169,8 +181,9 @@ class _Receiver:
     on DDS for it, and its callback runs from the executor, not inside their publish).
     """
 
-    def __init__(self, node: Node, typename: str, resolved_name: str, qos: Any,
-                 in_process: bool = True) -> None:
+    def __init__(
+        self, node: Node, typename: str, resolved_name: str, qos: Any, in_process: bool = True
+    ) -> None:
         self.qos = qos  # of its DDS reader
         self._decode = StampedCodec(typename).decode
         self._recent: deque[int] = deque(maxlen=RECENT)
@@ -219,22 +232,35 @@ class StampedSubscription(_Receiver):
     (``in_process=False``), so the executor runs between its turns.
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any, callback: Callback,
-                 on_error: Callable[[ValueError], None] | None = None,
-                 in_process: bool = True, overrides: bool = True) -> None:
-        self.subscription = create_subscription(node, ros_type(typename), topic,
-                                                self._on_bytes, qos, overrides, raw=True)
-        super().__init__(node, typename, self.subscription.topic_name,
-                         self.subscription.qos_profile, in_process)
+    def __init__(
+        self,
+        node: Node,
+        typename: str,
+        topic: str,
+        qos: Any,
+        callback: Callback,
+        on_error: Callable[[ValueError], None] | None = None,
+        in_process: bool = True,
+        overrides: bool = True,
+    ) -> None:
+        self.subscription = create_subscription(
+            node, ros_type(typename), topic, self._on_bytes, qos, overrides, raw=True
+        )
+        super().__init__(
+            node, typename, self.subscription.topic_name, self.subscription.qos_profile, in_process
+        )
         self._callback = callback
         self._on_error = on_error
         self._running = False
 
     def deliver(self, stamp_ns: int, values: Sequence[float]) -> None:
+        """Call the callback with an in-process sample (RuntimeError on a cycle of hops)."""
         if self._running:
-            raise RuntimeError(f"in-process hops form a cycle back to the subscription of "
-                               f"{self.subscription.topic_name}; subscribe one of them with "
-                               f"in_process=False")
+            raise RuntimeError(
+                f"in-process hops form a cycle back to the subscription of "
+                f"{self.subscription.topic_name}; subscribe one of them with "
+                f"in_process=False"
+            )
         self._remember(stamp_ns)
         self._running = True
         try:
@@ -252,17 +278,24 @@ class StampedSubscription(_Receiver):
         self._callback(*sample)
 
 
-def stamped_subscription(node: Node, typename: str, topic: str, qos: Any,
-                         callback: Callback,
-                         on_error: Callable[[ValueError], None] | None = None,
-                         in_process: bool = True, overrides: bool = True
-                         ) -> StampedSubscription:
+def stamped_subscription(
+    node: Node,
+    typename: str,
+    topic: str,
+    qos: Any,
+    callback: Callback,
+    on_error: Callable[[ValueError], None] | None = None,
+    in_process: bool = True,
+    overrides: bool = True,
+) -> StampedSubscription:
     """Subscribe to a header-plus-floats topic; ``callback(stamp_ns, floats)`` per sample
     (in-process samples directly, others over DDS; a malformed one goes to ``on_error``).
     See :class:`StampedSubscription` for ``in_process``; ``overrides`` declares the QoS
-    override parameters (:func:`grasp_common.qos.overriding`)."""
-    return StampedSubscription(node, typename, topic, qos, callback, on_error, in_process,
-                               overrides)
+    override parameters (:func:`grasp_common.qos.overriding`).
+    """
+    return StampedSubscription(
+        node, typename, topic, qos, callback, on_error, in_process, overrides
+    )
 
 
 class StampedReader(_Receiver):
@@ -275,8 +308,15 @@ class StampedReader(_Receiver):
     queue of ``depth``.
     """
 
-    def __init__(self, node: Node, typename: str, topic: str, qos: Any,
-                 depth: int = 100, overrides: bool = True) -> None:
+    def __init__(
+        self,
+        node: Node,
+        typename: str,
+        topic: str,
+        qos: Any,
+        depth: int = 100,
+        overrides: bool = True,
+    ) -> None:
         from grasp_common.runtime import LatestSample
 
         self.sample = LatestSample(node, ros_type(typename), topic, qos, overrides)
@@ -285,6 +325,7 @@ class StampedReader(_Receiver):
         self.received = 0
 
     def deliver(self, stamp_ns: int, values: Sequence[float]) -> None:
+        """Keep an in-process sample until :meth:`drain`."""
         self._remember(stamp_ns)
         self._local.append((stamp_ns, tuple(values)))
 

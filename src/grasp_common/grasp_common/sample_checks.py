@@ -148,14 +148,18 @@ class StreamPolicy:
 
 
 FSR_FORCE = StreamPolicy(contract.FSR_FORCE.name, 0.0, FSR_FULL_SCALE_N, SENSOR_MAX_AGE_S)
-MOUSE_POSITION = StreamPolicy("slip_sensor/sensorN/position", -MOUSE_RANGE_M, MOUSE_RANGE_M,
-                              SENSOR_MAX_AGE_S)
-SLIP_V = StreamPolicy(contract.SLIP_VELOCITY.name, -SLIP_SPEED_LIMIT_M_S,
-                      SLIP_SPEED_LIMIT_M_S, SENSOR_MAX_AGE_S)
-SLIP_W = StreamPolicy(contract.SLIP_VELOCITY.name, -SLIP_RATE_LIMIT_RAD_S,
-                      SLIP_RATE_LIMIT_RAD_S, SENSOR_MAX_AGE_S)
-GRIPPER_COMMAND = StreamPolicy(contract.GRIPPER_COMMAND.name, -COMMAND_SPEED_LIMIT_M_S,
-                               COMMAND_SPEED_LIMIT_M_S, 0.05)
+MOUSE_POSITION = StreamPolicy(
+    "slip_sensor/sensorN/position", -MOUSE_RANGE_M, MOUSE_RANGE_M, SENSOR_MAX_AGE_S
+)
+SLIP_V = StreamPolicy(
+    contract.SLIP_VELOCITY.name, -SLIP_SPEED_LIMIT_M_S, SLIP_SPEED_LIMIT_M_S, SENSOR_MAX_AGE_S
+)
+SLIP_W = StreamPolicy(
+    contract.SLIP_VELOCITY.name, -SLIP_RATE_LIMIT_RAD_S, SLIP_RATE_LIMIT_RAD_S, SENSOR_MAX_AGE_S
+)
+GRIPPER_COMMAND = StreamPolicy(
+    contract.GRIPPER_COMMAND.name, -COMMAND_SPEED_LIMIT_M_S, COMMAND_SPEED_LIMIT_M_S, 0.05
+)
 """0.05 s: the driver's default watchdog; the driver sets its ``watchdog_timeout``."""
 
 
@@ -167,8 +171,19 @@ class SampleGate:
     dropped (and counts it).
     """
 
-    __slots__ = ("_age_ns", "_ahead_ns", "_hi", "_hi2", "_lo", "_lo2", "_reported",
-                 "accepted", "dropped", "policy", "second")
+    __slots__ = (
+        "_age_ns",
+        "_ahead_ns",
+        "_hi",
+        "_hi2",
+        "_lo",
+        "_lo2",
+        "_reported",
+        "accepted",
+        "dropped",
+        "policy",
+        "second",
+    )
 
     def __init__(self, policy: StreamPolicy, second: StreamPolicy | None = None) -> None:
         self.policy = policy
@@ -183,6 +198,7 @@ class SampleGate:
 
     @property
     def max_age_s(self) -> float:
+        """The consumer's own timeout for the stream, s."""
         return self._age_ns * 1e-9
 
     @max_age_s.setter
@@ -221,6 +237,7 @@ class SampleGate:
 
     @property
     def total_dropped(self) -> int:
+        """Samples dropped so far, all reasons together."""
         return sum(self.dropped.values())
 
     def values(self, prefix: str) -> dict[str, Any]:
@@ -229,7 +246,8 @@ class SampleGate:
 
     def report(self) -> tuple[int, str]:
         """``(WARN, text)`` if samples were dropped since the previous report, else
-        ``(OK, "")``."""
+        ``(OK, "")``.
+        """
         total = self.total_dropped
         new = total - self._reported
         self._reported = total
@@ -241,7 +259,8 @@ class SampleGate:
 
 def merge_reports(level: int, message: str, gates: list[SampleGate]) -> tuple[int, str]:
     """A node's ``(level, message)`` with its gates' rule applied: the worse level, and the
-    gates' texts after the node's own message (unless that is just "ok")."""
+    gates' texts after the node's own message (unless that is just "ok").
+    """
     texts = []
     for gate in gates:
         g_level, text = gate.report()
@@ -276,7 +295,8 @@ class StampOrder:
 
     def accept(self, stamp_ns: int) -> int:
         """The step from the last accepted stamp, ns (> 0); 0 when ``stamp_ns`` starts a
-        time base (the first stamp, or a re-synchronisation); -1 when it is late."""
+        time base (the first stamp, or a re-synchronisation); -1 when it is late.
+        """
         last = self.last_ns
         if last is not None and stamp_ns <= last:
             if self._run < self.resync_after:
@@ -308,15 +328,33 @@ class JumpGate:
     sample stays dropped.
     """
 
-    __slots__ = ("_cand_ns", "_cand_y", "_min_dt", "_run", "_slack", "_speed", "_t_ns", "_v",
-                 "_y", "jumps", "offset", "rebase_after", "rebases")
+    __slots__ = (
+        "_cand_ns",
+        "_cand_y",
+        "_min_dt",
+        "_run",
+        "_slack",
+        "_speed",
+        "_t_ns",
+        "_v",
+        "_y",
+        "jumps",
+        "offset",
+        "rebase_after",
+        "rebases",
+    )
 
-    def __init__(self, max_speed_m_s: float = MAX_SURFACE_SPEED_M_S,
-                 slack_m: float = MOUSE_SLACK_M, rebase_after: int = MOUSE_REBASE_AFTER,
-                 min_dt_s: float = 1.0 / contract.MOUSE_RATE_HZ) -> None:
+    def __init__(
+        self,
+        max_speed_m_s: float = MAX_SURFACE_SPEED_M_S,
+        slack_m: float = MOUSE_SLACK_M,
+        rebase_after: int = MOUSE_REBASE_AFTER,
+        min_dt_s: float = 1.0 / contract.MOUSE_RATE_HZ,
+    ) -> None:
         if not (max_speed_m_s > 0 and slack_m >= 0 and min_dt_s > 0 and rebase_after >= 1):
-            raise ValueError("JumpGate needs max_speed_m_s > 0, slack_m >= 0, min_dt_s > 0 "
-                             "and rebase_after >= 1")
+            raise ValueError(
+                "JumpGate needs max_speed_m_s > 0, slack_m >= 0, min_dt_s > 0 and rebase_after >= 1"
+            )
         self._speed = max_speed_m_s
         self._slack = slack_m
         self._min_dt = min_dt_s
@@ -341,7 +379,8 @@ class JumpGate:
         """Whether ``y`` at ``t_ns`` is within reach of the last accepted sample: within
         the speed bound, or on the course of the last accepted motion within
         :data:`MAX_SURFACE_ACCEL_M_S2` (a surface that got faster than the bound smoothly,
-        an object falling through the fingers, is motion, not a jump)."""
+        an object falling through the fingers, is motion, not a jump).
+        """
         if self._t_ns is None or self._near(t_ns, y, self._t_ns, self._y):
             return True
         dt = (t_ns - self._t_ns) * 1e-9

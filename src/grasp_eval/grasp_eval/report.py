@@ -34,10 +34,12 @@ def _clean(obj):
 
 
 def write_json(path: Path, data: dict) -> None:
+    """Write ``data`` as JSON (NaN and inf as null, sorted keys)."""
     path.write_text(json.dumps(_clean(data), indent=2, sort_keys=True) + "\n")
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
+    """Write ``rows`` as CSV; nested dict values are left out."""
     keys: list[str] = []
     for r in rows:
         keys += [k for k in r if k not in keys and not isinstance(r[k], dict)]
@@ -85,11 +87,13 @@ def ch3_markdown(result: dict) -> str:
             f"{_num(r['slip_distance_m'] * 1e3, '.1f')} | {_num(r['slip_angle_rad'], '.3f')} | "
             f"{_num(r['peak_force_n'])} | {_num(deform_mm, '.1f')} "
             f"({deformation_label(deform_mm)}; thesis {th.get('deformation', '-')}) | "
-            f"{_outcome_cell(r)} |")
+            f"{_outcome_cell(r)} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def ch2_markdown(result: dict) -> str:
+    """The chapter-2 table, one row per law, and the thesis' values in a last row."""
     th = result["thesis"]
     lines = [
         "Chapter-2 simulation (tables 2.1, 2.2; ideal sensors, the base gone at t = 0, "
@@ -104,16 +108,20 @@ def ch2_markdown(result: dict) -> str:
         lines.append(
             f"| {r['law']} | {r['immobilised_s']:.3f} | {r['slip_distance_m'] * 100:.2f} | "
             f"{r['peak_gripper_speed_m_s'] * 100:.2f} | {r['final_force_n']:.3f} | "
-            f"{r['final_estimate_n']:.3f} | {r['f_gt']:.3f} |")
-    lines.append(f"| thesis (backstepping) | {th['immobilised_s']} | "
-                 f"{th['slip_distance_m'] * 100:.1f} | {th['peak_gripper_speed_m_s'] * 100:.1f}"
-                 f" | - | {th['f_gt']} | - |")
+            f"{r['final_estimate_n']:.3f} | {r['f_gt']:.3f} |"
+        )
+    lines.append(
+        f"| thesis (backstepping) | {th['immobilised_s']} | "
+        f"{th['slip_distance_m'] * 100:.1f} | {th['peak_gripper_speed_m_s'] * 100:.1f}"
+        f" | - | {th['f_gt']} | - |"
+    )
     return "\n".join(lines) + "\n"
 
 
 def mc_markdown(result: dict) -> str:
     """Two tables: the outcome classes of every controller, then force, settling and slip
-    of the objects it held adaptively after a regrasp."""
+    of the objects it held adaptively after a regrasp.
+    """
     lines = [
         f"Monte Carlo: {result['n']} random novel objects (seed {result['seed']}), "
         f"{result['duration_s']:g} s each, lift {result['lift_speed_m_s'] * 1e3:g} mm/s; one "
@@ -122,7 +130,7 @@ def mc_markdown(result: dict) -> str:
         "Outcomes, % of the objects. Success = held adaptively (hold reached without a "
         "fallback state); dropped, crushed and not lifted are the plant's ground truth, "
         "whatever the supervisor said; unfinished: the supervisor was still working when the "
-        "run ended. \"Supervisor: held\" is how many it declared held; \"disagrees\" counts "
+        'run ended. "Supervisor: held" is how many it declared held; "disagrees" counts '
         "its holds that the ground truth contradicts.",
         "",
         "| controller | held adaptively | held open-loop | held hardware limit | dropped "
@@ -132,12 +140,24 @@ def mc_markdown(result: dict) -> str:
     ]
     for law, s in result["summaries"].items():
         said_held = sum(s["supervisor_outcomes"][o] for o in HELD)
-        cells = [f"{s[key]:.1f}" for key in (
-            "held_adaptively_pct", "held_open_loop_pct", "held_hardware_limit_pct",
-            "dropped_pct", "crushed_pct", "not_lifted_pct", "timeout_pct", "fault_pct",
-            "unfinished_pct")]
-        lines.append(f"| {law} | {' | '.join(cells)} | "
-                     f"{100.0 * said_held / s['objects']:.1f} | {s['supervisor_disagrees']} |")
+        cells = [
+            f"{s[key]:.1f}"
+            for key in (
+                "held_adaptively_pct",
+                "held_open_loop_pct",
+                "held_hardware_limit_pct",
+                "dropped_pct",
+                "crushed_pct",
+                "not_lifted_pct",
+                "timeout_pct",
+                "fault_pct",
+                "unfinished_pct",
+            )
+        ]
+        lines.append(
+            f"| {law} | {' | '.join(cells)} | "
+            f"{100.0 * said_held / s['objects']:.1f} | {s['supervisor_disagrees']} |"
+        )
     lines += [
         "",
         "Objects held adaptively after a regrasp (count): %F_dev against F_gt of the final "
@@ -163,7 +183,8 @@ def mc_markdown(result: dict) -> str:
             f"{_num(p0['median'], '.1f')} | {_num(st['median'])} | {_num(st['p95'])} | "
             f"{_num(sv['median'])} | {_num(sv['p95'])} | "
             f"{_num(_mm(sl['median']), '.1f')} | {_num(_mm(sl['p95']), '.1f')} | "
-            f"{s['peak_force_n']['max']:.1f} |")
+            f"{s['peak_force_n']['max']:.1f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -178,9 +199,14 @@ def plot_run(result, index: int, out_png: Path, title: str) -> None:
     s = result.series
     col = s.index.index(index)
     t = s.t
-    series = {"F_a": (t, s.force[:, col]), "F_d": (t, s.f_d[:, col]),
-              "F_d^v": (t, s.f_dv[:, col]), "F_d^w": (t, s.f_dw[:, col]),
-              "v": (t, s.v[:, col] * 1e3), "w": (t, s.w[:, col])}
+    series = {
+        "F_a": (t, s.force[:, col]),
+        "F_d": (t, s.f_d[:, col]),
+        "F_d^v": (t, s.f_dv[:, col]),
+        "F_d^w": (t, s.f_dw[:, col]),
+        "v": (t, s.v[:, col] * 1e3),
+        "w": (t, s.w[:, col]),
+    }
     codes = s.state[:, col].astype(int)
     change = np.flatnonzero(np.diff(codes, prepend=-1))
     states = [(float(t[k]), STATES[codes[k]].value) for k in change]
@@ -196,8 +222,9 @@ def plot_sweep(rows: list[dict], out_png: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in dict.fromkeys(r["object"] for r in rows):
-        pts = sorted((r["lift_speed_m_s"] * 1e3, r["pct_f_dev"]) for r in rows
-                     if r["object"] == name)
+        pts = sorted(
+            (r["lift_speed_m_s"] * 1e3, r["pct_f_dev"]) for r in rows if r["object"] == name
+        )
         ax.plot(*zip(*pts, strict=True), marker="o", label=name)
     ax.axhline(0, color="0.5", linewidth=0.6)
     ax.set_xlabel("lift speed [mm/s]")
