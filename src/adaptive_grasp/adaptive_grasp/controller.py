@@ -188,7 +188,7 @@ class SampleLoop:
         self._last_t_ns: int | None = None
 
     def dt(self, t_ns: int) -> float:
-        """The guarded dt of a sample stamped ``t_ns`` (integer ns), s; remembers it."""
+        """Return the guarded dt of a sample stamped ``t_ns`` (integer ns), s, and remember it."""
         last, self._last_t_ns = self._last_t_ns, t_ns
         dt = NOMINAL_DT_S if last is None else (t_ns - last) * 1e-9
         return dt if 0.0 < dt <= MAX_DT_S else NOMINAL_DT_S
@@ -196,8 +196,10 @@ class SampleLoop:
     def step(
         self, t_ns: int, mode: Value, x: LawInput, force_age_s: Value
     ) -> tuple[Value, ControlOutput | None]:
-        """One slip sample (stamped ``t_ns``, integer ns) in ``mode`` with ``x`` (its theta
-        is ignored: integrated here) and the force's age at the sample, s.
+        """Process one slip sample stamped ``t_ns`` (integer ns) in ``mode``.
+
+        ``x`` is the sample (its theta is ignored: integrated here), with the force's age at the
+        sample, s.
         """
         ctrl, n = self.ctrl, self.ctrl.n
         dt = self.dt(t_ns)

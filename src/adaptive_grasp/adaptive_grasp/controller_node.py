@@ -95,7 +95,7 @@ _ESTIMATE_EVERY = 10  # F_d, F_d^v, F_d^w and the estimates at a tenth of the sl
 
 
 def config_from_params(p: dict) -> ControllerConfig:
-    """The controller configuration of a parameter snapshot (ParameterError if invalid)."""
+    """Return the controller configuration of a parameter snapshot (ParameterError if invalid)."""
     try:
         switched = SwitchedGains(
             k1=p["k1"],
@@ -333,8 +333,10 @@ class GraspControllerNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def _on_params(self, values: dict) -> None:
-        """Apply an accepted change (``declare`` validated it with config_from_params): at
-        once while the fingers are stopped, else when the controller is next idle.
+        """Apply an accepted change: at once while the fingers are stopped, else when next idle.
+
+        ``declare`` validated the change with config_from_params; it applies at once while the
+        fingers are stopped, else when the controller is next idle.
         """
         self.params = values
         if not values["roll_from_topic"]:
@@ -348,7 +350,7 @@ class GraspControllerNode(Node):
             self._pending_config = config
 
     def _set_controller(self, ctrl: GraspController) -> None:
-        """A new controller core (a new configuration), on the same sample loop."""
+        """Build a new controller core (a new configuration), on the same sample loop."""
         self.ctrl = self.loop.ctrl = ctrl
 
     @property

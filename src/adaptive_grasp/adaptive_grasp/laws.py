@@ -61,8 +61,9 @@ CM = 0.01
 
 @dataclass
 class LawInput:
-    """Measurements for one control tick: floats (scalar mode) or arrays of one entry per
-    object (scalars broadcast in array mode).
+    """Measurements for one control tick.
+
+    Floats (scalar mode) or arrays of one entry per object (scalars broadcast in array mode).
     """
 
     force: Value  # F_a measured, N
@@ -121,8 +122,9 @@ class ForceLaw:
         self.reset()
 
     def reset(self, force: Value | None = None, mask: Value | None = None) -> None:
-        """Reset the estimates of the objects in ``mask`` (all by default; a bool in scalar
-        mode).
+        """Reset the estimates of the objects in ``mask``.
+
+        All objects by default; ``mask`` is a bool in scalar mode.
 
         ``force`` is the measured force at the start, for laws that start from it.
         """
@@ -136,21 +138,24 @@ class ForceLaw:
             setattr(self, name, where(mask, value, getattr(self, name)))
 
     def _initial_state(self, force: Value | None) -> dict[str, Value]:
-        """The initial estimates (floats or arrays of size n), by attribute name."""
+        """Return the initial estimates (floats or arrays of size n), by attribute name."""
         return {}
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
-        """The force to hold once slip has stopped: by default the last F_d."""
+        """Return the force to hold once slip has stopped: by default the last F_d."""
         return out.f_d
 
     def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
-        """The objects in ``mask`` enter HOLD after an adaptive regrasp, to hold ``force``
-        at slip angle ``theta``. The thesis' laws hold it as it is (nothing to do).
+        """Let the objects in ``mask`` enter HOLD after an adaptive regrasp.
+
+        They hold ``force`` at slip angle ``theta``. The thesis' laws hold it as it is (nothing to
+        do).
         """
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
-        """The force to hold on this tick where ``hold`` (the controller's HOLD_FORCE mode),
-        ``held`` elsewhere and by default: the thesis' laws hold a frozen force.
+        """Return the force to hold on this tick where ``hold``, ``held`` elsewhere and by default.
+
+        ``hold`` marks the controller's HOLD_FORCE mode; the thesis' laws hold a frozen force.
         """
         return held
 
@@ -165,7 +170,7 @@ class ForceLaw:
         return clamp(-self.k_inner * (force - f_d), -vmax, vmax)
 
     def cap(self, f: Value) -> Value:
-        """A force demand held in [0, max_force_n]."""
+        """Clamp a force demand to [0, max_force_n]."""
         return clamp(f, 0.0, self._max_force)
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:  # pragma: no cover
@@ -224,8 +229,9 @@ class SwitchedAdaptiveLaw(ForceLaw):
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
-        """One tick of (3.27): F_d = max(F_d^v, F_d^w) (3.9), (3.14), (3.18), estimates by (3.11),
-        (3.16).
+        """Run one tick of (3.27): F_d = max(F_d^v, F_d^w) (3.9), (3.14), (3.18).
+
+        The estimates are updated by (3.11), (3.16).
         """
         gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
         v, w = as_size(x.v, n), as_size(x.w, n)
@@ -249,8 +255,9 @@ class SwitchedAdaptiveLaw(ForceLaw):
         return LawOutput(self.inner(as_size(x.force, n), f_d), f_d, f_dv, f_dw, a_n, b_hat)
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
-        """(3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)), so a noise
-        spike of v or w at the moment of the switch is not frozen in.
+        """Return (3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)).
+
+        So a noise spike of v or w at the moment of the switch is not frozen in.
         """
         return self.cap(maximum(out.a_hat_g, out.b_hat * cos(theta)))
 
@@ -375,8 +382,10 @@ class RelaxLaw(ForceLaw):
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
-        """One regrasp tick: F_d of (3.9), (3.14), (3.18), a_hat by (3.11), b_hat at a rotation-
-        speed rate; the slip-velocity peaks and the force at them are noted.
+        """Run one regrasp tick: F_d of (3.9), (3.14), (3.18), a_hat by (3.11).
+
+        b_hat is updated at a rotation-speed rate; the slip-velocity peaks and the force at them are
+        noted.
         """
         gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
         v, w = as_size(x.v, n), as_size(x.w, n)
@@ -408,7 +417,7 @@ class RelaxLaw(ForceLaw):
         return self.cap(maximum(out.a_hat_g, out.b_hat * cos(theta)))
 
     def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
-        """The first hold after a regrasp relaxes from ``force``; a later one keeps it."""
+        """Relax the first hold after a regrasp from ``force``; keep it for a later one."""
         n = self.n
         if not any_(mask):
             return
@@ -431,8 +440,9 @@ class RelaxLaw(ForceLaw):
         self.lowering = self.lowering & not_(mask)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
-        """The relaxing, then kept hold force where ``hold`` (see the class docstring), ``held``
-        elsewhere.
+        """Return the relaxing, then kept hold force where ``hold``, ``held`` elsewhere.
+
+        See the class docstring for the relaxing and kept hold force.
         """
         gn, n = self.gains, self.n
         phase = self.phase
@@ -510,13 +520,14 @@ class NestedGains:
 
     @classmethod
     def table_2_2(cls) -> NestedGains:
-        """The simulation gains of table 2.2."""
+        """Return the simulation gains of table 2.2."""
         return cls(k1=8.0, k2=20.0, gamma1=60.0, b_hat0=2.0)
 
 
 class NestedAdaptiveLaw(ForceLaw):
-    """Simplified nested adaptive law (2.22): F_d = b_hat + k1 v, db_hat/dt = gamma1 v,
-    v_g = -k2 (F_a - F_d). Translational slip only (chapter 2).
+    """Simplified nested adaptive law (2.22) for translational slip only (chapter 2).
+
+    F_d = b_hat + k1 v, db_hat/dt = gamma1 v, v_g = -k2 (F_a - F_d).
     """
 
     name = "nested"

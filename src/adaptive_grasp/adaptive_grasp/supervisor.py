@@ -257,12 +257,12 @@ _FLOAT_MAX = sys.float_info.max
 
 
 def code(state: State) -> int:
-    """The integer code of a state in the supervisor's state array."""
+    """Return the integer code of a state in the supervisor's state array."""
     return _IDX[state]
 
 
 def _state_codes(n: int | None, value: int) -> Value:
-    """A state-code state of size ``n``: an int, or an int8 array (n,)."""
+    """Return a state-code state of size ``n``: an int, or an int8 array (n,)."""
     return int(value) if n is None else np.full(n, value, dtype=np.int8)
 
 
@@ -285,8 +285,9 @@ def _nan_to_num(x: Value, nan: float) -> Value:
 
 
 def _first_match(rules: tuple[tuple[Value, int, int], ...], n: int | None) -> tuple[Value, Value]:
-    """Target state and reason codes of the first rule ``(condition, target, reason)``
-    whose condition holds, per object; -1 where none does.
+    """Return target state and reason codes of the first rule whose condition holds, per object.
+
+    The rules are ``(condition, target, reason)``; -1 where none holds.
     """
     if n is None:
         for condition, target, reason in rules:
@@ -301,8 +302,9 @@ def _first_match(rules: tuple[tuple[Value, int, int], ...], n: int | None) -> tu
 
 @dataclass
 class Inputs:
-    """What the supervisor watches at one instant (floats in scalar mode, else arrays of one
-    per object; scalars broadcast in array mode).
+    """What the supervisor watches at one instant.
+
+    Floats in scalar mode, else arrays of one per object; scalars broadcast in array mode.
     """
 
     force: Value  # F_a from the FSR, N
@@ -403,7 +405,7 @@ class Supervisor:
         return MODE_OF_STATE[self.state]
 
     def states(self) -> list[State]:
-        """The state of every object (one in scalar mode)."""
+        """Return the state of every object (one in scalar mode)."""
         codes = (self.codes,) if self.n is None else self.codes
         return [STATES[int(c)] for c in codes]
 
@@ -430,7 +432,7 @@ class Supervisor:
         return True, "releasing"
 
     def lift_failed(self, reason: str, index: int = 0) -> bool:
-        """The lift of the current grasp could not be started (refused, no answer).
+        """Report that the lift of the current grasp could not be started (refused, no answer).
 
         Without a lift, "lifted without slip" would report a hold of an object still on
         its base: the grasp goes to FAULT with ``reason`` at the next update. False (and
@@ -602,8 +604,9 @@ class Supervisor:
         s_age: Value,
         c_age: Value,
     ) -> list[Transition]:
-        """Enter the target states where ``changed``; the transitions, also kept in
-        :attr:`history`.
+        """Enter the target states where ``changed``; return the transitions.
+
+        The transitions are also kept in :attr:`history`.
         """
         c, codes = self.config, self.codes
         out = []
@@ -657,7 +660,7 @@ class Supervisor:
         return out
 
     def _detail(self, code_: int, why: str, i: int, t: float, dist: float) -> str:
-        """The reasons that need the machine's own records (lift, slide time)."""
+        """Return the reasons that need the machine's own records (lift, slide time)."""
         c = self.config
         slip = (dist - float(_item(self.lift_ref_distance, i))) * 1e3
         if code_ == R_NOT_LIFTED:

@@ -113,7 +113,7 @@ def _config_specs() -> list[ParamSpec]:
 
 
 def config_from_params(p: dict) -> SupervisorConfig:
-    """The supervisor configuration of a parameter snapshot (ParameterError if invalid)."""
+    """Return the supervisor configuration of a parameter snapshot (ParameterError if invalid)."""
     try:
         return SupervisorConfig(**{f.name: p[f.name] for f in dataclasses.fields(SupervisorConfig)})
     except ValueError as exc:
@@ -121,7 +121,7 @@ def config_from_params(p: dict) -> SupervisorConfig:
 
 
 def check_params(p: dict) -> None:
-    """The node's cross-checks of a parameter snapshot (ParameterError if it cannot run)."""
+    """Cross-check a parameter snapshot for the node (ParameterError if it cannot run)."""
     if not p["lift_service"]:
         raise ParameterError("parameter 'lift_service' must name a service")
     config_from_params(p)
@@ -256,7 +256,7 @@ class GraspSupervisorNode(Node):
                 self._reannounce((now_ns - last_ns) * 1e-9)
 
     def _reannounce(self, silent_s: float) -> None:
-        """The controller answers again after a silence: publish the state once more.
+        """Handle the controller answering again after a silence: publish the state once more.
 
         A controller that was not running (a backlog of old slip samples) commands 0 until
         it hears the state again, whether or not the state changed meanwhile.
@@ -329,7 +329,7 @@ class GraspSupervisorNode(Node):
             )
 
     def _lift_failed(self, why: str) -> None:
-        """The lift was not started: the grasp faults at the next step."""
+        """Handle a lift that was not started: the grasp faults at the next step."""
         self.lift_failures += 1
         self.get_logger().error(f"lift request failed: {why}")
         if not self.sup.lift_failed(why):
@@ -337,8 +337,10 @@ class GraspSupervisorNode(Node):
 
     # ------------------------------------------------------------------ loop
     def _tick(self, slip_stamp_ns: int | None = None) -> None:
-        """Step the flowchart: at a slip sample stamped ``slip_stamp_ns`` (force and
-        controller ages by stamps), or from the timer (every age by arrival).
+        """Step the flowchart at a slip sample or from the timer.
+
+        At a slip sample stamped ``slip_stamp_ns`` the force and controller ages are by stamps; from
+        the timer every age is by arrival.
         """
         now_ns = self._stepped_ns = self.get_clock().now().nanoseconds
         self._read_streams(now_ns)

@@ -146,7 +146,7 @@ def readings_from_bag(
 
 
 def report(result: CalibrationResult) -> str:
-    """The text report: candidates, chosen model, residuals, maximum error."""
+    """Return the text report: candidates, chosen model, residuals, maximum error."""
     cal, best = result.calibration, result.best
     unit = "V" if cal.input_kind == "voltage" else ""
     lines = [
@@ -224,7 +224,7 @@ def plot(result: CalibrationResult, path: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command-line parser of the calibration tool."""
+    """Build the command-line parser of the calibration tool."""
     p = argparse.ArgumentParser(
         prog=PROG,
         description=__doc__.split("\n\n")[0],

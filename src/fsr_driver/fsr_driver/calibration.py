@@ -176,7 +176,7 @@ class Calibration:
         return _rail(self.input_kind, self.supply_v)
 
     def convert(self, reading: ArrayLike, kind: str | None = None) -> np.ndarray:
-        """``reading`` of ``kind`` (default: this calibration's) in this calibration's kind."""
+        """Convert ``reading`` of ``kind`` (default: this calibration's) to its own kind."""
         x = np.asarray(reading, dtype=float)
         kind = self.input_kind if kind is None else _check_kind(kind)
         if kind == self.input_kind:
@@ -206,20 +206,20 @@ class Calibration:
         return np.clip(force, 0.0, self.full_scale_n)
 
     def saturated(self, reading: ArrayLike, kind: str | None = None) -> np.ndarray:
-        """True where the reading is at the input's top rail or the force at full scale."""
+        """Return True where the reading is at the input's top rail or the force at full scale."""
         x = self.convert(reading, kind)
         at_rail = x >= self.rail * (1.0 - 1e-9)
         return at_rail | (self.to_force(x) >= self.full_scale_n)
 
     def out_of_range(self, reading: ArrayLike, kind: str | None = None) -> np.ndarray:
-        """True where the reading lies outside ``valid_range`` (extrapolated)."""
+        """Return True where the reading lies outside ``valid_range`` (extrapolated)."""
         x = self.convert(reading, kind)
         lo, hi = self.valid_range
         return (x < lo) | (x > hi)
 
     # --- files ----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        """The YAML document (module docstring)."""
+        """Return the YAML document (module docstring)."""
         doc: dict[str, Any] = {
             "format": FORMAT,
             "model": self.model,
@@ -287,7 +287,7 @@ class Calibration:
 
 
 def describe_model(model: str) -> str:
-    """The model's formula as text."""
+    """Return the model's formula as text."""
     return {
         "power": "a * x**b",
         "poly2": "c0 + c1*x + c2*x**2",
@@ -296,7 +296,7 @@ def describe_model(model: str) -> str:
 
 
 def nominal(params: FsrParams = NOMINAL_PARAMS, kind: str = "voltage") -> Calibration:
-    """The nominal curve of :func:`fsr_driver.fsr_model.voltage_to_force` as a Calibration.
+    """Return the nominal curve of :func:`fsr_driver.fsr_model.voltage_to_force` as a Calibration.
 
     ``F = F_fs * (V / V_fs) ** (1/n)``: ``a = F_fs / V_fs ** (1/n)`` for voltages,
     ``a = F_fs`` for ratios, ``b = 1/n``.
@@ -601,8 +601,10 @@ def simulate_readings(
     seed: int | None = 0,
     g: float = G,
 ) -> np.ndarray:
-    """Readings the FSR model (:class:`fsr_driver.fsr_model.FsrModel`: curve, noise, ADC)
-    gives for the masses, in ``kind`` units; used for the example data and tests.
+    """Return the readings the FSR model gives for the masses, in ``kind`` units.
+
+    The model is :class:`fsr_driver.fsr_model.FsrModel` (curve, noise, ADC); used for the example
+    data and tests.
     """
     _check_kind(kind)
     m = np.asarray(masses_g, dtype=float).ravel()
@@ -693,7 +695,7 @@ class CalibratedStream:
         return sample
 
     def latest(self, now: float) -> ForceSample | None:
-        """The newest sample if it is at most ``stale_after_s`` old at ``now``, else None."""
+        """Return the newest sample if it is at most ``stale_after_s`` old at ``now``, else None."""
         with self._lock:
             s = self._latest
         if s is None or now - s.t > self.stale_after_s:

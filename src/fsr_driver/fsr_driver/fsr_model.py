@@ -99,8 +99,9 @@ class FsrParams:
 
 
 def _finite(values: ArrayLike, name: str) -> Value:
-    """``values`` as a float (a Python or NumPy number) or a float array (anything else),
-    checked finite.
+    """Return ``values`` as a float or a float array, checked finite.
+
+    A float for a Python or NumPy number, a float array for anything else.
     """
     if isinstance(values, float | int | np.number):
         value = float(values)
@@ -136,8 +137,9 @@ def force_to_voltage(force_n: ArrayLike, params: FsrParams = FsrParams()) -> Val
 
 
 def voltage_to_force(voltage_v: ArrayLike, params: FsrParams = FsrParams()) -> Value:
-    """Nominal calibration ``F(V) = F_fs * (V / V_fs) ** (1 / n)``, the inverse of
-    :func:`force_to_voltage`.
+    """Nominal calibration ``F(V) = F_fs * (V / V_fs) ** (1 / n)``.
+
+    The inverse of :func:`force_to_voltage`.
 
     Voltages are clipped to the calibrated span ``[0, supply_v]``, so the result lies in
     ``[0, full_scale_n]``. A number gives a float, an array or sequence an array.
@@ -160,8 +162,9 @@ def force_resolution(force_n: ArrayLike, params: FsrParams = FsrParams()) -> Val
 
 @dataclass
 class FsrReading:
-    """One FSR sample per object: Python floats and a bool in scalar mode, arrays of shape
-    ``(n,)`` in array mode.
+    """One FSR sample per object.
+
+    Python floats and a bool in scalar mode, arrays of shape ``(n,)`` in array mode.
 
     Attributes
     ----------

@@ -39,7 +39,7 @@ class PhidgetUnavailableError(RuntimeError):
 
 
 def choose_data_interval(requested_ms: int, min_ms: int, max_ms: int) -> tuple[int, str]:
-    """The data interval to set and a warning ('' if the request is supported as is)."""
+    """Return the data interval to set and a warning ('' if the request is supported as is)."""
     if min_ms <= requested_ms <= max_ms:
         return requested_ms, ""
     chosen = min(max(requested_ms, min_ms), max_ms)
@@ -87,7 +87,7 @@ class PhidgetChannelState:
         self.device = ""
 
     def on_attach(self, device: str, min_ms: int, max_ms: int) -> int:
-        """The channel attached; return the data interval to set."""
+        """Handle the channel attaching; return the data interval to set."""
         self.attached = True
         self.attaches += 1
         self.device = device
@@ -96,18 +96,18 @@ class PhidgetChannelState:
         return self.interval_ms
 
     def on_detach(self) -> None:
-        """The channel went away: no more samples until it attaches again."""
+        """Handle the channel going away: no more samples until it attaches again."""
         self.attached = False
         self.detaches += 1
         self.stream.invalidate()
 
     def on_error(self, code: int, description: str) -> None:
-        """An error event of the channel (saturation, out of range, overrun, ...)."""
+        """Handle an error event of the channel (saturation, out of range, overrun, ...)."""
         self.errors += 1
         self.last_error = f"{description} (code {code})"
 
     def on_ratio(self, ratio: float) -> ForceSample | None:
-        """A voltage ratio arrived; calibrate it (ignored while detached)."""
+        """Calibrate a voltage ratio that arrived (ignored while detached)."""
         if not self.attached:
             return None
         return self.stream.push(ratio, self._clock())
@@ -232,8 +232,9 @@ class PhidgetForceSource:
             self.state.on_error(int(exc.code), f"configuring on attach: {exc.details}")
 
     def sample(self, now_ns: int | None = None) -> float | None:
-        """Newest force, N, or None when detached or stale (monotonic clock; ``now_ns``
-        is accepted for the driver interface and not used).
+        """Return the newest force, N, or None when detached or stale (monotonic clock).
+
+        ``now_ns`` is accepted for the driver interface and not used.
         """
         s = self.state.stream.latest(self._clock())
         return None if s is None else s.force_n

@@ -222,8 +222,9 @@ class PortHandle:
 
 
 def open_port(path: str, baudrate: int) -> PortHandle:
-    """Open ``path`` non-blocking and raw at ``baudrate`` (pyserial when installed,
-    otherwise ``os.open`` and ``termios``); OSError on failure.
+    """Open ``path`` non-blocking and raw at ``baudrate``; OSError on failure.
+
+    Uses pyserial when installed, otherwise ``os.open`` and ``termios``.
     """
     try:
         import serial

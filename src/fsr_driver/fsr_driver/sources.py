@@ -73,7 +73,7 @@ class ForceSource(SensorSource):
     period_s = 0.016
 
     def poll(self, now_ns: int) -> list[Sample]:
-        """The samples to publish now (empty when the source has nothing new)."""
+        """Return the samples to publish now (empty when the source has nothing new)."""
         raise NotImplementedError
 
 
@@ -127,7 +127,7 @@ class SimForceSource(ForceSource):
         return 0, f"measuring {contract.SIM_FSR_FORCE.name}"
 
     def describe(self) -> dict:
-        """Counts of measured, non-finite and saturated true-force samples."""
+        """Return counts of measured, non-finite and saturated true-force samples."""
         return {
             "true_force_samples": self.samples,
             "nonfinite_truth": self.nonfinite,
@@ -150,18 +150,18 @@ class ReplayForceSource(ForceSource):
         self._now = 0
 
     def poll(self, now_ns: int) -> list[Sample]:
-        """The bag samples that fell due by ``now_ns`` (at most :data:`MAX_BURST`)."""
+        """Return the bag samples that fell due by ``now_ns`` (at most :data:`MAX_BURST`)."""
         self._now = now_ns
         idx, stamps = self.timeline.due(now_ns, MAX_BURST)
         forces = self.replay.values[idx, 0]
         return [(int(s), float(f)) for s, f in zip(stamps, forces, strict=True)]
 
     def status(self) -> tuple[int, str]:
-        """The replay's status (see :func:`grasp_bag.replay.replay_status`)."""
+        """Return the replay's status (see :func:`grasp_bag.replay.replay_status`)."""
         return replay_status(self.timeline, self.replay, self._now)
 
     def describe(self) -> dict:
-        """The replay's key/values (see :func:`grasp_bag.replay.replay_describe`)."""
+        """Return the replay's key/values (see :func:`grasp_bag.replay.replay_describe`)."""
         return replay_describe(self.timeline, self.replay)
 
 
@@ -183,7 +183,7 @@ class HardwareConfig:
 
 
 def load_calibration(path: str, params: FsrParams, kind: str):
-    """The calibration in ``path``, or the sensor model's nominal curve when it is empty.
+    """Load the calibration in ``path``, or the sensor model's nominal curve when it is empty.
 
     Raises ParameterError naming 'calibration_file' for a missing or malformed file.
     """
@@ -215,18 +215,18 @@ class HardwareForceSource(ForceSource):
         self._reads = getattr(core, "poll", None)
 
     def poll(self, now_ns: int) -> list[Sample]:
-        """The core's calibrated readings, stamped on the node clock at their receive time."""
+        """Return the core's calibrated readings, stamped on the node clock at receive time."""
         if self._reads is not None:
             self._reads(0.0)
         mono = self._clock()
         return [(now_ns - max(0, round((mono - s.t) * 1e9)), s.force_n) for s in self.core.drain()]
 
     def status(self) -> tuple[int, str]:
-        """The core's status."""
+        """Return the core's status."""
         return self.core.status()
 
     def describe(self) -> dict:
-        """The core's key/values."""
+        """Return the core's key/values."""
         return self.core.describe()
 
     def close(self) -> None:
@@ -235,7 +235,7 @@ class HardwareForceSource(ForceSource):
 
 
 def make_serial_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceSource:
-    """The ``serial`` source (ParameterError naming the parameter at fault)."""
+    """Build the ``serial`` source (ParameterError naming the parameter at fault)."""
     import time
 
     from fsr_driver.serial_source import SerialForceSource
@@ -262,7 +262,7 @@ def make_serial_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceSo
 
 
 def make_phidget_source(hw: HardwareConfig, params: FsrParams) -> HardwareForceSource:
-    """The ``phidget`` source (ParameterError naming the parameter at fault)."""
+    """Build the ``phidget`` source (ParameterError naming the parameter at fault)."""
     import time
 
     from fsr_driver.phidget_source import PhidgetForceSource, PhidgetUnavailableError
@@ -293,7 +293,7 @@ def make_source(
     replay_topic: str = "fsr/force",
     hardware: HardwareConfig | None = None,
 ) -> ForceSource:
-    """The source called ``name``; ParameterError (naming the parameter) if it cannot run."""
+    """Build the source called ``name``; ParameterError (naming the parameter) if it cannot run."""
     if name == "sim":
         return SimForceSource(node, params, seed)
     if name == "replay":

@@ -40,7 +40,7 @@ def _positive_int(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of all subcommands."""
+    """Build the argument parser of all subcommands."""
     parser = argparse.ArgumentParser(
         prog="grasp_bag",
         description="Record, play, inspect, plot and recover rosbag2 MCAP "

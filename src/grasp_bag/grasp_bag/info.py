@@ -10,7 +10,7 @@ from grasp_bag.reader import open_bag
 
 
 def bag_info(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The summary of a bag as a JSON-ready dict; raises BagError on a bad bag."""
+    """Summarise a bag as a JSON-ready dict; raises BagError on a bad bag."""
     reader = open_bag(path)
     duration = reader.duration_s
     topics = []
@@ -57,7 +57,7 @@ def _time(ns: int) -> str:
 
 
 def format_info(info: dict[str, Any]) -> str:
-    """The summary as ``ros2 bag info`` lays it out."""
+    """Format the summary as ``ros2 bag info`` lays it out."""
     rate = {
         t["name"]: ("-" if t["rate_hz"] is None else f"{t['rate_hz']:.1f} Hz")
         for t in info["topics"]

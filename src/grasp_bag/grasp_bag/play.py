@@ -65,7 +65,7 @@ def parse_remaps(remaps: Sequence[str]) -> dict[str, str]:
 
 
 def select_topics(reader: BagReader, topics: Sequence[str] | None) -> list[str]:
-    """The bag topics to play (all when None); names may be given without leading slash."""
+    """Select the bag topics to play (all when None); names may be given without leading slash."""
     available = reader.topics()
     if not topics:
         return list(available)
@@ -81,7 +81,7 @@ def select_topics(reader: BagReader, topics: Sequence[str] | None) -> list[str]:
 
 
 def playback_qos(info: TopicInfo):
-    """The QoS to publish ``info``'s topic with, from what its publishers offered."""
+    """Choose the QoS to publish ``info``'s topic with, from what its publishers offered."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     profiles = info.offered_qos_profiles
@@ -179,8 +179,9 @@ class Player:
         self.stats = PlayStats()
 
     def wait_for_subscribers(self, timeout_s: float) -> list[str]:
-        """Wait until every publisher has a subscriber, then :data:`MATCH_SETTLE_S` more;
-        the topics still without one.
+        """Wait until every publisher has a subscriber, then :data:`MATCH_SETTLE_S` more.
+
+        Return the topics still without one.
         """
         deadline = time.monotonic() + timeout_s
         while True:
@@ -195,7 +196,7 @@ class Player:
             time.sleep(0.02)
 
     def bag_time_ns(self) -> int:
-        """The bag time corresponding to now."""
+        """Return the bag time corresponding to now."""
         return self.start_ns + int((time.perf_counter() - self._wall0) * self.rate * 1e9)
 
     def stop(self) -> None:

@@ -39,7 +39,7 @@ def _get(msg: Any, path: str) -> float:
 def series_from_bag(
     reader: BagReader,
 ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], list[tuple[float, str]], list[str]]:
-    """The arrays of :func:`plot_grasp` from a bag (time from the bag start, s)."""
+    """Load the arrays of :func:`plot_grasp` from a bag (time from the bag start, s)."""
     t0 = reader.start_ns
     wanted: dict[str, list[str]] = {}
     for key, (rel, _, _, _) in SERIES.items():

@@ -172,7 +172,7 @@ def _scan_mcap(path: Path) -> _McapFile:
 
 
 def _iter_file(path: Path, topics: set[str] | None):
-    """``(schema, channel, message)`` of one file in log-time order.
+    """Yield ``(schema, channel, message)`` of one file in log-time order.
 
     When the chunks do not overlap in time (a recorder writes them so) they are read in
     order and sorted one at a time, which is faster than the reader's general k-way merge.
@@ -298,7 +298,7 @@ class BagReader:
             raise BagError(f"{self.path} has no topic {topic}") from None
 
     def count(self, topic: str | None = None) -> int:
-        """Number of messages on ``topic`` (all topics when None)."""
+        """Count the messages on ``topic`` (all topics when None)."""
         if topic is None:
             return sum(t.count for t in self._topics.values())
         return self.topic_info(topic).count
@@ -343,7 +343,7 @@ class BagReader:
 
     # --- messages ------------------------------------------------------------------------
     def raw_messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
-        """Serialised messages in log-time order, optionally only of ``topics``."""
+        """Yield serialised messages in log-time order, optionally only of ``topics``."""
         wanted = self._select(topics)
         streams = [self._raw_file(f.path, wanted) for f in self._files]
         if len(streams) == 1:
@@ -396,7 +396,7 @@ class BagReader:
 
 
 def make_typestore(files: list[_McapFile], source: str | os.PathLike[str] = "") -> Any:
-    """The Jazzy typestore plus the bag's own message definitions for types it lacks.
+    """Return the Jazzy typestore plus the bag's own message definitions for types it lacks.
 
     Raises BagError naming the topic when a type is neither known nor defined in the bag.
     """

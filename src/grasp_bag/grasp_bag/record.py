@@ -126,7 +126,7 @@ def _duration_dict(duration: Any) -> dict[str, int]:
 
 
 def qos_to_dict(qos: Any) -> dict[str, Any]:
-    """An rclpy ``QoSProfile`` as a rosbag2 format-9 ``offered_qos_profiles`` entry."""
+    """Convert an rclpy ``QoSProfile`` to a rosbag2 format-9 ``offered_qos_profiles`` entry."""
     return {
         "history": qos.history.name.lower(),
         "depth": int(qos.depth),

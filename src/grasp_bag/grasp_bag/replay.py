@@ -29,7 +29,7 @@ def _stamp_ns(msg: Any) -> int:
 
 
 def _bag_topic(available: dict[str, str], name: str) -> str | None:
-    """The bag's spelling of ``name`` (with or without the leading '/')."""
+    """Return the bag's spelling of ``name`` (with or without the leading '/')."""
     for candidate in (name, "/" + name.lstrip("/"), name.lstrip("/")):
         if candidate in available:
             return candidate
@@ -228,8 +228,9 @@ class ReplayTimeline:
         self.lag_ns = 0
 
     def start(self, t0_ns: int, now_ns: int | None = None) -> None:
-        """Play the start offset at node time ``t0_ns``; samples already due at ``now_ns``
-        (a start time in the past) are skipped, so the replay joins in step.
+        """Play the start offset at node time ``t0_ns``, skipping samples already due at ``now_ns``.
+
+        Samples already due (a start time in the past) are skipped, so the replay joins in step.
         """
         self.t0_ns = int(t0_ns)
         self._due = self.t0_ns + self._delay
@@ -252,8 +253,9 @@ class ReplayTimeline:
         return self._due is not None and not self.loop and self._cursor >= self._due.size
 
     def due(self, now_ns: int, limit: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Indices (into the replay's arrays) and node-clock stamps of the samples that
-        fall due up to ``now_ns``, oldest first, each returned once; at most ``limit``
+        """Return indices and node-clock stamps of the samples that fall due up to ``now_ns``.
+
+        Indices are into the replay's arrays; oldest first, each returned once; at most ``limit``
         (the rest follow on the next calls, with their scheduled stamps).
         """
         if self._due is None:
@@ -326,14 +328,14 @@ REPLAY_PARAMS = (
 
 
 def replay_config(values: dict) -> ReplayConfig:
-    """The :class:`ReplayConfig` of a node's parameter snapshot."""
+    """Return the :class:`ReplayConfig` of a node's parameter snapshot."""
     return ReplayConfig(
         values["bag"], values["rate"], values["start_offset"], values["start_time"], values["loop"]
     )
 
 
 def make_timeline(replay: BagReplay, cfg: ReplayConfig, now_ns: int) -> ReplayTimeline:
-    """A started timeline for ``replay`` (ParameterError naming 'start_offset')."""
+    """Start a timeline for ``replay`` (ParameterError naming 'start_offset')."""
     try:
         timeline = ReplayTimeline(replay.positions_ns, cfg.rate, cfg.start_offset, cfg.loop)
     except ValueError as exc:

@@ -41,7 +41,7 @@ class BagWriteError(Exception):
 def qos_profile(
     reliability: str, durability: str, depth: int, history: str = "keep_last"
 ) -> dict[str, Any]:
-    """A QoS profile as rosbag2 format 9 stores it in ``offered_qos_profiles``."""
+    """Convert a QoS profile to what rosbag2 format 9 stores in ``offered_qos_profiles``."""
     return {
         "history": history,
         "depth": int(depth),
@@ -108,7 +108,7 @@ def build_metadata(
     end_ns: int,
     ros_distro: str = "jazzy",
 ) -> dict[str, Any]:
-    """The ``rosbag2_bagfile_information`` of ``metadata.yaml`` in format version 9."""
+    """Return the ``rosbag2_bagfile_information`` of ``metadata.yaml`` in format version 9."""
     count = sum(t.count for t in topics)
     start = start_ns if count else 0
     duration = max(0, end_ns - start_ns) if count else 0

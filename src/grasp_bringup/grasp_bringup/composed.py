@@ -29,7 +29,7 @@ class PluginError(RuntimeError):
 
 
 def load_plugin(plugin: str) -> type:
-    """The class named by ``module:Class`` or ``/path/to/file.py:Class``."""
+    """Load the class named by ``module:Class`` or ``/path/to/file.py:Class``."""
     target, _, cls_name = plugin.rpartition(":")
     if not target or not cls_name:
         raise PluginError(f"plugin {plugin!r} is not 'module:Class'")
@@ -58,7 +58,7 @@ def load_plugin(plugin: str) -> type:
 
 
 def parse_spec(text: str) -> list[dict[str, Any]]:
-    """The node list of a composed-mode JSON spec (raises ValueError)."""
+    """Return the node list of a composed-mode JSON spec (raises ValueError)."""
     spec = json.loads(text)
     nodes = spec.get("nodes") if isinstance(spec, dict) else None
     if not isinstance(nodes, list) or not nodes:
@@ -75,8 +75,9 @@ def parse_spec(text: str) -> list[dict[str, Any]]:
 
 
 def _optional(factory: Any, name: str) -> Any:
-    """Build a node that is not required; on failure say why and return None (the other
-    nodes run on without it).
+    """Build a node that is not required; on failure say why and return None.
+
+    The other nodes run on without it.
     """
     try:
         return factory()

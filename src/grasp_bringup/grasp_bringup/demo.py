@@ -105,7 +105,7 @@ def experiment_overrides(
     law: str | None = None,
     lockstep: bool = True,
 ) -> tuple[list[tuple[str, str, str]], str]:
-    """The ``--set`` overrides of one experiment and the control law they select.
+    """Return the ``--set`` overrides of one experiment and the control law they select.
 
     Parameters
     ----------
@@ -241,7 +241,7 @@ class _Client:
             self.node.destroy_client(client)
 
     def now(self) -> float:
-        """The graph's time, s (simulated time in lockstep mode)."""
+        """Return the graph's time, s (simulated time in lockstep mode)."""
         return self.node.get_clock().now().nanoseconds * 1e-9
 
     def sleep(self, seconds: float) -> None:
@@ -278,10 +278,11 @@ TRUTH_KEYS = ("crushed", "lost", "lifted_off", "on_base", "slip_angle_rad")
 
 @dataclass
 class Recording:
-    """What the demo saw of one run: ``series[key] = (times, values)`` (graph time, s; forces
-    N, v in mm/s, v_true m/s, w and w_true rad/s, distance and height m), the supervisor's
-    states and events ``(t, text)``, and the simulator's ground truth ``(t, values)`` from
-    its diagnostics.
+    """What the demo saw of one run.
+
+    ``series[key] = (times, values)`` (graph time, s; forces N, v in mm/s, v_true m/s, w and w_true
+    rad/s, distance and height m), the supervisor's states and events ``(t, text)``, and the
+    simulator's ground truth ``(t, values)`` from its diagnostics.
     """
 
     series: dict[str, tuple[list[float], list[float]]] = field(
@@ -296,12 +297,12 @@ class Recording:
         return next((t for t, s in self.states if s == name), None)
 
     def truth_at(self, t: float) -> dict | None:
-        """The newest ground-truth sample received at or before ``t``."""
+        """Return the newest ground-truth sample received at or before ``t``."""
         return next((values for ts, values in reversed(self.truth) if ts <= t), None)
 
 
 def _truth_values(status) -> dict | None:
-    """The ground-truth flags of the simulator's diagnostics status (None for others)."""
+    """Return the ground-truth flags of the simulator's diagnostics status (None for others)."""
     kv = {v.key: v.value for v in status.values}
     if status.hardware_id != SIM_HARDWARE_ID or not all(k in kv for k in TRUTH_KEYS):
         return None
@@ -420,7 +421,7 @@ class _Signals(Recording):
         )
 
     def wait_state(self, names: Sequence[str], timeout: float, after: float = 0.0) -> str | None:
-        """The first state in ``names`` entered after graph time ``after``, or None."""
+        """Return the first state in ``names`` entered after graph time ``after``, or None."""
         deadline = time.monotonic() + timeout
         with self.lock:
             while True:
@@ -445,7 +446,7 @@ class _Signals(Recording):
 
 
 def _value_at(series: tuple[list[float], list[float]], t: float) -> float:
-    """The last sample at or before ``t`` (nan if none)."""
+    """Return the last sample at or before ``t`` (nan if none)."""
     ts, ys = series
     value = math.nan
     for ti, yi in zip(ts, ys, strict=False):
@@ -456,8 +457,9 @@ def _value_at(series: tuple[list[float], list[float]], t: float) -> float:
 
 
 def _settling(rec: Recording, t0: float, t_final: float) -> tuple[float, float, float]:
-    """First and last sample of true slip above the motion threshold in ``[t0, t_final]``,
-    and the settling time between them (nan without motion or while still moving).
+    """Return first and last sample of true slip above the motion threshold in ``[t0, t_final]``.
+
+    Also the settling time between them (nan without motion or while still moving).
     """
     w_threshold = outcomes.motion_threshold_rad_s(SENSOR_SEPARATION_M)
     (ts, vs), (_, ws) = rec.series["v_true"], rec.series["w_true"]
@@ -597,7 +599,7 @@ def _plot(
     notes: list[str],
     bag: Path | None,
 ) -> str:
-    """The figure from the bag (if recorded) or from the collected series."""
+    """Draw the figure from the bag (if recorded) or from the collected series."""
     from grasp_common.plotting import SERIES, plot_grasp
 
     if bag is not None:
@@ -623,7 +625,7 @@ def _plot(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command-line parser of the demo."""
+    """Build the command-line parser of the demo."""
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument(
         "--object",
@@ -705,7 +707,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The ``grasp_demo`` console script."""
+    """Run the ``grasp_demo`` console script."""
     args = build_parser().parse_args(argv)
     if not 0 < args.timeout <= 600:
         print(f"{PROG}: --timeout must be in (0, 600] s", file=sys.stderr)

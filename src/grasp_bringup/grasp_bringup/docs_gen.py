@@ -165,7 +165,7 @@ def _const(module, value) -> str:
 
 
 def contract_tables() -> str:
-    """The QoS, topic and service tables of docs/interface.md."""
+    """Generate the QoS, topic and service tables of docs/interface.md."""
     from grasp_common import contract
 
     listed = {id(t) for t in (*contract.TOPICS, *contract.EXTRA_TOPICS)}
@@ -219,7 +219,7 @@ def contract_tables() -> str:
 
 
 def node_params(module: str, cls: str) -> list:
-    """The ``PARAMS`` of ``module.cls`` (imports the module, starts nothing)."""
+    """Return the ``PARAMS`` of ``module.cls`` (imports the module, starts nothing)."""
     return list(getattr(importlib.import_module(module), cls).PARAMS)
 
 
@@ -231,7 +231,7 @@ def _node(exe: str) -> tuple[str, str, str]:
 
 
 def param_table(exe: str) -> str:
-    """The parameter table of one node."""
+    """Generate the parameter table of one node."""
     _, module, cls = _node(exe)
     rows = []
     for spec in node_params(module, cls):
@@ -252,7 +252,7 @@ def param_table(exe: str) -> str:
 
 
 def parameter_tables() -> str:
-    """A section per node: heading, parameter table."""
+    """Generate a section per node: heading, parameter table."""
     out = []
     for exe, module, cls in NODES:
         out += [f"## `{exe}` (`{module}:{cls}`)", "", param_table(exe)]
@@ -263,7 +263,7 @@ def parameter_tables() -> str:
 
 
 def block(name: str) -> str:
-    """The generated text of the part called ``name``."""
+    """Generate the text of the part called ``name``."""
     renderers: dict[str, Callable[[], str]] = {
         "contract": contract_tables,
         "parameters": parameter_tables,
@@ -289,7 +289,7 @@ def render(text: str, path: str = "<text>", expected: Sequence[str] | None = Non
 
 
 def default_root() -> Path:
-    """The repository this module lives in (editable install), else the working directory."""
+    """Return the repository this module lives in (editable install), else the working directory."""
     here = Path(__file__).resolve().parents[3]
     return here if (here / "docs").is_dir() else Path.cwd()
 
@@ -309,8 +309,9 @@ def outdated(root: Path) -> dict[str, tuple[str, str]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Write the generated docs, or with ``--check`` only compare them; the exit code (1: out of
-    date, 2: error).
+    """Write the generated docs, or with ``--check`` only compare them; return the exit code.
+
+    Exit code 1: out of date, 2: error.
     """
     parser = argparse.ArgumentParser(prog=COMMAND.split()[-1], description=__doc__.split("\n")[0])
     parser.add_argument(

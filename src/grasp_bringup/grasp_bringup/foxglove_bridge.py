@@ -83,7 +83,7 @@ _CDR_KINDS = {(0, 0), (0, 1), (0, 2), (0, 3)}
 
 
 def layout_path() -> Path:
-    """The Foxglove layout of the graph (``layouts/grasp.json`` of this package)."""
+    """Load the Foxglove layout of the graph (``layouts/grasp.json`` of this package)."""
     return Path(str(resources.files("grasp_bringup") / "layouts" / LAYOUT))
 
 
@@ -93,7 +93,7 @@ def is_hidden(name: str) -> bool:
 
 
 def message_definition(msgtype: str, typestore: Any) -> str:
-    """The ``ros2msg`` definition of ``msgtype``, as the bag writer stores it.
+    """Return the ``ros2msg`` definition of ``msgtype``, as the bag writer stores it.
 
     Types the typestore does not know are registered from ``share/<pkg>/msg/*.msg`` first
     (as the recorder does). Raises KeyError when no definition is found.
@@ -105,7 +105,7 @@ def message_definition(msgtype: str, typestore: Any) -> str:
 
 
 def service_definitions(srv_type: str = TRIGGER_TYPE) -> tuple[str, str]:
-    """The request and response parts of ``share/<pkg>/srv/<Name>.srv``.
+    """Return the request and response parts of ``share/<pkg>/srv/<Name>.srv``.
 
     Looked up under each ``AMENT_PREFIX_PATH`` entry and the interpreter's prefix; raises
     KeyError when the file is not found.
@@ -145,7 +145,7 @@ def subscription_qos(publishers: list[Any], depth: int) -> tuple[bool, QoSProfil
 
 
 def clock_sample_ns(data: bytes) -> int | None:
-    """The time of a serialised ``rosgraph_msgs/Clock`` (CDR), ns; None if malformed."""
+    """Return the time of a serialised ``rosgraph_msgs/Clock`` (CDR), ns; None if malformed."""
     if len(data) < 12 or data[0] != 0:
         return None
     sec, nanosec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
@@ -177,7 +177,7 @@ class GraphTime:
         self._batch = len(samples)
 
     def at(self, arrival_ns: int) -> int:
-        """The graph's time when something arrived at ``arrival_ns`` (0 before any sample)."""
+        """Return the graph's time when something arrived at ``arrival_ns`` (0 before a sample)."""
         i = bisect_right(self._arrivals, arrival_ns) - 1
         if i >= 0:
             return self._times[i]
@@ -499,8 +499,10 @@ class FoxgloveBridgeNode(Node):
         return local > 0 and self.count_publishers(name) <= local
 
     def _subscribe(self, topic: _Topic) -> None:
-        """(Re)start reading ``topic``: a tap when all its publishers are in-process hops,
-        else a raw reader with QoS matching its publishers.
+        """(Re)start reading ``topic``: a tap or a raw reader.
+
+        A tap when all its publishers are in-process hops, else a raw reader with QoS matching its
+        publishers.
         """
         self._unsubscribe(topic)
         if self._all_in_process(topic.name):
@@ -526,10 +528,11 @@ class FoxgloveBridgeNode(Node):
 
     @staticmethod
     def _make_tap(topic: _Topic) -> hops.Tap:
-        """The in-process reader of ``topic``: keeps the publisher's CDR bytes with the time
-        of publication (their reception) for the next flush, which hands them to the SDK in
-        one batch (an SDK call per message as it is published cost 11 us each, with a
-        wake-up of the SDK's sender each time; in batches of 160, 2 us: measured).
+        """Make the in-process reader of ``topic``, which keeps the publisher's CDR bytes.
+
+        The bytes are kept with the time of publication (their reception) for the next flush, which
+        hands them to the SDK in one batch (an SDK call per message as it is published cost 11 us
+        each, with a wake-up of the SDK's sender each time; in batches of 160, 2 us: measured).
         """
         now = time.time_ns
 
@@ -570,8 +573,7 @@ class FoxgloveBridgeNode(Node):
         return bool(self._graph_time) and age_ns < CLOCK_TIMEOUT_S * 1e9
 
     def _flush(self) -> None:
-        """Hand every message the readers and taps hold to the server, with its reception
-        time.
+        """Hand every message the readers and taps hold to the server, with its reception time.
 
         In the executor, on the process's grid of periodic tasks: composed with the nodes,
         in the wake-up of their 1 kHz step, after it. Tapped topics' messages wait in their
@@ -722,7 +724,7 @@ class FoxgloveBridgeNode(Node):
 
 
 def _thread_ids() -> set[int]:
-    """The ids of this process's threads (empty where /proc is not there)."""
+    """Return the ids of this process's threads (empty where /proc is not there)."""
     try:
         return {int(t) for t in os.listdir("/proc/self/task")}
     except OSError:
@@ -730,8 +732,9 @@ def _thread_ids() -> set[int]:
 
 
 def _renice(threads: set[int], nice: int) -> int:
-    """Add ``nice`` to the niceness of each thread (threads they start inherit it); how many
-    were reniced.
+    """Add ``nice`` to the niceness of each thread; return how many were reniced.
+
+    Threads they start inherit it.
     """
     done = 0
     for tid in threads:

@@ -92,7 +92,7 @@ def graph_search_path() -> list[Path]:
 
 
 def find_graph(path_or_name: str | os.PathLike[str]) -> Path:
-    """The description file for a path, or for a name searched in :func:`graph_search_path`."""
+    """Find the description file for a path, or for a name searched in :func:`graph_search_path`."""
     text = os.fspath(path_or_name)
     as_path = Path(text).expanduser()
     if as_path.is_file():
@@ -183,7 +183,7 @@ class NodeSpec:
         return dict(p for p in self.parameters if not isinstance(p, Path))
 
     def ros_args(self, graph_namespace: str = "") -> list[str]:
-        """The ``--ros-args ...`` section: name, namespace, parameters, remappings."""
+        """Build the ``--ros-args ...`` section: name, namespace, parameters, remappings."""
         out = ["--ros-args", "-r", f"__node:={self.name}"]
         ns = join_namespace(graph_namespace, self.namespace)
         if ns != "/":
@@ -257,7 +257,7 @@ class Graph:
         )
 
     def node(self, name: str) -> NodeSpec:
-        """The node called ``name`` (raises GraphError naming the known nodes)."""
+        """Return the node called ``name`` (raises GraphError naming the known nodes)."""
         for n in self.nodes:
             if n.name == name:
                 return n
@@ -271,7 +271,7 @@ class Graph:
         param_files: Iterable[tuple[str, str]] = (),
         sets: Iterable[tuple[str, str, str]] = (),
     ) -> Graph:
-        """A copy with command-line overrides applied.
+        """Return a copy with command-line overrides applied.
 
         ``param_files`` are ``(node, file)``; ``sets`` are ``(node, param, yaml_text)``;
         node ``*`` means every node. Parameter sources apply in order, later ones winning
@@ -307,7 +307,10 @@ class Graph:
 
 # --------------------------------------------------------------------------- helpers
 def join_namespace(outer: str, inner: str) -> str:
-    """The effective namespace: ``inner`` if absolute, else ``outer/inner`` ('/' if empty)."""
+    """Return the effective namespace: ``inner`` if absolute, else ``outer/inner``.
+
+    The result is '/' if it would be empty.
+    """
     if inner.startswith("/"):
         return "/" + inner.strip("/") if inner.strip("/") else "/"
     parts = [p for p in (outer.strip("/"), inner.strip("/")) if p]
@@ -323,7 +326,7 @@ def yaml_value(value: Any) -> str:
 
 
 def parse_value(text: str) -> Any:
-    """A ``--set`` value as YAML (``1`` int, ``1.0`` float, ``true`` bool, else string)."""
+    """Parse a ``--set`` value as YAML (``1`` int, ``1.0`` float, ``true`` bool, else string)."""
     try:
         return yaml.safe_load(text) if text.strip() else ""
     except yaml.YAMLError:
@@ -331,7 +334,7 @@ def parse_value(text: str) -> Any:
 
 
 def resolve_executable(node: NodeSpec) -> list[str]:
-    """The command prefix that starts ``node`` (raises GraphError when not found).
+    """Return the command prefix that starts ``node`` (raises GraphError when not found).
 
     Looks in ``<prefix>/lib/<package>/<executable>`` for each ``AMENT_PREFIX_PATH`` entry
     (colcon's ``install/<pkg>``), then ``PATH``, then beside ``sys.executable``.

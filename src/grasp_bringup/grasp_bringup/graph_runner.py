@@ -113,12 +113,12 @@ __all__ = [
 
 # --------------------------------------------------------------------------- commands
 def node_command(node: NodeSpec, graph_namespace: str = "") -> list[str]:
-    """The full command that runs ``node`` in its own process."""
+    """Return the full command that runs ``node`` in its own process."""
     return [*resolve_executable(node), *node.cli_args(graph_namespace)]
 
 
 def composed_command(graph: Graph) -> list[str]:
-    """The command that runs every node of ``graph`` in one process."""
+    """Return the command that runs every node of ``graph`` in one process."""
     missing = [n.name for n in graph.nodes if not n.plugin]
     if missing:
         raise GraphError(
@@ -140,7 +140,7 @@ def composed_command(graph: Graph) -> list[str]:
 
 
 def build_processes(graph: Graph, composed: bool = False) -> list[ProcessSpec]:
-    """The processes that run ``graph`` (raises GraphError if an executable is missing)."""
+    """Return the processes that run ``graph`` (raises GraphError if an executable is missing)."""
     if composed:
         return [ProcessSpec(COMPOSED, composed_command(graph), required=True)]
     return [
@@ -170,7 +170,7 @@ def recorder_process(
     name: str = RECORDER,
     use_sim_time: bool = False,
 ) -> RecorderSpec:
-    """The bag recorder of a graph: ``grasp_bag record -o DIR --all`` as a process spec.
+    """Return the bag recorder of a graph: ``grasp_bag record -o DIR --all`` as a process spec.
 
     It records every contract topic and every other topic that appears (``--all``), in
     ``namespace`` (the graph's, so relative contract names resolve like the nodes'). Not
@@ -211,9 +211,10 @@ def recorder_process(
 def foxglove_node(
     port: int | None = None, host: str | None = None, nice: int = 0, name: str = FOXGLOVE
 ) -> NodeSpec:
-    """The Foxglove bridge as a node of a graph (not required), listening on ``host:port``
-    (None: the bridge's defaults) at niceness ``nice`` (0: composed with the nodes, where
-    it must not lower theirs). Raises GraphError for a bad port or niceness.
+    """Return the Foxglove bridge as a node of a graph (not required).
+
+    It listens on ``host:port`` (None: the bridge's defaults) at niceness ``nice`` (0: composed with
+    the nodes, where it must not lower theirs). Raises GraphError for a bad port or niceness.
     """
     if port is not None and not 0 <= port <= 65535:
         raise GraphError(f"Foxglove port must be in 0..65535, not {port}")
@@ -237,10 +238,11 @@ def foxglove_node(
 def with_foxglove(
     graph: Graph, port: int | None = None, host: str | None = None, name: str = FOXGLOVE
 ) -> Graph:
-    """``graph`` with the Foxglove bridge as one more node (not required), for
-    ``--composed``: in the nodes' process it takes their in-process hops through taps
-    (no DDS reception for them, see :mod:`grasp_bringup.foxglove_bridge`); a bridge that
-    cannot start is reported and the other nodes run on.
+    """Return ``graph`` with the Foxglove bridge as one more node (not required).
+
+    This is for ``--composed``: in the nodes' process it takes their in-process hops through taps
+    (no DDS reception for them, see :mod:`grasp_bringup.foxglove_bridge`); a bridge that cannot
+    start is reported and the other nodes run on.
     """
     if any(n.name == name for n in graph.nodes):
         raise GraphError(f"graph '{graph.name}' already has a node '{name}'")
@@ -254,7 +256,7 @@ def foxglove_process(
     nice: int = FOXGLOVE_NICE,
     name: str = FOXGLOVE,
 ) -> ProcessSpec:
-    """The Foxglove bridge of a graph (``foxglove_bridge``) as a process spec.
+    """Return the Foxglove bridge of a graph (``foxglove_bridge``) as a process spec.
 
     It runs in ``namespace`` (the graph's, so ``grasp/start`` resolves like the nodes'
     names) and listens on ``host:port`` (None: the bridge's defaults, 127.0.0.1:8765). Not
@@ -320,7 +322,7 @@ class GraphProcess:
         self._lock = threading.Lock()
 
     def output(self, name: str) -> list[str]:
-        """A snapshot of one process's output lines."""
+        """Return a snapshot of one process's output lines."""
         return self.output_lines[name].lines()
 
     def alive(self, name: str | None = None) -> bool:
@@ -330,7 +332,7 @@ class GraphProcess:
         return all(p.alive() for p in self.processes)
 
     def returncode(self, name: str) -> int | None:
-        """The exit code of process ``name`` (None while it runs)."""
+        """Return the exit code of process ``name`` (None while it runs)."""
         return self._proc(name).returncode
 
     def poll(self) -> int | None:
@@ -412,8 +414,10 @@ class GraphProcess:
         return dict(self.exit_codes)
 
     def clean_shm(self, who: str = "the graph") -> list[str]:
-        """Remove the Fast DDS shared-memory files created since the graph started whose
-        owner is gone (a process killed or crashed); the names removed.
+        """Remove the Fast DDS shared-memory files whose owner is gone; return the names removed.
+
+        Only files created since the graph started whose owner is gone (a process killed or crashed)
+        are removed.
         """
         try:
             removed = clean_stale(only=fastdds_files() - self._shm_before, wait=True)
@@ -532,7 +536,7 @@ def _wait_until_ready(procs: Sequence[ManagedProcess], sink: LineSink | None) ->
 
 # --------------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
-    """The command-line parser (further options, e.g. recording, plug in here)."""
+    """Build the command-line parser (further options, e.g. recording, plug in here)."""
     parser = argparse.ArgumentParser(
         prog=PROG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -618,7 +622,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def extra_processes_from_args(args: argparse.Namespace, graph: Graph) -> list[ProcessSpec]:
-    """Processes that command-line options add beside the nodes: the ``--record`` recorder.
+    """Return processes that command-line options add beside the nodes: the ``--record`` recorder.
 
     They are passed to :func:`start_graph` as ``recorders`` (started first, stopped last).
     Raises GraphError for a bad combination or an unusable bag directory.
@@ -635,8 +639,9 @@ def extra_processes_from_args(args: argparse.Namespace, graph: Graph) -> list[Pr
 
 
 def foxglove_from_args(args: argparse.Namespace, graph: Graph) -> list[ProcessSpec]:
-    """The ``--foxglove`` bridge as an extra process for :func:`start_graph` (one process
-    per node); with ``--composed`` it is composed with the nodes instead (see
+    """Return the ``--foxglove`` bridge as an extra process for :func:`start_graph`.
+
+    That is one process per node; with ``--composed`` it is composed with the nodes instead (see
     :func:`with_foxglove`) and this returns nothing.
 
     Raises GraphError for ``--foxglove-port`` without ``--foxglove`` or a bad port.
@@ -652,7 +657,7 @@ def foxglove_from_args(args: argparse.Namespace, graph: Graph) -> list[ProcessSp
 
 
 def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
-    """The :meth:`Graph.with_overrides` arguments of the command line (raises GraphError)."""
+    """Return the :meth:`Graph.with_overrides` arguments of the command line (raises GraphError)."""
     sets = []
     for item in args.sets:
         target, eq, value = item.partition("=")
@@ -753,7 +758,7 @@ def _supervise(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The ``grasp_graph`` console script; returns (and exits with) the exit code."""
+    """Run the ``grasp_graph`` console script; returns (and exits with) the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     code = _run(args, parser)

@@ -38,7 +38,7 @@ class LineBuffer:
             self._cond.notify_all()
 
     def lines(self) -> list[str]:
-        """A snapshot of the buffered lines, oldest first."""
+        """Return a snapshot of the buffered lines, oldest first."""
         with self._cond:
             return list(self._lines)
 
@@ -49,11 +49,11 @@ class LineBuffer:
             return self._total
 
     def text(self) -> str:
-        """The buffered lines joined by newlines."""
+        """Return the buffered lines joined by newlines."""
         return "\n".join(self.lines())
 
     def find(self, pattern: str | re.Pattern[str]) -> str | None:
-        """The first buffered line containing ``pattern`` (a substring or a regex)."""
+        """Return the first buffered line containing ``pattern`` (a substring or a regex)."""
         match = _matcher(pattern)
         with self._cond:
             return next((line for line in self._lines if match(line)), None)

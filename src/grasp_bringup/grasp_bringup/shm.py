@@ -87,7 +87,7 @@ def is_locked(path: Path) -> bool | None:
 
 
 def _base(name: str) -> str:
-    """The segment or port a lock file or semaphore belongs to."""
+    """Return the segment or port a lock file or semaphore belongs to."""
     if name.startswith(SEM_PREFIX) and name.endswith(SEM_SUFFIX):
         return name[len(SEM_PREFIX) : -len(SEM_SUFFIX)]
     if name.endswith(LOCK_SUFFIXES):
@@ -96,7 +96,7 @@ def _base(name: str) -> str:
 
 
 def _family(base: str, names: set[str]) -> set[str]:
-    """The files of one segment or port that exist among ``names``."""
+    """Return the files of one segment or port that exist among ``names``."""
     return {
         n
         for n in (base, f"{base}_el", f"{base}_sl", f"{SEM_PREFIX}{base}{SEM_SUFFIX}")
@@ -105,8 +105,9 @@ def _family(base: str, names: set[str]) -> set[str]:
 
 
 def mapped_names(shm_dir: Path = SHM_DIR) -> set[str]:
-    """Names of ``shm_dir`` files some live process maps (processes whose maps cannot be
-    read, such as init in a container, are skipped).
+    """Return names of ``shm_dir`` files some live process maps.
+
+    Processes whose maps cannot be read, such as init in a container, are skipped.
     """
     mapped: set[str] = set()
     prefix = f"{shm_dir}/"
@@ -125,8 +126,9 @@ def mapped_names(shm_dir: Path = SHM_DIR) -> set[str]:
 
 
 def _age_s(path: Path, now: float) -> float | None:
-    """Seconds since ``path`` was last written (a lock file: since it was made); None when
-    it is gone.
+    """Return seconds since ``path`` was last written (a lock file: since it was made).
+
+    None when it is gone.
     """
     try:
         return now - path.stat().st_mtime
@@ -146,8 +148,9 @@ def stale_files(
 
 
 def _scan(shm_dir: Path, min_age_s: float, only: Iterable[str] | None) -> tuple[set[str], float]:
-    """The stale files, and how long until the youngest file kept for its age is old
-    enough to be judged (0: none).
+    """Return the stale files, and how long until the youngest file kept can be judged.
+
+    The wait is until the youngest file kept for its age is old enough to be judged (0: none).
     """
     names = fastdds_files(shm_dir)
     wanted = None if only is None else {_base(n) for n in only}

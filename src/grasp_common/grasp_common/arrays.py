@@ -40,12 +40,12 @@ def is_array(x: Any) -> bool:
 
 
 def full(n: int | None, value: float) -> Value:
-    """A float state of size ``n``: ``value`` itself when ``n`` is None, else an array."""
+    """Return a float state of size ``n``: ``value`` itself when ``n`` is None, else an array."""
     return float(value) if n is None else np.full(n, value, dtype=float)
 
 
 def falses(n: int | None) -> Value:
-    """A boolean state of size ``n`` (``False`` or an all-False array)."""
+    """Return a boolean state of size ``n`` (``False`` or an all-False array)."""
     return False if n is None else np.zeros(n, dtype=bool)
 
 
@@ -58,8 +58,9 @@ def values(n: int | None, seq) -> Value:
 
 
 def as_vector(x: Any, n: int) -> np.ndarray:
-    """``x`` as a float array of shape (n,) (no copy when it already is one; read-only view
-    for other shapes that broadcast).
+    """Return ``x`` as a float array of shape (n,).
+
+    No copy when it already is one; a read-only view for other shapes that broadcast.
     """
     if isinstance(x, _ND):
         if x.shape == (n,) and x.dtype == np.float64:
@@ -76,7 +77,7 @@ def as_size(x: Any, n: int | None) -> Value:
 
 
 def where(cond: Any, a: Any, b: Any) -> Value:
-    """``a`` where ``cond`` else ``b`` (``np.where`` on arrays)."""
+    """Return ``a`` where ``cond`` else ``b`` (``np.where`` on arrays)."""
     if isinstance(cond, _ND) or isinstance(a, _ND) or isinstance(b, _ND):
         return np.where(cond, a, b)
     return a if cond else b
@@ -184,7 +185,7 @@ def floor(x: Any) -> Value:
 
 
 def copy(x: Any) -> Any:
-    """A copy of an array state (floats are immutable: returned as they are)."""
+    """Copy an array state (floats are immutable: returned as they are)."""
     return x.copy() if isinstance(x, _ND) else x
 
 

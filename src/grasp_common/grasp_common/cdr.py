@@ -43,7 +43,7 @@ STAMPED_FLOATS: dict[str, int] = {
 
 
 def ros_type(typename: str) -> type:
-    """The rclpy message class of ``typename`` (``pkg/msg/Name``)."""
+    """Return the rclpy message class of ``typename`` (``pkg/msg/Name``)."""
     import importlib
 
     pkg, kind, name = typename.split("/")
@@ -83,7 +83,7 @@ class StampedCodec:
         self._in: dict[int, struct.Struct] = {len(self._text): self._out}
 
     def encode(self, stamp_ns: int, values: Sequence[float]) -> bytes:
-        """The CDR bytes of a message with header stamp ``stamp_ns`` and ``values``."""
+        """Serialise a message with header stamp ``stamp_ns`` and ``values`` to CDR bytes."""
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         return self._out.pack(_CDR_LE, sec, nanosec, len(self._text), self._text, *values)
 
@@ -104,13 +104,13 @@ class StampedCodec:
         return fields[1] * 1_000_000_000 + fields[2], fields[5:]
 
     def frame_of(self, data: bytes) -> str:
-        """The ``header.frame_id`` of a message's CDR bytes."""
+        """Return the ``header.frame_id`` of a message's CDR bytes."""
         length = int.from_bytes(data[12:16], "little")
         return bytes(data[16 : 16 + length - 1]).decode()
 
 
 def raw_publish(publisher) -> Callable[[bytes], None]:
-    """A function that publishes CDR bytes on ``publisher`` at the least cost.
+    """Return a function that publishes CDR bytes on ``publisher`` at the least cost.
 
     ``Publisher.publish`` enters the handle's context and tests the argument's type against
     the message class (a metaclass check) on every call, about 1.5 us together, measured;
@@ -155,7 +155,7 @@ class CdrPublisher:
         self._readers = True
 
     def new(self, **fields: Any) -> Any:
-        """A rosbags message object of this publisher's type (see :func:`message`)."""
+        """Build a rosbags message object of this publisher's type (see :func:`message`)."""
         return message(self.typename, **fields)
 
     def has_readers(self) -> bool:
@@ -181,8 +181,9 @@ def cdr_subscription(
     on_error: Callable[[Exception], None] | None = None,
     overrides: bool = True,
 ):
-    """Subscribe with rosbags' decoder: ``callback(msg)`` gets a rosbags message object
-    (``overrides``: the QoS override parameters of :func:`grasp_common.qos.overriding`).
+    """Subscribe with rosbags' decoder: ``callback(msg)`` gets a rosbags message object.
+
+    ``overrides``: the QoS override parameters of :func:`grasp_common.qos.overriding`.
     """
     from grasp_common.qos import create_subscription
 
@@ -201,8 +202,9 @@ def cdr_subscription(
 
 
 def message(typename: str, **fields: Any) -> Any:
-    """A rosbags message object of ``typename`` with zero/empty defaults for every field
-    not given (nested messages built the same way).
+    """Build a rosbags message object of ``typename`` with defaults for every field not given.
+
+    The defaults are zero/empty; nested messages are built the same way.
     """
     cls = TYPESTORE.types[typename]
     values = {}

@@ -339,7 +339,7 @@ GRIPPER_FRAME = "gripper"  # frame of the gripper: commands, joint states, deman
 
 
 def topic(name: str) -> Topic:
-    """The contract entry of a topic name."""
+    """Return the contract entry of a topic name."""
     for t in TOPICS:
         if t.name == name:
             return t

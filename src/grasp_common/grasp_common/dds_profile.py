@@ -39,8 +39,9 @@ SWITCH = "GRASP_FASTDDS_PROFILE"
 def use_project_profile(
     environ: MutableMapping[str, str] | None = None, cwd: Path | None = None
 ) -> bool:
-    """Point Fast DDS at the project's profile unless the user configured Fast DDS (see
-    the module docstring); return whether it did.
+    """Point Fast DDS at the project's profile unless the user configured Fast DDS.
+
+    See the module docstring; return whether it did.
 
     Call it before ``rclpy.init`` (the runtime's init functions do); ``environ`` defaults to
     ``os.environ``, so child processes inherit the choice (and, having a profiles file set,

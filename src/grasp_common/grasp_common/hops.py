@@ -75,17 +75,19 @@ def _topic(node: Node, resolved_name: str) -> _Topic:
 
 
 def local_publishers(node: Node, resolved_name: str) -> int:
-    """How many :class:`StampedPublisher` of ``resolved_name`` live in ``node``'s context
-    (this process's nodes composed with it).
+    """Count the :class:`StampedPublisher` of ``resolved_name`` that live in ``node``'s context.
+
+    That is, this process's nodes composed with it.
     """
     entry = _TOPICS.get((id(node.context), resolved_name))
     return entry.publishers if entry is not None else 0
 
 
 def add_tap(node: Node, resolved_name: str, tap: Tap) -> None:
-    """Call ``tap(cdr_bytes)`` for every message this process's publishers of
-    ``resolved_name`` publish (in the publishing thread, after their in-process
-    subscribers); undone with :func:`remove_tap`. See the module docstring.
+    """Call ``tap(cdr_bytes)`` for every message of this process's publishers of ``resolved_name``.
+
+    It runs in the publishing thread, after their in-process subscribers; undone with
+    :func:`remove_tap`. See the module docstring.
     """
     taps = _topic(node, resolved_name).taps
     if tap not in taps:
@@ -100,8 +102,10 @@ def remove_tap(node: Node, resolved_name: str, tap: Tap) -> None:
 
 
 class StampedPublisher:
-    """A publisher of a header-plus-floats type: in-process subscribers are called
-    directly, DDS gets the CDR bytes while any other reader is matched.
+    """A publisher of a header-plus-floats type.
+
+    In-process subscribers are called directly, DDS gets the CDR bytes while any other reader is
+    matched.
 
     ``publish(stamp_ns, values)``; ``values`` in field order (see
     :data:`grasp_common.cdr.STAMPED_FLOATS`).
@@ -130,9 +134,7 @@ class StampedPublisher:
         self.dds_published = 0
 
     def publish(self, stamp_ns: int, values: Sequence[float]) -> None:
-        """Deliver to the in-process subscribers and taps, and on DDS when a remote reader is
-        matched.
-        """
+        """Deliver to in-process subscribers and taps, and on DDS when a remote reader matches."""
         for receiver in self._receivers:
             receiver.deliver(stamp_ns, values)
         if self._taps:
@@ -155,9 +157,10 @@ class StampedPublisher:
         return self._remote
 
     def _local_readers(self) -> int:
-        """The DDS readers of this process's hop subscribers that this writer's QoS (after
-        overrides) matches: each holds one, and counts among the matched subscriptions only
-        if the profiles are compatible. Each pair is checked once (about 7 us).
+        """Return the DDS readers of this process's hop subscribers that this writer's QoS matches.
+
+        The QoS is taken after overrides: each reader holds one, and counts among the matched
+        subscriptions only if the profiles are compatible. Each pair is checked once (about 7 us).
         """
         matches = self._matches
         count = 0
@@ -288,10 +291,11 @@ def stamped_subscription(
     in_process: bool = True,
     overrides: bool = True,
 ) -> StampedSubscription:
-    """Subscribe to a header-plus-floats topic; ``callback(stamp_ns, floats)`` per sample
-    (in-process samples directly, others over DDS; a malformed one goes to ``on_error``).
-    See :class:`StampedSubscription` for ``in_process``; ``overrides`` declares the QoS
-    override parameters (:func:`grasp_common.qos.overriding`).
+    """Subscribe to a header-plus-floats topic; ``callback(stamp_ns, floats)`` per sample.
+
+    In-process samples are delivered directly, others over DDS; a malformed one goes to
+    ``on_error``. See :class:`StampedSubscription` for ``in_process``; ``overrides`` declares the
+    QoS override parameters (:func:`grasp_common.qos.overriding`).
     """
     return StampedSubscription(
         node, typename, topic, qos, callback, on_error, in_process, overrides
@@ -343,7 +347,7 @@ class StampedReader(_Receiver):
         return out
 
     def take(self) -> tuple[int, tuple[float, ...]] | None:
-        """The newest sample (largest stamp) since the last call, or None."""
+        """Return the newest sample (largest stamp) since the last call, or None."""
         samples = self.drain()
         return samples[-1] if samples else None
 

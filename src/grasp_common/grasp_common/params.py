@@ -97,7 +97,7 @@ FRAME_PREFIX = ParamSpec(
 
 
 def frame_id_spec(default: str, name: str = "frame_id", what: str = "its messages") -> ParamSpec:
-    """A node's frame id parameter (read-only: stamped into every message it publishes)."""
+    """Declare a node's frame id parameter (read-only: stamped into every message it publishes)."""
     return ParamSpec(
         name, default, f"header.frame_id of {what}, after frame_prefix", read_only=True
     )
@@ -124,7 +124,7 @@ def apply_change(
     changes: Iterable[tuple[str, Any]],
     validate: Validator | None = None,
 ) -> dict[str, Any]:
-    """The full snapshot ``changes`` would make of ``current``, validated as a whole.
+    """Return the full snapshot ``changes`` would make of ``current``, validated as a whole.
 
     ``changes`` are ``(name, value)`` pairs; names without a spec (``use_sim_time``, QoS
     overrides) are left to rclpy. Each changed value is checked against its spec, then
@@ -151,8 +151,9 @@ def apply_change(
 
 
 def rename_fields(text: str, names: Mapping[str, str]) -> str:
-    """``text`` with every whole word that is a key of ``names`` replaced by its value: a
-    core's message about its fields, told in the node's parameter names.
+    """Replace every whole word of ``text`` that is a key of ``names`` by its value.
+
+    Used to tell a core's message about its fields in the node's parameter names.
     """
     return re.sub(r"\b\w+\b", lambda m: names.get(m[0], m[0]), text)
 
@@ -235,7 +236,7 @@ def declare(
 
 # ------------------------------------------------------------------------- params files
 def params_files(argv: Sequence[str]) -> list[str]:
-    """The files named by ``--params-file`` among the ROS arguments of ``argv``.
+    """Return the files named by ``--params-file`` among the ROS arguments of ``argv``.
 
     ROS arguments are the ones after ``--ros-args``, up to a ``--`` (there may be several
     such sections).
@@ -306,8 +307,9 @@ def _check_namespace(tree: Mapping, where: str) -> None:
 
 
 def check_params_file(path: str | Path) -> None:
-    """Raise ParameterError (naming the file) unless ``path`` is a readable ROS 2 parameter
-    file: YAML whose documents map node names (or namespaces) to ``ros__parameters``
+    """Raise ParameterError (naming the file) unless ``path`` is a readable ROS 2 parameter file.
+
+    Such a file is YAML whose documents map node names (or namespaces) to ``ros__parameters``
     mappings. An empty document sets nothing and is accepted.
     """
     import yaml

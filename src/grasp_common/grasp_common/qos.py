@@ -1,5 +1,7 @@
-"""QoS profiles of the contract: reliable writers of the streams (read best effort by the
-graph), reliable commands, latched state, deep queues for services; per-topic overrides.
+"""QoS profiles of the contract, with per-topic overrides.
+
+Reliable writers of the streams (read best effort by the graph), reliable commands, latched state,
+deep queues for services; per-topic overrides.
 
 Every publisher of the graph is reliable, so a reader with rclpy's default profile
 (``QoSProfile(depth=10)``: reliable, volatile) receives every topic; a reliable writer
@@ -72,18 +74,20 @@ READER_BY_NAME = {"stream": SENSOR_DATA, "reliable": RELIABLE, "transient_local"
 
 
 def for_topic(topic) -> QoSProfile:
-    """The QoS profile the publisher of a :class:`grasp_common.contract.Topic` offers: the
-    named profile, with the topic's own KEEP_LAST depth where the contract gives one
-    (``grasp/event``: a latched history of :data:`grasp_common.contract.EVENT_HISTORY`, so
-    a late joiner asking for that depth gets the last transitions, not only the newest).
+    """Return the QoS profile the publisher of a :class:`grasp_common.contract.Topic` offers.
+
+    That is the named profile, with the topic's own KEEP_LAST depth where the contract gives one
+    (``grasp/event``: a latched history of :data:`grasp_common.contract.EVENT_HISTORY`, so a late
+    joiner asking for that depth gets the last transitions, not only the newest).
     """
     profile = BY_NAME[topic.qos]
     return profile if topic.depth is None else deep(profile, topic.depth)
 
 
 def reader_for(topic) -> QoSProfile:
-    """The QoS profile the graph's own nodes read a contract topic with: best effort
-    (:data:`SENSOR_DATA`) for the streams, the offered profile otherwise.
+    """Return the QoS profile the graph's own nodes read a contract topic with.
+
+    Best effort (:data:`SENSOR_DATA`) for the streams, the offered profile otherwise.
     """
     profile = READER_BY_NAME[topic.qos]
     return profile if topic.depth is None else deep(profile, topic.depth)
@@ -100,16 +104,20 @@ OVERRIDABLE = (
 
 
 def overriding(entity_id: str | None = None) -> QoSOverridingOptions:
-    """The rclpy QoS overriding options for :data:`OVERRIDABLE`: the entity declares the
-    read-only parameters ``qos_overrides./<topic>.<publisher|subscription>[_<entity_id>].
-    <policy>`` whose start-up values replace the profile's.
+    """Return the rclpy QoS overriding options for :data:`OVERRIDABLE`.
+
+    The entity declares the read-only parameters
+    ``qos_overrides./<topic>.<publisher|subscription>[_<entity_id>].<policy>`` whose start-up values
+    replace the profile's.
     """
     return QoSOverridingOptions(OVERRIDABLE, entity_id=entity_id)
 
 
 def copy(profile: QoSProfile) -> QoSProfile:
-    """A copy of ``profile``: rclpy applies QoS overrides to the profile it is given, in
-    place, so a shared profile (a module constant) must not be handed to it.
+    """Return a copy of ``profile``, to hand to rclpy.
+
+    rclpy applies QoS overrides to the profile it is given, in place, so a shared profile (a module
+    constant) must not be handed to it.
     """
     return _copy.copy(profile)
 
@@ -146,8 +154,9 @@ concurrent ``grasp/start`` calls 40 were never answered."""
 def create_publisher(
     node, msg_type: type, topic: str, profile: QoSProfile, overrides: bool = True, **kwargs
 ):
-    """``node.create_publisher`` with a copy of ``profile`` and, unless ``overrides`` is
-    False, the QoS override parameters of :func:`overriding`.
+    """Call ``node.create_publisher`` with a copy of ``profile`` and the QoS override parameters.
+
+    The override parameters of :func:`overriding` are declared unless ``overrides`` is False.
     """
     return node.create_publisher(
         msg_type,
@@ -167,8 +176,9 @@ def create_subscription(
     overrides: bool = True,
     **kwargs,
 ):
-    """``node.create_subscription`` with a copy of ``profile`` and, unless ``overrides`` is
-    False, the QoS override parameters of :func:`overriding`.
+    """Call ``node.create_subscription`` with a copy of ``profile`` and the QoS override parameters.
+
+    The override parameters of :func:`overriding` are declared unless ``overrides`` is False.
     """
     return node.create_subscription(
         msg_type,

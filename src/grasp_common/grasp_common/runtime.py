@@ -40,7 +40,7 @@ from grasp_common.params import ParameterError, check_params_file, params_files
 
 
 def make_executor():
-    """The executor chosen by ``GRASP_EXECUTOR`` (``events`` by default, or ``single``)."""
+    """Return the executor chosen by ``GRASP_EXECUTOR`` (``events`` by default, or ``single``)."""
     kind = os.environ.get("GRASP_EXECUTOR", "events")
     if kind == "events":
         from rclpy.experimental import EventsExecutor
@@ -147,8 +147,9 @@ def _real_time_scheduling(logger=None) -> bool:
 
 
 def _reduce_timer_slack() -> None:
-    """Ask Linux for 1 us timer slack on this thread (the default 50 us adds to every
-    wake-up of the spin loop); harmless where unsupported.
+    """Ask Linux for 1 us timer slack on this thread; harmless where unsupported.
+
+    The default 50 us adds to every wake-up of the spin loop.
     """
     try:
         import ctypes
@@ -211,9 +212,11 @@ class StopRequest:
 
 
 def init_for_stop_request(args: list[str] | None = None, **kwargs: Any) -> StopRequest:
-    """``rclpy.init`` without rclpy's signal handlers, and a :class:`StopRequest` in their
-    place (in the main thread; elsewhere rclpy's handlers as usual). The project's Fast DDS
-    profile applies unless the user configured Fast DDS (:mod:`grasp_common.dds_profile`).
+    """Call ``rclpy.init`` without rclpy's signal handlers, with a :class:`StopRequest` instead.
+
+    The :class:`StopRequest` takes their place in the main thread; elsewhere rclpy's handlers apply
+    as usual. The project's Fast DDS profile applies unless the user configured Fast DDS
+    (:mod:`grasp_common.dds_profile`).
     """
     from rclpy.signals import SignalHandlerOptions
 
@@ -236,8 +239,7 @@ def spin_nodes(
     until: Callable[[], bool] | None = None,
     real_time: bool = True,
 ) -> None:
-    """Spin ``nodes`` in one executor until shutdown, running their :func:`every`
-    callbacks on time.
+    """Spin ``nodes`` in one executor until shutdown, running their :func:`every` callbacks on time.
 
     The loop hands the executor a future that never completes, with a timeout up to the
     next periodic deadline: the executor dispatches every event of that interval in its own
@@ -308,13 +310,14 @@ def _rcl_error() -> type[Exception]:
 
 
 def _rcl_reason(exc: Exception) -> str:
-    """The rcl error message without the C source locations it ends with."""
+    """Return the rcl error message without the C source locations it ends with."""
     return re.sub(r", at [^,]+:\d+", "", str(exc)).strip()
 
 
 def check_ros_args(args: Sequence[str]) -> None:
-    """Check every ``--params-file`` of the ROS arguments in ``args`` before rcl reads it
-    (ParameterError naming the file, see :func:`grasp_common.params.check_params_file`).
+    """Check every ``--params-file`` of the ROS arguments in ``args`` before rcl reads it.
+
+    Raises ParameterError naming the file, see :func:`grasp_common.params.check_params_file`.
     """
     for path in params_files(args):
         check_params_file(path)
@@ -387,7 +390,7 @@ def run_nodes(
 
 
 def node_main(node_class: type[Node], **kwargs: Any) -> Callable[[list[str] | None], None]:
-    """A console-script ``main`` that runs one ``node_class``."""
+    """Return a console-script ``main`` that runs one ``node_class``."""
 
     def main(args: list[str] | None = None) -> None:
         prog = os.path.basename(sys.argv[0]) if sys.argv else node_class.__name__
@@ -426,7 +429,7 @@ class FastClock:
         self.sim_time = self._clock.ros_time_is_active
 
     def now_ns(self) -> int:
-        """The node clock's time, ns (the system clock unless simulated time is on)."""
+        """Return the node clock's time, ns (the system clock unless simulated time is on)."""
         if self.sim_time:
             return self._clock.now().nanoseconds
         return time.time_ns()
@@ -535,7 +538,7 @@ class LatestSample:
         self.received = 0
 
     def take(self):
-        """The newest message since the last call, or None when none arrived.
+        """Return the newest message since the last call, or None when none arrived.
 
         Older messages are taken as serialized bytes and dropped without being turned into
         Python objects; only the newest one is deserialized.
@@ -546,7 +549,7 @@ class LatestSample:
         return None if newest is None else deserialize_message(newest, self._type)
 
     def take_raw(self) -> bytes | None:
-        """The newest message since the last call as CDR bytes, or None when none arrived."""
+        """Return the newest message since the last call as CDR bytes, or None when none arrived."""
         newest = None
         handle = self._handle
         with handle:

@@ -245,9 +245,7 @@ class SampleGate:
         return {f"{prefix}_{reason}_dropped": n for reason, n in self.dropped.items()}
 
     def report(self) -> tuple[int, str]:
-        """``(WARN, text)`` if samples were dropped since the previous report, else
-        ``(OK, "")``.
-        """
+        """Return ``(WARN, text)`` if samples dropped since the last report, else ``(OK, "")``."""
         total = self.total_dropped
         new = total - self._reported
         self._reported = total
@@ -258,8 +256,10 @@ class SampleGate:
 
 
 def merge_reports(level: int, message: str, gates: list[SampleGate]) -> tuple[int, str]:
-    """A node's ``(level, message)`` with its gates' rule applied: the worse level, and the
-    gates' texts after the node's own message (unless that is just "ok").
+    """Apply its gates' rule to a node's ``(level, message)``.
+
+    The result has the worse level, and the gates' texts after the node's own message (unless that
+    is just "ok").
     """
     texts = []
     for gate in gates:
@@ -294,8 +294,10 @@ class StampOrder:
         self._run = 0
 
     def accept(self, stamp_ns: int) -> int:
-        """The step from the last accepted stamp, ns (> 0); 0 when ``stamp_ns`` starts a
-        time base (the first stamp, or a re-synchronisation); -1 when it is late.
+        """Return the step from the last accepted stamp, ns (> 0), 0 at a new time base, -1 if late.
+
+        0 when ``stamp_ns`` starts a time base (the first stamp, or a re-synchronisation); -1 when
+        it is late.
         """
         last = self.last_ns
         if last is not None and stamp_ns <= last:
@@ -376,10 +378,11 @@ class JumpGate:
         return abs(y - ref_y) <= self._speed * dt + self._slack
 
     def plausible(self, t_ns: int, y: float) -> bool:
-        """Whether ``y`` at ``t_ns`` is within reach of the last accepted sample: within
-        the speed bound, or on the course of the last accepted motion within
-        :data:`MAX_SURFACE_ACCEL_M_S2` (a surface that got faster than the bound smoothly,
-        an object falling through the fingers, is motion, not a jump).
+        """Return whether ``y`` at ``t_ns`` is within reach of the last accepted sample.
+
+        That is, within the speed bound, or on the course of the last accepted motion within
+        :data:`MAX_SURFACE_ACCEL_M_S2` (a surface that got faster than the bound smoothly, an object
+        falling through the fingers, is motion, not a jump).
         """
         if self._t_ns is None or self._near(t_ns, y, self._t_ns, self._y):
             return True

@@ -46,7 +46,7 @@ def _speed(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command-line parser of ``grasp_eval``."""
+    """Build the command-line parser of ``grasp_eval``."""
     p = argparse.ArgumentParser(
         prog="grasp_eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )

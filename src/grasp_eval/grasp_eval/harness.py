@@ -136,8 +136,10 @@ class Series:
 
 @dataclass
 class RunResult:
-    """What :func:`simulate` returns: the objects, their metrics and transitions, the recorded
-    series, the configuration, the step count and the controller.
+    """What :func:`simulate` returns.
+
+    The objects, their metrics and transitions, the recorded series, the configuration, the step
+    count and the controller.
     """
 
     objects: list[GraspObject]

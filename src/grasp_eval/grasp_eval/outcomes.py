@@ -64,26 +64,29 @@ def pct_f_dev(force_n: float, f_gt_n: float) -> float:
 def minimal_force_final(
     f_translational_n: float, f_rotational_n: float, slip_angle_rad: float
 ) -> float:
-    """F_gt of the final pose, N: the gravity torque falls with cos(theta), so an object
-    that turned by ``slip_angle_rad`` needs ``max(F_trans, F_rot cos(theta))``.
+    """Return F_gt of the final pose, N.
+
+    The gravity torque falls with cos(theta), so an object that turned by ``slip_angle_rad`` needs
+    ``max(F_trans, F_rot cos(theta))``.
     """
     return max(f_translational_n, f_rotational_n * math.cos(slip_angle_rad))
 
 
 def settling_time(first_motion_s: float, last_motion_s: float, still_moving: bool) -> float:
-    """From the first to the last instant of true slip above the motion threshold, s; nan
-    for a run that ends with the object still moving (or that never moved: nan bounds).
+    """Return the settling time, s: first to last instant of true slip above the motion threshold.
+
+    nan for a run that ends with the object still moving (or that never moved: nan bounds).
     """
     return math.nan if still_moving else last_motion_s - first_motion_s
 
 
 def motion_threshold_rad_s(sensor_separation_m: float) -> float:
-    """The rotational equivalent of :data:`MOTION_THRESHOLD_M_S` at the mice, rad/s."""
+    """Return the rotational equivalent of :data:`MOTION_THRESHOLD_M_S` at the mice, rad/s."""
     return MOTION_THRESHOLD_M_S / (sensor_separation_m / 2.0)
 
 
 def fallback_of(visited: Iterable[State]) -> str:
-    """The deepest fallback state among ``visited``: its value, or ``"none"``."""
+    """Return the deepest fallback state among ``visited``: its value, or ``"none"``."""
     seen = set(visited)
     for state in (State.HARDWARE_LIMIT_REGRASP, State.OPEN_LOOP_REGRASP):
         if state in seen:
@@ -92,7 +95,7 @@ def fallback_of(visited: Iterable[State]) -> str:
 
 
 def supervisor_outcome(final_state: State, visited: Iterable[State]) -> str:
-    """The outcome class the supervisor alone concludes from its final state and path."""
+    """Return the outcome class the supervisor alone concludes from its final state and path."""
     if final_state is State.HOLD:
         return {
             State.HARDWARE_LIMIT_REGRASP.value: HELD_HARDWARE_LIMIT,
@@ -110,7 +113,7 @@ def supervisor_outcome(final_state: State, visited: Iterable[State]) -> str:
 
 
 def classify(supervisor: str, *, crushed: bool, lost: bool, lifted_off: bool, on_base: bool) -> str:
-    """The outcome class: the ground truth where the grasp failed, else ``supervisor``.
+    """Return the outcome class: the ground truth where the grasp failed, else ``supervisor``.
 
     ``crushed``, ``lost`` (slipped out of the fingers), ``lifted_off`` (left the base at
     least once) and ``on_base`` (resting on the base at the end) are the plant's flags.
@@ -125,5 +128,5 @@ def classify(supervisor: str, *, crushed: bool, lost: bool, lifted_off: bool, on
 
 
 def supervisor_disagrees(supervisor: str, outcome: str) -> bool:
-    """The supervisor concluded a hold while the ground truth says the grasp failed."""
+    """Tell whether the supervisor concluded a hold while the ground truth says the grasp failed."""
     return supervisor in HELD and outcome not in HELD

@@ -51,14 +51,14 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 
 
 def _outcome_cell(r: dict) -> str:
-    """The outcome, and the supervisor's own conclusion where it differs."""
+    """Format the outcome, and the supervisor's own conclusion where it differs."""
     if r["supervisor_outcome"] == r["outcome"]:
         return r["outcome"]
     return f"{r['outcome']} (supervisor: {r['supervisor_outcome']})"
 
 
 def ch3_markdown(result: dict) -> str:
-    """The chapter-3 table, one row per object, ours beside the thesis' values."""
+    """Format the chapter-3 table, one row per object, ours beside the thesis' values."""
     lines = [
         f"Chapter-3 experiments, switched law (3.27) with gains (3.30) (the chapter-2 "
         "bottles: nested law (2.22), table 2.4); lift mode "
@@ -93,7 +93,7 @@ def ch3_markdown(result: dict) -> str:
 
 
 def ch2_markdown(result: dict) -> str:
-    """The chapter-2 table, one row per law, and the thesis' values in a last row."""
+    """Format the chapter-2 table, one row per law, and the thesis' values in a last row."""
     th = result["thesis"]
     lines = [
         "Chapter-2 simulation (tables 2.1, 2.2; ideal sensors, the base gone at t = 0, "
@@ -119,8 +119,10 @@ def ch2_markdown(result: dict) -> str:
 
 
 def mc_markdown(result: dict) -> str:
-    """Two tables: the outcome classes of every controller, then force, settling and slip
-    of the objects it held adaptively after a regrasp.
+    """Format two tables: the outcome classes of every controller, then the adaptive holds.
+
+    The second gives force, settling and slip of the objects each controller held adaptively after a
+    regrasp.
     """
     lines = [
         f"Monte Carlo: {result['n']} random novel objects (seed {result['seed']}), "

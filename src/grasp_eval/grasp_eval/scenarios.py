@@ -63,7 +63,7 @@ def ch3_config(
     duration_s: float = 15.0,
     transport: bool = False,
 ) -> RunConfig:
-    """The chapter-3 run; ``transport``: the default transport move after the hold."""
+    """Return the chapter-3 run; ``transport``: the default transport move after the hold."""
     base = RunConfig()
     sensors = replace(base.sensors, seed=seed)
     return replace(
@@ -77,7 +77,7 @@ def ch3_config(
 
 
 def ch2_bottles_config(lift_speed: float = DEFAULT_LIFT_SPEED, seed: int = 0) -> RunConfig:
-    """The chapter-2 experiments: nested law (2.22) with table 2.4, 0.5 N contact."""
+    """Return the chapter-2 experiments: nested law (2.22) with table 2.4, 0.5 N contact."""
     cfg = ch3_config(lift_speed, law="nested", seed=seed)
     return replace(cfg, supervisor=replace(cfg.supervisor, contact_force_n=0.5))
 
@@ -88,8 +88,9 @@ def thesis_ch3(
     seed: int = 0,
     progress: Callable[[float], None] | None = None,
 ) -> dict:
-    """Every chapter-3 experiment with realistic sensors, and the chapter-2 bottles with
-    the chapter-2 nested law (2.22) and its gains (table 2.4).
+    """Return every chapter-3 experiment with realistic sensors, and the chapter-2 bottles.
+
+    The chapter-2 bottles run with the chapter-2 nested law (2.22) and its gains (table 2.4).
     """
     objects = [CATALOG[n] for n in CHAPTER3]
     main = simulate(
@@ -243,8 +244,10 @@ def summarise(res: RunResult) -> dict:
 
 
 def _transport_summary(m: list[dict]) -> dict:
-    """``transport`` (runs with a transport only): objects transported, dropped in it,
-    and their slip in it (mm, over the objects transported and not dropped).
+    """Return the ``transport`` summary (runs with a transport only): transported, dropped, slip.
+
+    The objects transported, those dropped in it, and their slip in it (mm, over the objects
+    transported and not dropped).
     """
     if not m or "transport_started" not in m[0]:
         return {}

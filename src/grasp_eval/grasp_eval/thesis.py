@@ -102,7 +102,7 @@ DEFORMATION_MM = {"none": (0.0, 1.0), "low": (1.0, 5.0)}
 
 
 def deformation_label(mm: float) -> str:
-    """The thesis' word for a deformation: none (< 1 mm), low (1-5 mm), high."""
+    """Return the thesis' word for a deformation: none (< 1 mm), low (1-5 mm), high."""
     if mm < 1.0:
         return "none"
     return "low" if mm <= 5.0 else "high"

@@ -98,7 +98,8 @@ class DriverLimits:
 
     @cached_property
     def stopping_band_n(self) -> float:
-        """How far below ``stop_force_n`` closing at full speed starts to slow down, N:
+        """How far below ``stop_force_n`` closing at full speed starts to slow down, N.
+
         ``kappa v_max T``.
         """
         return self.contact_stiffness_n_per_m * self.max_speed_m_s * self.braking_time_s
@@ -114,7 +115,7 @@ def _value(x: Any) -> Value:
 
 
 def limit_command(v_cmd: Value, force_n: Value, gap_m: Value, limits: DriverLimits) -> Value:
-    """The closing velocity the gripper may execute: a float for scalar inputs, else an array.
+    """Return the closing velocity the gripper may execute: a float for scalar inputs, else array.
 
     Closing (positive) is capped by the braking line (module docstring): it falls from
     ``max_speed_m_s`` to zero across the stopping band below ``stop_force_n``, in

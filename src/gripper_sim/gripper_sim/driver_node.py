@@ -136,8 +136,9 @@ class SimBackend(Backend):
         self._pub.publish(stamp_ns, (velocity_m_s, 0.0, 0.0, 0.0, 0.0, 0.0))
 
     def state(self) -> tuple[float, float, float] | None:
-        """The newest simulator state ``(gap, d(gap)/dt, effort)`` (the last one if none is new), or
-        None before the first.
+        """Return the newest simulator state ``(gap, d(gap)/dt, effort)``, or None before the first.
+
+        The last one is returned if none is new.
         """
         sample = self._state.take()
         if sample is not None:
@@ -201,8 +202,9 @@ class RobotiqBackend(Backend):
         self._gripper.command(velocity_m_s)
 
     def state(self) -> tuple[float, float, float] | None:
-        """The gripper's state; None before the first reading, while the port is closed or when
-        stale.
+        """Return the gripper's state, or None.
+
+        None before the first reading, while the port is closed or when stale.
         """
         return self._gripper.state()
 
@@ -211,11 +213,11 @@ class RobotiqBackend(Backend):
         return self._gripper.age()
 
     def diagnostics(self) -> dict:
-        """The gripper's diagnostics key/values."""
+        """Return the gripper's diagnostics key/values."""
         return self._gripper.diagnostics()
 
     def health(self) -> tuple[int, str] | None:
-        """The gripper's own health, or None."""
+        """Return the gripper's own health, or None."""
         return self._gripper.health()
 
     def close(self) -> None:
@@ -224,7 +226,7 @@ class RobotiqBackend(Backend):
 
 
 def make_backend(name: str, node: Node) -> Backend:
-    """The backend called ``name`` (ParameterError naming the parameter if unknown)."""
+    """Build the backend called ``name`` (ParameterError naming the parameter if unknown)."""
     if name == "sim":
         return SimBackend(node)
     if name == "robotiq":
@@ -422,8 +424,9 @@ class GripperDriverNode(Node):
 
     @staticmethod
     def _limits(values: dict) -> DriverLimits:
-        """The limits of a parameter snapshot (ParameterError, naming the parameters, if
-        they are inconsistent).
+        """Return the limits of a parameter snapshot.
+
+        ParameterError, naming the parameters, if they are inconsistent.
         """
         try:
             return DriverLimits(**{field: values[param] for field, param in _LIMIT_PARAMS.items()})

@@ -134,13 +134,14 @@ class GraspObject:
 
     @property
     def f_static_n(self) -> float:
-        """Force below which the object at rest starts to slip: ``f_gt_n / static_ratio``
-        (both demands scale with the static ratio).
+        """Force below which the object at rest starts to slip: ``f_gt_n / static_ratio``.
+
+        Both demands scale with the static ratio.
         """
         return self.f_gt_n / self.static_ratio
 
     def to_dict(self) -> dict:
-        """The fields as a dict, with the derived ``f_gt_n`` and ``f_static_n``."""
+        """Return the fields as a dict, with the derived ``f_gt_n`` and ``f_static_n``."""
         d = asdict(self)
         d["f_gt_n"] = self.f_gt_n
         d["f_static_n"] = self.f_static_n
@@ -155,7 +156,7 @@ _STATIC_STREAM = 0x5717C  # tags the per-object stream of the static ratio
 
 
 def static_ratio_of(seed: int | None, index: int) -> float:
-    """The static ratio of novel object ``index`` of seed ``seed``: its own stream."""
+    """Draw the static ratio of novel object ``index`` of seed ``seed`` from its own stream."""
     rng = np.random.default_rng(None if seed is None else [_STATIC_STREAM, seed, index])
     return float(rng.uniform(*STATIC_RATIO_RANGE))
 
@@ -177,7 +178,7 @@ def translational(
     roll=0.0,
     source: str = "",
 ) -> GraspObject:
-    """An object whose F_gt is set by linear friction: mu = m g cos(phi) / F_gt."""
+    """Build an object whose F_gt is set by linear friction: mu = m g cos(phi) / F_gt."""
     mu = mass_kg * G * math.cos(roll) / f_gt
     r = 0.002
     return GraspObject(
@@ -212,7 +213,7 @@ def rotational(
     pivot_offset=0.002,
     source: str = "",
 ) -> GraspObject:
-    """An object whose F_gt is set by the gravity torque: r = F_gt beta / (m g cos(phi))."""
+    """Build an object whose F_gt is set by the gravity torque: r = F_gt beta / (m g cos(phi))."""
     r = f_gt * PAD_BETA_M / (mass_kg * G * math.cos(roll))
     obj = GraspObject(
         name=name,
@@ -368,7 +369,7 @@ CH2_SIM = GraspObject(
 
 
 def get_object(name: str) -> GraspObject:
-    """A catalog object by name, with a clear error listing the names."""
+    """Return a catalog object by name, with a clear error listing the names."""
     try:
         return CATALOG[name]
     except KeyError:
@@ -392,8 +393,9 @@ NOVEL_RANGES = {
 
 
 def random_objects(n: int, seed: int | None = None) -> list[GraspObject]:
-    """``n`` random novel objects drawn from :data:`NOVEL_RANGES` (reproducible by seed),
-    each with a static ratio from :func:`static_ratio_of`.
+    """Draw ``n`` random novel objects from :data:`NOVEL_RANGES` (reproducible by seed).
+
+    Each has a static ratio from :func:`static_ratio_of`.
     """
     rng = np.random.default_rng(seed)
     out = []

@@ -149,8 +149,9 @@ class TransportParams:
         return 2.0 * self.leg_s + self.pause_s
 
     def motion(self, tau: Value) -> tuple[Value, Value]:
-        """Arm acceleration (m/s^2, up positive) and velocity (m/s) at ``tau`` s after the
-        start (zero before, in the pause and after the end).
+        """Return arm acceleration (m/s^2, up positive) and velocity (m/s) at ``tau`` s after start.
+
+        Both are zero before the start, in the pause and after the end.
         """
         leg, a_max = self.leg_s, self.peak_accel_m_s2
         down_start = leg + self.pause_s
@@ -192,8 +193,9 @@ def _as_mask(mask: object, n: int | None) -> object:
 
 @dataclass
 class PlantState:
-    """Explicit state, one entry per object: floats and bools in scalar mode, else (n,)
-    arrays.
+    """Explicit state, one entry per object.
+
+    Floats and bools in scalar mode, else (n,) arrays.
     """
 
     gap: Value  # finger opening, m
@@ -220,8 +222,9 @@ class PlantState:
 
 @dataclass
 class PlantOutput:
-    """What the plant shows the world after a step (floats in scalar mode, else arrays with
-    one entry per object).
+    """What the plant shows the world after a step.
+
+    Floats in scalar mode, else arrays with one entry per object.
     """
 
     force: Value  # true applied force F_a, N
@@ -350,8 +353,9 @@ class GripperPlant:
             s.lifted_off = s.lifted_off | m
 
     def start_transport(self, mask: Value = True) -> None:
-        """Start the transport move (:class:`TransportParams`) where ``mask``, once per
-        object: an object whose transport has started keeps its start time.
+        """Start the transport move (:class:`TransportParams`) where ``mask``, once per object.
+
+        An object whose transport has started keeps its start time.
         """
         m = _as_mask(mask, self.n)
         s = self.state
@@ -369,15 +373,15 @@ class GripperPlant:
 
     # ------------------------------------------------------------------ outputs
     def force(self) -> Value:
-        """True applied force F_a = kappa * squeeze (3.6)."""
+        """Return the true applied force F_a = kappa * squeeze (3.6)."""
         return self.kappa * maximum(self.width - self.state.gap, 0.0)
 
     def output(self) -> PlantOutput:
-        """The outputs of the current state, a new object (arrays are copies)."""
+        """Return the outputs of the current state, a new object (arrays are copies)."""
         return self._outputs(self.force(), None)
 
     def _outputs(self, f: Value, out: PlantOutput | None) -> PlantOutput:
-        """The outputs for force ``f``: written into ``out`` (scalar mode), else new."""
+        """Return the outputs for force ``f``: written into ``out`` (scalar mode), else new."""
         s = self.state
         theta = s.theta
         base = s.slip + s.creep  # y_i = s + x_i theta + c

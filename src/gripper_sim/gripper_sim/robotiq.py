@@ -156,7 +156,7 @@ class Request:
     force: int = 0
 
     def registers(self) -> list[int]:
-        """The three registers written from 0x03E8."""
+        """Return the three registers written from 0x03E8."""
         action = (
             (ACT if self.activate else 0)
             | (GTO if self.go_to else 0)
@@ -198,7 +198,7 @@ class Status:
     current: int = 0  # 10 mA per count
 
     def registers(self) -> list[int]:
-        """The three registers read from 0x07D0."""
+        """Return the three registers read from 0x07D0."""
         status = (
             (ACT if self.activated else 0)
             | (GTO if self.going else 0)
@@ -278,7 +278,7 @@ MODELS = (MODEL_2F85, MODEL_2F140)
 
 
 def model_for_stroke(stroke_m: float) -> GripperModel:
-    """The model with the nearest stroke, with the stroke set to ``stroke_m``."""
+    """Return the model with the nearest stroke, with the stroke set to ``stroke_m``."""
     if not (math.isfinite(stroke_m) and stroke_m > 0):
         raise ValueError(f"stroke must be > 0 m, got {stroke_m!r}")
     nearest = min(MODELS, key=lambda m: abs(m.stroke_m - stroke_m))
@@ -286,13 +286,13 @@ def model_for_stroke(stroke_m: float) -> GripperModel:
 
 
 def register_value(register: int, span: tuple[float, float]) -> float:
-    """The value of a 0..255 SPEED or FORCE register on a linear ``span``."""
+    """Return the value of a 0..255 SPEED or FORCE register on a linear ``span``."""
     lo, hi = span
     return lo + _byte(register, "register") * (hi - lo) / 255.0
 
 
 def register_at_most(value: float, span: tuple[float, float]) -> int:
-    """The largest register whose value does not exceed ``value`` (0 below the span)."""
+    """Return the largest register whose value does not exceed ``value`` (0 below the span)."""
     lo, hi = span
     if not value >= lo:  # also NaN
         return 0
@@ -310,7 +310,7 @@ def gap_of_position(position: float, stroke_m: float) -> float:
 
 
 def position_of_gap(gap_m: float, stroke_m: float) -> float:
-    """The (fractional) POSITION count of an opening ``gap_m``."""
+    """Return the (fractional) POSITION count of an opening ``gap_m``."""
     return 255.0 * (1.0 - gap_m / stroke_m)
 
 
@@ -355,7 +355,7 @@ class PositionStreamer:
     def step(
         self, velocity_m_s: float, dt_s: float, position: int, limits: DriverLimits
     ) -> Request:
-        """The request for this cycle.
+        """Return the request for this cycle.
 
         ``velocity_m_s`` is the closing velocity (positive closes), ``dt_s`` the time since
         the previous request, ``position`` the latest POSITION reading.
@@ -508,8 +508,10 @@ class RobotiqGripper:
         self._velocity_t = self._clock()
 
     def state(self) -> tuple[float, float, float] | None:
-        """``(gap m, d(gap)/dt m/s, effort N)``; None before the first reading, while the
-        port is not open and when the newest reading is older than :data:`STALE_STATE_S`.
+        """Return ``(gap m, d(gap)/dt m/s, effort N)``, or None.
+
+        None before the first reading, while the port is not open and when the newest reading is
+        older than :data:`STALE_STATE_S`.
         """
         with self._lock:
             state, t = self._state, self._state_t
@@ -648,8 +650,9 @@ class RobotiqGripper:
         self._phase_t = now
 
     def _check_silence(self, now: float) -> None:
-        """No reply for ``reconnect_s`` (and at least :data:`SILENT_REPLIES` reply
-        timeouts): close the port; it is reopened ``reconnect_s`` later.
+        """Close the port after no reply for ``reconnect_s``; it is reopened ``reconnect_s`` later.
+
+        The port closes only after at least :data:`SILENT_REPLIES` reply timeouts as well.
         """
         since = max(self._last_reply_t, self._open_t)
         silence = max(self.settings.reconnect_s, SILENT_REPLIES * self.settings.reply_timeout_s)

@@ -101,7 +101,7 @@ class GripperPhysics:
 
     # --- the registers ----------------------------------------------------------------------
     def write(self, t: float, request: Request) -> None:
-        """The robot wrote the output registers at time ``t``."""
+        """Handle the robot writing the output registers at time ``t``."""
         self.advance(t)
         self.touch(t)
         if not request.activate:  # reset: clears the faults, stops everything
@@ -128,7 +128,7 @@ class GripperPhysics:
                 self.fault = 0
 
     def status(self, t: float) -> Status:
-        """The input registers at time ``t``."""
+        """Return the input registers at time ``t``."""
         self.advance(t)
         if t - self._last_comm > COMM_TIMEOUT_S and self.activated and self.fault == 0:
             self.fault = 0x09
@@ -145,7 +145,7 @@ class GripperPhysics:
         )
 
     def touch(self, t: float) -> None:
-        """A request of any kind arrived (it resets the 1 s communication timer)."""
+        """Note that a request of any kind arrived (it resets the 1 s communication timer)."""
         self._last_comm = t
         if self.fault == 0x09:
             self.fault = 0
@@ -361,8 +361,9 @@ class RobotiqEmulator:
         self._cut = bool(cut)
 
     def mangle_replies(self, how: str, count: int = 1) -> None:
-        """Spoil the next ``count`` replies: ``crc`` (last byte flipped), ``noise`` (random
-        bytes of the same length) or ``drop`` (no reply).
+        """Spoil the next ``count`` replies: ``crc``, ``noise`` or ``drop``.
+
+        ``crc``: last byte flipped, ``noise``: random bytes of the same length, ``drop``: no reply.
         """
         if how not in ("crc", "noise", "drop"):
             raise ValueError(f"how must be crc, noise or drop, not {how!r}")
@@ -375,12 +376,12 @@ class RobotiqEmulator:
             self.physics.inject_fault(code, self._clock())
 
     def snapshot(self) -> Status:
-        """The input registers now."""
+        """Return the input registers now."""
         with self._lock:
             return self.physics.status(self._clock())
 
     def gap_m(self) -> float:
-        """The fingers' opening now, m."""
+        """Return the fingers' opening now, m."""
         with self._lock:
             self.physics.advance(self._clock())
             return self.physics.gap_m()
@@ -518,8 +519,9 @@ class RobotiqEmulator:
 
     # --- pymodbus hooks (in the loop) -------------------------------------------------------
     def _trace(self, sending: bool, data: bytes) -> bytes:
-        """Spoil outgoing replies as :meth:`mangle_replies` asked; a request for another
-        slave gets no reply (on RS-485 another device would answer, or none).
+        """Spoil outgoing replies as :meth:`mangle_replies` asked; skip requests for another slave.
+
+        A request for another slave gets no reply (on RS-485 another device would answer, or none).
         """
         if not sending or not data:
             return data

@@ -74,7 +74,7 @@ def _stamp(header, ns: int) -> None:
 
 
 def choose_object(name: str, seed: int) -> GraspObject:
-    """A catalog object, or a random novel object drawn with ``seed``."""
+    """Return a catalog object, or a random novel object drawn with ``seed``."""
     if name == "random":
         return random_objects(1, seed=seed)[0]
     return get_object(name)

@@ -195,7 +195,7 @@ def compare_with_thesis(analysis: Analysis) -> dict[str, Any]:
 
 
 def summary(analysis: Analysis) -> dict[str, Any]:
-    """A short JSON-ready digest (what the node logs and publishes)."""
+    """Return a short JSON-ready digest (what the node logs and publishes)."""
     ind = analysis.independence
     return {
         "source": analysis.data.source,

@@ -46,7 +46,7 @@ def _fraction(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argparse parser of both sub-commands."""
+    """Build the argparse parser of both sub-commands."""
     parser = argparse.ArgumentParser(
         prog="hf_analysis",
         description="Human-factors statistics of thesis chapter 4 (tables 4.2-4.8, factor "

@@ -73,12 +73,12 @@ def pair_tests(data: pd.DataFrame) -> list[PairTest]:
 
 
 def pairs_frame(tests: list[PairTest]) -> pd.DataFrame:
-    """The pair tests as a table (one row per pair)."""
+    """Return the pair tests as a table (one row per pair)."""
     return pd.DataFrame([t.__dict__ for t in tests])
 
 
 def largest_abs(matrix: pd.DataFrame, mask: np.ndarray | None = None) -> tuple[str, str, float]:
-    """The off-diagonal entry of largest magnitude (restricted to ``mask`` if given)."""
+    """Return the off-diagonal entry of largest magnitude (restricted to ``mask`` if given)."""
     values = matrix.to_numpy(copy=True)
     allowed = ~np.eye(len(values), dtype=bool) if mask is None else mask.copy()
     np.fill_diagonal(allowed, False)

@@ -136,9 +136,10 @@ def _check_independent(complete: pd.DataFrame, source: str) -> None:
 
 
 def _check_scales(complete: pd.DataFrame, source: str) -> None:
-    """The covariance matrix in the data's own units must be positive definite in floating
-    point, as the Gaussian fits need it (DataError naming the columns whose scales differ
-    too much).
+    """Check that the covariance matrix in the data's own units is positive definite.
+
+    It must be positive definite in floating point, as the Gaussian fits need it (DataError naming
+    the columns whose scales differ too much).
     """
     x = complete.to_numpy(dtype=float)
     eigenvalues = np.linalg.eigvalsh(np.cov(x, rowvar=False))

@@ -1,5 +1,6 @@
-"""Figures of chapter 4 (matplotlib, Agg backend): histograms with fitted PDFs (figure 4.2),
-correlation heatmap, scree plot and loading plot.
+"""Figures of chapter 4 (matplotlib, Agg backend).
+
+Histograms with fitted PDFs (figure 4.2), correlation heatmap, scree plot and loading plot.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ LARGE_R = 0.5
 
 
 def find_groups(corr: pd.DataFrame, threshold: float = LARGE_R) -> list[tuple[str, ...]]:
-    """Connected components of the graph with an edge where ``|r| >= threshold``.
+    """Return connected components of the graph with an edge where ``|r| >= threshold``.
 
     Groups are ordered by size (largest first), then by the position of their first factor;
     factors inside a group keep the column order.

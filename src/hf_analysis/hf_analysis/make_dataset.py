@@ -57,7 +57,7 @@ def nearest_positive_definite(cov: np.ndarray, floor: float = 1e-10) -> tuple[np
 
 
 def whitened_normal(n: int, p: int, rng: np.random.Generator) -> np.ndarray:
-    """An ``n x p`` sample with zero mean and sample covariance (ddof=1) exactly ``I``."""
+    """Return an ``n x p`` sample with zero mean and sample covariance (ddof=1) exactly ``I``."""
     z = rng.standard_normal((n, p))
     z -= z.mean(axis=0)
     chol = np.linalg.cholesky(np.cov(z, rowvar=False, ddof=1))
@@ -66,7 +66,10 @@ def whitened_normal(n: int, p: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def make_dataset(seed: int = SEED, n: int = N_PARTICIPANTS) -> pd.DataFrame:
-    """The synthetic dataset: sample covariance = symmetrised table 4.2, means :data:`MEANS`."""
+    """Build the synthetic dataset: covariance = symmetrised table 4.2, means :data:`MEANS`.
+
+    The covariance is the sample covariance.
+    """
     target, _ = nearest_positive_definite(symmetrised_table_4_2())
     z = whitened_normal(n, len(FACTORS), np.random.default_rng(seed))
     x = z @ np.linalg.cholesky(target).T + np.array([MEANS[f] for f in FACTORS])
@@ -74,7 +77,7 @@ def make_dataset(seed: int = SEED, n: int = N_PARTICIPANTS) -> pd.DataFrame:
 
 
 def metadata(seed: int = SEED, n: int = N_PARTICIPANTS) -> dict:
-    """The companion metadata of the shipped CSV."""
+    """Return the companion metadata of the shipped CSV."""
     _, projected = nearest_positive_definite(symmetrised_table_4_2())
     return {
         "synthetic": True,

@@ -41,7 +41,7 @@ def _pcs(k: int) -> list[str]:
 
 
 def results_dict(analysis: Analysis, elapsed_s: float | None = None) -> dict[str, Any]:
-    """The ``results.json`` content (stable keys, see the README)."""
+    """Return the ``results.json`` content (stable keys, see the README)."""
     names = analysis.factors
     p, v = analysis.pca, analysis.varimax
     k = v.rotated.shape[1]
@@ -342,7 +342,7 @@ def write_tables(analysis: Analysis, out_dir: Path) -> None:
 
 
 def write_figures(analysis: Analysis, out_dir: Path) -> None:
-    """The four PNG figures."""
+    """Draw the four PNG figures."""
     figures.histograms(analysis.data.frame[analysis.factors], out_dir / FIGURE_FILES["histograms"])
     figures.correlation_heatmap(analysis.pearson, out_dir / FIGURE_FILES["correlation_heatmap"])
     figures.scree_plot(analysis.pca, out_dir / FIGURE_FILES["scree"])
@@ -371,5 +371,5 @@ def write_outputs(
 
 
 def summary_json(analysis: Analysis) -> str:
-    """The one-line JSON digest of :func:`hf_analysis.analysis.summary`."""
+    """Return the one-line JSON digest of :func:`hf_analysis.analysis.summary`."""
     return json.dumps(summary(analysis))

@@ -296,22 +296,22 @@ class LinkMonitor:
         self._next_try = float("-inf")
 
     def due(self, now: float) -> bool:
-        """True when not connected and the retry interval has passed."""
+        """Return True when not connected and the retry interval has passed."""
         return self.state != "connected" and now >= self._next_try
 
     def attempt_failed(self, now: float, reason: str) -> None:
-        """An attempt to open the device failed; try again after ``retry_s``."""
+        """Note a failed attempt to open the device; try again after ``retry_s``."""
         self.reason = reason
         self._next_try = now + self.retry_s
 
     def connected(self) -> None:
-        """The device is open."""
+        """Note that the device is open."""
         self.state = "connected"
         self.reason = ""
         self.connects += 1
 
     def lost(self, now: float, reason: str) -> None:
-        """The open device failed (unplugged, read error); look again after ``retry_s``."""
+        """Note the open device failing (unplugged, read error); look again after ``retry_s``."""
         self.state = "lost"
         self.reason = reason
         self.losses += 1

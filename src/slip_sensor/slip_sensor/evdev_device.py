@@ -59,7 +59,7 @@ class SelectorError(ValueError):
 
 
 def require_evdev():
-    """The ``evdev`` module, or :class:`EvdevUnavailableError` with the install command."""
+    """Import ``evdev``, or raise :class:`EvdevUnavailableError` with the install command."""
     try:
         import evdev
     except ImportError as exc:
@@ -165,7 +165,7 @@ def list_devices(input_dir: str = "/dev/input") -> list[DeviceInfo]:
 
 
 def match_device(selector: str, infos: Sequence[DeviceInfo]) -> DeviceInfo:
-    """The one mouse among ``infos`` that ``selector`` names.
+    """Return the one mouse among ``infos`` that ``selector`` names.
 
     Raises
     ------

@@ -103,7 +103,7 @@ def design_lowpass(params: SlipFilterParams) -> np.ndarray:
 def slip_velocities(
     v1: ArrayLike, v2: ArrayLike, separation_m: float = SENSOR_SEPARATION_M
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Translational and angular slip velocity from the two sensors' velocities.
+    """Compute translational and angular slip velocity from the two sensors' velocities.
 
     ``v = (v1 + v2) / 2`` (3.28) in m/s and ``w = (v2 - v1) / d`` (3.29) in rad/s. Floats
     give floats; anything else is taken as arrays.
@@ -202,8 +202,10 @@ def _sections_step(
 
 
 class SlipFilter:
-    """Streaming: exponential smoothing of each position, time derivative, 3rd-order 45 Hz
-    Butterworth (SOS, explicit state), then (3.28), (3.29), and integrated distance and angle.
+    """Streaming slip filter: smoothing, derivative, 3rd-order 45 Hz Butterworth, (3.28), (3.29).
+
+    Exponential smoothing of each position, time derivative, 3rd-order 45 Hz Butterworth (SOS,
+    explicit state), then (3.28), (3.29), and integrated distance and angle.
 
     For one object on Python floats or for ``n`` objects on arrays, each with two sensors.
 
@@ -230,8 +232,9 @@ class SlipFilter:
 
     # ----------------------------------------------------------------- state
     def reset(self, objects: ArrayLike | None = None) -> None:
-        """Clear the state of all objects, or of ``objects`` (bool mask or indices; array
-        mode only).
+        """Clear the state of all objects, or of ``objects``.
+
+        ``objects`` is a bool mask or indices (array mode only).
 
         The next sample of a reset object initialises it again.
         """

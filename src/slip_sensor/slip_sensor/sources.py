@@ -52,8 +52,9 @@ REPLAY_PERIOD_S = 0.001
 
 
 class MouseSource(SensorSource):
-    """Interface of a mouse-position source: it calls ``on_sample`` itself (from a timer or
-    a subscription); health and clean-up as :class:`SensorSource`.
+    """Interface of a mouse-position source: it calls ``on_sample`` itself.
+
+    It calls it from a timer or a subscription; health and clean-up as :class:`SensorSource`.
     """
 
 
@@ -101,7 +102,7 @@ class SimMouseSource(MouseSource):
         return 0, "measuring sim/surface"
 
     def describe(self) -> dict:
-        """Counts of surface, lift-off and malformed samples."""
+        """Return counts of surface, lift-off and malformed samples."""
         return {
             "surface_samples": self.samples,
             "lift_off_samples": self.lift_off,
@@ -141,11 +142,11 @@ class ReplayMouseSource(MouseSource):
             self._on_sample(t_ns, float(values[i, 0]), float(values[i, 1]))
 
     def status(self) -> tuple[int, str]:
-        """The replay's status (see :func:`grasp_bag.replay.replay_status`)."""
+        """Return the replay's status (see :func:`grasp_bag.replay.replay_status`)."""
         return replay_status(self.timeline, self.replay, self._now)
 
     def describe(self) -> dict:
-        """The replay's key/values (see :func:`grasp_bag.replay.replay_describe`)."""
+        """Return the replay's key/values (see :func:`grasp_bag.replay.replay_describe`)."""
         return replay_describe(self.timeline, self.replay)
 
 
@@ -215,11 +216,11 @@ class EvdevMouseSource(MouseSource):
         self._on_sample(self._clock.now().nanoseconds, y1, y2)
 
     def status(self) -> tuple[int, str]:
-        """The mouse pair's status."""
+        """Return the mouse pair's status."""
         return self.pair.status()
 
     def describe(self) -> dict:
-        """Published samples and the mouse pair's key/values."""
+        """Return the published samples and the mouse pair's key/values."""
         return {"published_samples": self.samples, **self.pair.describe()}
 
     def close(self) -> None:
@@ -237,7 +238,7 @@ def make_source(
     replay_topics: tuple[str, str] = (contract.MOUSE1_POSITION.name, contract.MOUSE2_POSITION.name),
     evdev: EvdevConfig | None = None,
 ) -> MouseSource:
-    """The source called ``name``; ParameterError (naming the parameter) if it cannot run."""
+    """Build the source called ``name``; ParameterError (naming the parameter) if it cannot run."""
     if name == "sim":
         return SimMouseSource(node, params, seed, on_sample)
     if name == "replay":
