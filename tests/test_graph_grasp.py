@@ -114,7 +114,8 @@ def one_click_grasp(
             assert {"closing", "regrasp"} <= set(states_of(state)), states_of(state)
             n = len(force)
             assert force.wait_for_count(n + int(1000 * hold_s), hold_s + 5)  # the hold
-            assert states_of(state)[-1] == "hold", states_of(state)
+            if law is not None:  # the law under test relaxed without a new regrasp
+                assert states_of(state)[-1] == "hold", states_of(state)
             final = force.messages[-1].wrench.force.z
             print(
                 f"\n{name} ({law or 'switched'}, {'lockstep' if lockstep else 'real time'}):"
