@@ -77,7 +77,6 @@ from grasp_common.sample_checks import FSR_FORCE, SLIP_V, SLIP_W, SampleGate, me
 
 _MODES = list(Mode)
 _STOP = _MODES.index(Mode.STOP)
-_CLOSE = _MODES.index(Mode.CLOSE)
 _SW = SwitchedGains()
 _NE = NestedGains()
 _RE = RelaxGains()
