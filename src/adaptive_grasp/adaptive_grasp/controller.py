@@ -119,12 +119,16 @@ class GraspController:
         estimate = maximum(self.law.hold_force(self.last, self.theta), f)
         self.held_force = where(hold, where(adapted, estimate, f), self.held_force)
         # A law that searches for its hold force (RelaxLaw) starts from the held one.
-        self.law.start_hold(hold & adapted, self.held_force, self.theta)
-        fresh = changed & (modes == _ADAPTIVE) & not_(adapted)
+        self.law.start_hold(hold, self.held_force, self.theta)
+        regrasp = changed & (modes == _ADAPTIVE)
+        fresh = regrasp & not_(adapted)
         if any_(fresh):
             self.law.reset(force=f, mask=fresh)
             adapted = adapted | fresh
+        self.law.start_regrasp(regrasp, f, self.theta)
         restart = changed & (modes == _CLOSE)
+        if any_(restart):  # a new grasp: the law starts afresh
+            self.law.reset(force=f, mask=restart)
         self.adapted = adapted & not_(restart)
         self.mode = copy(modes)
 

@@ -146,10 +146,17 @@ class ForceLaw:
         return out.f_d
 
     def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
-        """Let the objects in ``mask`` enter HOLD after an adaptive regrasp.
+        """Let the objects in ``mask`` enter a force-holding mode (HOLD, TIMEOUT).
 
         They hold ``force`` at slip angle ``theta``. The thesis' laws hold it as it is (nothing to
         do).
+        """
+
+    def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
+        """Let the objects in ``mask`` enter an adaptive regrasp at the measured ``force``.
+
+        Called on every entry into ADAPTIVE, after :meth:`reset` on a fresh one. The thesis'
+        laws keep their estimates (nothing to do).
         """
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
@@ -263,7 +270,7 @@ class SwitchedAdaptiveLaw(ForceLaw):
 
 
 # Phases of RelaxLaw (floats so that they live in the same arrays as the estimates).
-ADAPT, RELAX, KEEP = 0.0, 1.0, 2.0
+ADAPT, RELAX, KEEP, CATCH = 0.0, 1.0, 2.0, 3.0
 
 
 @dataclass(frozen=True)
@@ -289,7 +296,7 @@ class RelaxGains:
     rot_rate_per_s: float = 12.0
     w_ref_rad_s: float = 0.06
     safety_margin: float = 0.012
-    relax_rate_per_s: float = 0.07
+    relax_rate_per_s: float = 0.3
     slip_step_m: float = 5e-6
     angle_step_rad: float = 2.8e-4
     min_force_n: float = 0.3
@@ -301,6 +308,9 @@ class RelaxGains:
     peak_w_rad_s: float = 0.06
     accel_ratio: float = 0.5
     hold_damping: float = 1.0
+    catch_rate_per_s: float = 8.0
+    catch_window_s: float = 0.03
+    peak_lag_s: float = 0.02
 
     def __post_init__(self) -> None:
         for name in (
@@ -379,6 +389,8 @@ class RelaxLaw(ForceLaw):
             "f_low": full(n, 0.0),  # so the force is the minimal one (a lower estimate)
             "f_slip": full(n, 0.0),  # the slip force the relaxation found (0: none yet)
             "lowering": falses(n),  # the relaxation has begun to lower the force
+            "f_c": full(n, 0.0),  # the force of a regrasp out of the relaxation (a ramp)
+            "gentle": falses(n),  # this regrasp came out of the relaxation
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
@@ -410,6 +422,22 @@ class RelaxLaw(ForceLaw):
         self.v_peak = where(new_v, v, self.v_peak)
         self.w_peak = where(new_w, w, self.w_peak)
         self.f_low = where(new_v | new_w, force, self.f_low)
+        # A regrasp out of the relaxation (static friction let go at a force close to the
+        # minimum): the force ramps up by catch_rate_per_s of itself per second while the
+        # slip goes on, so the force at the peak slip velocity is measured while it changes
+        # slowly.
+        gentle = self.gentle
+        if any_(gentle):
+            slipping = running & ((v > gn.peak_v_m_s) | (w > gn.peak_w_rad_s))
+            f_c = self.f_c = where(
+                gentle & slipping, self.cap(self.f_c * (1.0 + gn.catch_rate_per_s * dt)), self.f_c
+            )
+            f_d = where(gentle, f_c, f_d)
+            f_dv = where(gentle, f_c, f_dv)
+            f_dw = where(gentle, f_c, f_dw)
+            self.a_hat = where(gentle, f_c / g_eff, self.a_hat)
+            b_hat = self.b_hat = where(gentle, f_c / maximum(cos_t, 1e-3), b_hat)
+            a_n = where(gentle, f_c, a_n)
         return LawOutput(self.inner(force, f_d), f_d, f_dv, f_dw, a_n, b_hat)
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
@@ -422,13 +450,15 @@ class RelaxLaw(ForceLaw):
         if not any_(mask):
             return
         f = as_size(force, n)
-        # After a regrasp out of the relaxation: the slip force it found plus the margin,
-        # one margin more on every such regrasp.
-        found = mask & self.relaxed & (self.f_slip > 0)
-        self.f_slip = where(
-            found, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)), self.f_slip
-        )
-        f = where(found, minimum(f, self.f_slip), f)
+        # After a regrasp out of the relaxation: the force at that regrasp's peak slip
+        # velocity plus the margin. There kinetic friction balanced the load, so it is the
+        # minimal force of the sliding object; the relaxation's own slip force is where
+        # static friction let go, which is lower when mu_s > mu_k and would slip again.
+        found = mask & self.gentle & (self.f_low > 0)
+        self.gentle = self.gentle & not_(mask)
+        kinetic = self.cap(self.f_low * (1.0 + self.gains.safety_margin))
+        self.f_slip = where(found, kinetic, self.f_slip)
+        f = where(found, minimum(f, kinetic), f)
         self.f_h = where(mask, f, self.f_h)
         self.phase = where(mask, where(self.relaxed, KEEP, RELAX), self.phase)
         self.relaxed = self.relaxed | mask
@@ -438,6 +468,26 @@ class RelaxLaw(ForceLaw):
         self.window = where(mask, 0.0, self.window)
         self.interval = where(mask, 0.0, self.interval)
         self.lowering = self.lowering & not_(mask)
+
+    def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
+        """Start a regrasp at the measured ``force``: it is a lower bound of the minimum.
+
+        The force failed to hold, so the estimates start no lower (a_hat g >= F,
+        b_hat cos(theta) >= F) and the slip-velocity peaks are taken afresh.
+        """
+        n = self.n
+        if not any_(mask):
+            return
+        f = as_size(force, n)
+        self.a_hat = where(mask, maximum(self.a_hat, f / self.g), self.a_hat)
+        c = maximum(cos(as_size(theta, n)), 1e-3)
+        self.b_hat = where(mask, maximum(self.b_hat, f / c), self.b_hat)
+        for name in ("v_peak", "w_peak", "f_low"):
+            setattr(self, name, where(mask, 0.0, getattr(self, name)))
+        self.f_c = where(mask, f, self.f_c)
+        # Every regrasp after the relaxation ramps (a transport slip too: see
+        # docs/known-limitations.md).
+        self.gentle = where(mask, self.relaxed, self.gentle)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
         """Return the relaxing, then kept hold force where ``hold``, ``held`` elsewhere.
@@ -474,12 +524,35 @@ class RelaxLaw(ForceLaw):
         since = self.rest + dt
         accelerating = slipped & (since < gn.accel_ratio * self.interval)
         self.interval = where(slipped, since, self.interval)
-        bump = found | (active & (phase == KEEP) & accelerating)
-        self.f_slip = where(found, f_h, self.f_slip)
-        f_h = where(bump, self.cap(f_h * (1.0 + gn.safety_margin)), where(lower, lowered, f_h))
-        # The relaxation ends at the first micro-slip while lowering (or at the floor).
+        bump = active & (phase == KEEP) & accelerating
+        # The first micro-slip while lowering is where static friction let go. The object
+        # then slides (kinetic friction is lower when mu_s > mu_k): CATCH raises the force
+        # by catch_rate_per_s of itself per second while the slip goes on and notes the
+        # force at the peak slip velocity, where kinetic friction balances the load: the
+        # minimal force of the sliding object. Once at rest for rest_s the hold is that
+        # force plus the margin.
+        catching = active & (phase == CATCH)
+        v, w = as_size(x.v, n), as_size(x.w, n)
+        new_peak = catching & ((v > self.v_peak) | (w > self.w_peak))
+        self.v_peak = where(found, 0.0, where(catching & (v > self.v_peak), v, self.v_peak))
+        self.w_peak = where(found, 0.0, where(catching & (w > self.w_peak), w, self.w_peak))
+        self.f_low = where(found, 0.0, where(new_peak, as_size(x.force, n), self.f_low))
+        ramp = catching & (rest < gn.catch_window_s)
+        caught = catching & not_(ramp) & (rest >= gn.rest_s)
+        f_h = where(
+            bump | ramp,
+            self.cap(f_h * (1.0 + where(bump, gn.safety_margin, gn.catch_rate_per_s * dt))),
+            where(lower, lowered, f_h),
+        )
+        # The filtered slip velocity peaks peak_lag_s after the true one: the force noted
+        # there is one ramp of that length too high.
+        at_peak = self.f_low / (1.0 + gn.catch_rate_per_s * gn.peak_lag_s)
+        kinetic = self.cap(where(self.f_low > 0.0, at_peak, f_h) * (1.0 + gn.safety_margin))
+        f_h = where(caught, kinetic, f_h)
+        self.f_slip = where(caught, f_h, self.f_slip)
+        # The relaxation ends at the catch after the first micro-slip (or at the floor).
         at_floor = lower & (lowered <= gn.min_force_n)
-        self.phase = where(found | at_floor, KEEP, phase)
+        self.phase = where(found, CATCH, where(caught | at_floor, KEEP, phase))
         self.lowering = (self.lowering | lower) & not_(found | at_floor)
         self.rest = rest
         self.f_h = f_h
@@ -503,7 +576,7 @@ class RelaxLaw(ForceLaw):
     @property
     def relaxing(self) -> Value:
         """Whether an object's hold force is still being lowered towards micro-slip."""
-        return self.phase == RELAX
+        return (self.phase == RELAX) | (self.phase == CATCH)
 
 
 @dataclass(frozen=True)

@@ -363,6 +363,9 @@ def simulate(
         last_motion,
         k_end * dt,
     )
+    relaxed = getattr(ctrl.law, "relaxed", None)  # the law searched its hold force
+    for i, row in enumerate(metrics):
+        row["relaxed"] = bool(_at(relaxed, i)) if relaxed is not None else False
     if transport is not None:
         _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
     return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)

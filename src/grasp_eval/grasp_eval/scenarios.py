@@ -208,7 +208,8 @@ def summarise(res: RunResult) -> dict:
     outcome = np.array([r["outcome"] for r in m])
     concluded = np.array([r["supervisor_outcome"] for r in m])
     regrasped = np.array([r["regrasped"] for r in m])
-    adaptive = (outcome == outcomes.HELD_ADAPTIVELY) & regrasped
+    relaxed = np.array([r.get("relaxed", False) for r in m], dtype=bool)
+    adaptive = (outcome == outcomes.HELD_ADAPTIVELY) & (regrasped | relaxed)
 
     def column(key: str) -> np.ndarray:
         return np.array([r[key] for r in m], dtype=float)[adaptive]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from adaptive_grasp.laws import (
+    CATCH,
     KEEP,
     RELAX,
     LawInput,
@@ -59,14 +60,32 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     lowered = hold_until(law, 1000)
     assert lowered < 8.0 * (1.0 - 0.5 * gains.relax_rate_per_s)
     assert law.relaxing
-    # Micro-slip: a little more than slip_step_m of translation in one tick.
+    # Micro-slip: a little more than slip_step_m of translation in one tick. Static
+    # friction let go here; the force is not lowered further and the damping term acts.
     kick = 1.2 * gains.slip_step_m / DT
     during = hold_until(law, 1, v=kick)
-    f = hold_until(law, 1)  # at rest again: without the damping term k1 v
-    assert during == pytest.approx(f + gains.hold_damping * gains.k1 * kick)
+    assert law.phase == CATCH and law.relaxing
+    f_break = law.f_h
+    assert during == pytest.approx(f_break + gains.hold_damping * gains.k1 * kick)
+    # The object slides (kinetic friction is lower): the force ramps up by catch_rate_per_s
+    # while the slip goes on, and the force at the peak slip velocity is noted.
+    forces, speeds = [], [kick * (1 + k) for k in range(5)] + [kick * (5 - k) for k in range(5)]
+    f = f_break
+    for v in speeds:
+        forces.append(f)
+        f = law.hold_target(LawInput(force=f, v=v, w=0.0), True, DT, f) - (
+            gains.hold_damping * gains.k1 * v
+        )
+        law.moved = 0.0  # every tick a micro-slip step: the slip goes on
+    assert law.f_h > f_break * (1.0 + 0.5 * gains.catch_rate_per_s * 10 * DT)
+    f_peak = forces[speeds.index(max(speeds))]
+    # At rest for rest_s: the hold is the force at the peak, less the ramp over the
+    # filtered velocity's lag (peak_lag_s), plus the margin.
+    f = hold_until(law, int(gains.rest_s / DT) + 5)
     assert not law.relaxing and law.phase == KEEP
-    assert law.f_slip == pytest.approx(lowered, rel=0.01)
-    assert f == pytest.approx(law.f_slip * (1.0 + gains.safety_margin))
+    at_peak = f_peak / (1.0 + gains.catch_rate_per_s * gains.peak_lag_s)
+    assert f == pytest.approx(at_peak * (1.0 + gains.safety_margin))
+    assert law.f_slip == f
     # The estimates followed the force down.
     assert law.a_hat * 9.81 <= f + 1e-9 and law.b_hat <= f + 1e-9
     # Held from now on: at rest nothing changes ...
@@ -74,7 +93,7 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     # ... a lone micro-slip step after a rest (the force dipping by its noise) changes
     # nothing ...
     hold_until(law, 1, v=kick)
-    assert hold_until(law, 1000) == f
+    assert hold_until(law, 3000) == f  # longer than half the rest before: a lone step again
     # ... and a slip that goes on (transport: a second step 10 ms after the first) raises
     # it by the margin.
     hold_until(law, 1, v=kick)
