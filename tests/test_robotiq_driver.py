@@ -265,6 +265,17 @@ def test_a_gripper_fault_is_reported_and_reset(rig: Rig) -> None:
     assert rig.emulator.snapshot().fault == 0
 
 
+def _link_report(rig: Rig, crc: int, timeouts: int) -> str:
+    """The last status in full, with what the test waited for (pytest cuts a dict short)."""
+    s = rig.status()
+    if s is None:
+        return "no status received"
+    lines = [f"wanted crc_errors >= {crc}, timeouts >= {timeouts}, level WARN, 'CRC errors'"]
+    lines.append(f"last status: level {s.level!r}, message {s.message!r}")
+    lines += [f"  {kv.key} = {kv.value}" for kv in s.values]
+    return "\n".join(lines)
+
+
 def test_malformed_replies_are_counted_and_reported(rig: Rig) -> None:
     rig.wait_ready()
     rig.commander.velocity = 0.0
@@ -281,7 +292,7 @@ def test_malformed_replies_are_counted_and_reported(rig: Rig) -> None:
             and "CRC errors" in s.message
         ),
         5,
-    ), rig.values()
+    ), _link_report(rig, crc + 4, timeouts + 2)
     opens = before["port_opens"]
     assert rig.values()["gripper_state"] == "ready" and rig.values()["port_opens"] == opens
     n = len(rig.joints)
