@@ -544,6 +544,12 @@ def test_driver_executes_no_stale_future_or_invalid_command(domain_id: int) -> N
         run.check_safe(commands=False)  # the commands were the test's own
 
 
+def _process_state(pid: int) -> str:
+    """The state letter of ``pid`` in /proc (R, S, T, ...)."""
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().rsplit(")", 1)[1].split()[0]
+
+
 def test_resumed_controller_sends_no_executed_stale_command(domain_id: int) -> None:
     with Run(domain_id, separate=("grasp_controller",)) as run:
         executed, sent = Timed(), Timed()
@@ -551,9 +557,13 @@ def test_resumed_controller_sends_no_executed_stale_command(domain_id: int) -> N
         run.client.node.create_subscription(TwistStamped, "gripper/command", sent, _deep())
         run.hold()
         victim = run.graphs[1].processes[0]
-        t_stop = time.time_ns()
         victim.send_signal(signal.SIGSTOP)
         try:
+            # t_stop once the kernel shows the process stopped: on a busy machine the test
+            # process itself may run late between taking a time and sending the signal,
+            # and the controller's commands until the signal landed are fresh ones.
+            assert wait_for(lambda: _process_state(victim.pid) == "T", 2), "not stopped"
+            t_stop = time.time_ns()
             time.sleep(0.5)
         finally:
             t_cont = time.time_ns()
