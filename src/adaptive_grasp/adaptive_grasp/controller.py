@@ -118,8 +118,10 @@ class GraspController:
         # minimal force, ForceLaw.hold_force). A noise spike of F_d is not frozen in.
         estimate = maximum(self.law.hold_force(self.last, self.theta), f)
         self.held_force = where(hold, where(adapted, estimate, f), self.held_force)
-        # A law that searches for its hold force (RelaxLaw) starts from the held one.
-        self.law.start_hold(hold, self.held_force, self.theta)
+        # A law that searches for its hold force (RelaxLaw) starts from the held one, after
+        # its own regrasp or the initial grasp; a fallback's force is held as it is.
+        searched = hold & ((self.mode == _ADAPTIVE) | (self.mode == _CLOSE))
+        self.law.start_hold(searched, self.held_force, self.theta)
         regrasp = changed & (modes == _ADAPTIVE)
         fresh = regrasp & not_(adapted)
         if any_(fresh):

@@ -310,7 +310,7 @@ class RelaxGains:
     hold_damping: float = 1.0
     catch_rate_per_s: float = 8.0
     catch_window_s: float = 0.03
-    peak_lag_s: float = 0.02
+    peak_lag_s: float = 0.015
 
     def __post_init__(self) -> None:
         for name in (
@@ -390,7 +390,8 @@ class RelaxLaw(ForceLaw):
             "f_slip": full(n, 0.0),  # the slip force the relaxation found (0: none yet)
             "lowering": falses(n),  # the relaxation has begun to lower the force
             "f_c": full(n, 0.0),  # the force of a regrasp out of the relaxation (a ramp)
-            "gentle": falses(n),  # this regrasp came out of the relaxation
+            "searched": falses(n),  # this regrasp came out of the relaxation
+            "gentle": falses(n),  # ... and ramps (the first search of the grasp)
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
@@ -455,12 +456,17 @@ class RelaxLaw(ForceLaw):
         # minimal force of the sliding object; the relaxation's own slip force is where
         # static friction let go, which is lower when mu_s > mu_k and would slip again.
         found = mask & self.gentle & (self.f_low > 0)
+        searched = mask & self.searched
         self.gentle = self.gentle & not_(mask)
+        self.searched = self.searched & not_(mask)
         kinetic = self.cap(self.f_low * (1.0 + self.gains.safety_margin))
         self.f_slip = where(found, kinetic, self.f_slip)
         f = where(found, minimum(f, kinetic), f)
         self.f_h = where(mask, f, self.f_h)
-        self.phase = where(mask, where(self.relaxed, KEEP, RELAX), self.phase)
+        # After the relaxation's own regrasp the search is over: keep the hold. After any
+        # other (the first grasp, a slip out of a kept hold: transport) search again, not
+        # below the minimum found before.
+        self.phase = where(mask, where(searched, KEEP, RELAX), self.phase)
         self.relaxed = self.relaxed | mask
         self.moved = where(mask, 0.0, self.moved)
         self.theta_ref = where(mask, as_size(theta, n), self.theta_ref)
@@ -485,9 +491,11 @@ class RelaxLaw(ForceLaw):
         for name in ("v_peak", "w_peak", "f_low"):
             setattr(self, name, where(mask, 0.0, getattr(self, name)))
         self.f_c = where(mask, f, self.f_c)
-        # Every regrasp after the relaxation ramps (a transport slip too: see
-        # docs/known-limitations.md).
-        self.gentle = where(mask, self.relaxed, self.gentle)
+        # A regrasp out of the relaxation (RELAX, CATCH) ramps to measure the minimum; out
+        # of a kept hold (transport, a knock) the full law reacts.
+        searching = (self.phase == RELAX) | (self.phase == CATCH)
+        self.searched = where(mask, self.relaxed & searching, self.searched)
+        self.gentle = where(mask, self.searched & (self.f_slip <= 0.0), self.gentle)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
         """Return the relaxing, then kept hold force where ``hold``, ``held`` elsewhere.
@@ -516,7 +524,10 @@ class RelaxLaw(ForceLaw):
         # (Without a lower estimate, f_low = 0, only slowly.)
         floor_fast = where(self.f_low > 0.0, self.f_low * (1.0 + gn.low_margin), math.inf)
         rate = gn.relax_rate_per_s * f_h + gn.fast_rate_per_s * maximum(f_h - floor_fast, 0.0)
-        lowered = maximum(f_h - rate * dt, gn.min_force_n)
+        # Not below the minimum an earlier search found (plus its margin): after a slip out
+        # of a kept hold the search only takes back what that regrasp added.
+        floor = maximum(self.f_slip, gn.min_force_n)
+        lowered = maximum(f_h - rate * dt, floor)
         # A micro-slip step that comes sooner after the previous one than accel_ratio of
         # the interval before it: the slip accelerates, the force is too low. A lone step
         # after rest (the hold force dipping by its noise) and a decelerating creep (the
@@ -551,7 +562,7 @@ class RelaxLaw(ForceLaw):
         f_h = where(caught, kinetic, f_h)
         self.f_slip = where(caught, f_h, self.f_slip)
         # The relaxation ends at the catch after the first micro-slip (or at the floor).
-        at_floor = lower & (lowered <= gn.min_force_n)
+        at_floor = lower & (lowered <= floor)
         self.phase = where(found, CATCH, where(caught | at_floor, KEEP, phase))
         self.lowering = (self.lowering | lower) & not_(found | at_floor)
         self.rest = rest

@@ -16,7 +16,8 @@ figures 3.6-3.15; ``settling_supervisor_s`` is the supervisor's own figure, from
 detection of the slip (REGRASP) to its HOLD.
 
 Transport (``RunConfig.transport``): ``transport_delay_s`` after an object's first HOLD,
-once the lift is over, the arm moves it (:class:`gripper_sim.plant.TransportParams`: up
+once the lift is over and its hold force is settled (a relaxing law's search over: the
+grasp is done), the arm moves it (:class:`gripper_sim.plant.TransportParams`: up
 and back down, peak 0.5 g by default) while the supervisor and the controller go on as
 before (slip in hold starts a regrasp); the run is longer by the delay, the move and 1 s.
 Each object then reports ``transport_slip_mm`` (translational slip from the transport's
@@ -293,6 +294,7 @@ def simulate(
                     (so.state == hold_code)
                     & (t - sup.hold_t >= cfg.transport_delay_s)
                     & not_(plant.state.lifting)
+                    & not_(ctrl.relaxing)
                     & isnan(plant.state.transport_t0)
                 )
                 if any_(due):

@@ -185,3 +185,78 @@ def test_grasp_eval_json_names_the_recommended_law_and_its_summary_keys(tmp_path
             if s[key]["count"]:
                 assert s[key]["median"] <= s[key]["p95"]
         assert s["abs_pct_f_dev_final"]["count"] <= s["outcomes"]["held_adaptively"]
+
+
+def test_a_regrasp_starts_no_lower_than_the_force_that_failed():
+    law = RelaxLaw(None)
+    law.start_regrasp(True, 7.0, 0.3)
+    assert law.a_hat * law.g >= 7.0 - 1e-12
+    assert law.b_hat * math.cos(0.3) >= 7.0 - 1e-12
+    assert law.v_peak == law.w_peak == law.f_low == 0.0
+    out = law.step(LawInput(force=7.0, v=0.0, w=0.0, theta=0.3), DT)
+    assert out.f_d >= 7.0 - 1e-9  # F_d does not drop below the force that failed
+
+
+def _searching_law(gains: RelaxGains) -> RelaxLaw:
+    """A law whose relaxation is lowering the hold force (phase RELAX, no minimum known)."""
+    law = RelaxLaw(None, gains)
+    law.start_hold(True, 8.0, 0.0)
+    hold_until(law, 500)
+    assert law.phase == RELAX and law.f_slip == 0.0
+    return law
+
+
+def test_a_regrasp_out_of_the_relaxation_ramps_and_holds_the_force_at_the_peak():
+    """The supervisor's regrasp during the search: F_d ramps by catch_rate_per_s from the
+    force that failed (not the full law's k1 v jump); the next hold is the force measured at
+    the peak slip velocity plus the margin, and the search is over (KEEP)."""
+    gains = RelaxGains()
+    law = _searching_law(gains)
+    f0 = 5.0
+    law.start_regrasp(True, f0, 0.0)
+    speeds = [0.002 * (1 + k) for k in range(20)] + [0.002 * (20 - k) for k in range(20)]
+    forces, f = [], f0
+    for v in speeds:
+        forces.append(f)
+        out = law.step(LawInput(force=f, v=v, w=0.0), DT)
+        f = out.f_d
+    # a ramp of catch_rate_per_s per second while slipping, nothing of k1 v
+    assert f == pytest.approx(f0 * (1.0 + gains.catch_rate_per_s * DT) ** len(speeds))
+    f_peak = forces[speeds.index(max(speeds))]
+    law.start_hold(True, f, 0.0)
+    assert law.phase == KEEP
+    assert law.f_h == pytest.approx(f_peak * (1.0 + gains.safety_margin))
+
+
+def test_a_slip_out_of_a_kept_hold_gets_the_full_law_then_a_search_above_the_minimum():
+    """Transport: out of KEEP the regrasp is (3.27) with its k1 v term, and the hold after
+    it is searched again, but never below the minimum found before (f_slip)."""
+    gains = RelaxGains()
+    law = RelaxLaw(None, gains)
+    law.start_hold(True, 5.0, 0.0)
+    law.phase, law.f_slip, law.f_h = KEEP, 5.0, 5.0
+    law.start_regrasp(True, 5.0, 0.0)
+    assert not law.gentle
+    out = law.step(LawInput(force=5.0, v=0.05, w=0.0), DT)
+    assert out.f_d >= 5.0 + 0.9 * gains.k1 * 0.05
+    law.start_hold(True, 9.0, 0.0)
+    assert law.phase == RELAX
+    f = hold_until(law, 20000)
+    assert f == pytest.approx(5.0) and law.phase == KEEP
+
+
+def test_a_fallbacks_hold_is_not_relaxed():
+    """HOLD after the open-loop check (mode STOP) holds the force the fallback found."""
+    from adaptive_grasp.controller import ControllerConfig, GraspController
+    from adaptive_grasp.laws import LawConfig
+    from adaptive_grasp.supervisor import Mode
+
+    code = {m: i for i, m in enumerate(Mode)}
+    ctrl = GraspController(ControllerConfig(law=LawConfig(name="relax")), n=None)
+    for mode in (Mode.CLOSE, Mode.HOLD_FORCE, Mode.ADAPTIVE, Mode.CLOSE_SLOW, Mode.STOP):
+        ctrl.set_mode(code[mode], 6.0)
+    ctrl.set_mode(code[Mode.HOLD_FORCE], 9.0)
+    x = LawInput(force=9.0, v=0.0, w=0.0)
+    for _ in range(3000):
+        out = ctrl.step(x, DT)
+    assert out.f_d == 9.0 and not ctrl.relaxing
