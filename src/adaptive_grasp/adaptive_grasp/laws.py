@@ -296,7 +296,7 @@ class RelaxGains:
     rot_rate_per_s: float = 12.0
     w_ref_rad_s: float = 0.06
     safety_margin: float = 0.012
-    relax_rate_per_s: float = 0.3
+    relax_rate_per_s: float = 1.5
     slip_step_m: float = 5e-6
     angle_step_rad: float = 2.8e-4
     min_force_n: float = 0.3
@@ -387,6 +387,7 @@ class RelaxLaw(ForceLaw):
             "v_peak": full(n, 0.0),  # the regrasp's peak slip velocities and the force
             "w_peak": full(n, 0.0),  # measured at them: there the acceleration is zero,
             "f_low": full(n, 0.0),  # so the force is the minimal one (a lower estimate)
+            "f_break": full(n, 0.0),  # where static friction let go in the search, N
             "f_slip": full(n, 0.0),  # the slip force the relaxation found (0: none yet)
             "lowering": falses(n),  # the relaxation has begun to lower the force
             "f_c": full(n, 0.0),  # the force of a regrasp out of the relaxation (a ramp)
@@ -557,8 +558,11 @@ class RelaxLaw(ForceLaw):
         )
         # The filtered slip velocity peaks peak_lag_s after the true one: the force noted
         # there is one ramp of that length too high.
+        # ... and never below the force where static friction let go (mu_s >= mu_k).
+        self.f_break = where(found, f_h, self.f_break)
         at_peak = self.f_low / (1.0 + gn.catch_rate_per_s * gn.peak_lag_s)
-        kinetic = self.cap(where(self.f_low > 0.0, at_peak, f_h) * (1.0 + gn.safety_margin))
+        at_peak = maximum(where(self.f_low > 0.0, at_peak, f_h), self.f_break)
+        kinetic = self.cap(at_peak * (1.0 + gn.safety_margin))
         f_h = where(caught, kinetic, f_h)
         self.f_slip = where(caught, f_h, self.f_slip)
         # The relaxation ends at the catch after the first micro-slip (or at the floor).

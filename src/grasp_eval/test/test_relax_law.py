@@ -87,7 +87,7 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     assert f == pytest.approx(at_peak * (1.0 + gains.safety_margin))
     assert law.f_slip == f
     # The estimates followed the force down.
-    assert law.a_hat * 9.81 <= f + 1e-9 and law.b_hat <= f + 1e-9
+    assert law.a_hat * law.g <= f + 1e-9 and law.b_hat <= f + 1e-9
     # Held from now on: at rest nothing changes ...
     assert hold_until(law, 2000) == f
     # ... a lone micro-slip step after a rest (the force dipping by its noise) changes
