@@ -80,11 +80,13 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     assert law.f_h > f_break * (1.0 + 0.5 * gains.catch_rate_per_s * 10 * DT)
     f_peak = forces[speeds.index(max(speeds))]
     # At rest for rest_s: the hold is the force at the peak, less the ramp over the
-    # filtered velocity's lag (peak_lag_s), plus the margin.
+    # filtered velocity's lag (peak_lag_s), plus the margin ...
     f = hold_until(law, int(gains.rest_s / DT) + 5)
     assert not law.relaxing and law.phase == KEEP
-    at_peak = f_peak / (1.0 + gains.catch_rate_per_s * gains.peak_lag_s)
+    # ... and never below the force where static friction let go (mu_s >= mu_k).
+    at_peak = max(f_peak / (1.0 + gains.catch_rate_per_s * gains.peak_lag_s), f_break)
     assert f == pytest.approx(at_peak * (1.0 + gains.safety_margin))
+    assert f > f_break
     assert law.f_slip == f
     # The estimates followed the force down.
     assert law.a_hat * law.g <= f + 1e-9 and law.b_hat <= f + 1e-9
