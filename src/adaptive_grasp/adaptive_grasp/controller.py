@@ -144,6 +144,7 @@ class GraspController:
         n, mode, last = self.n, self.mode, self.last
         adaptive = mode == _ADAPTIVE
         self.theta = as_size(x.theta, n)
+        self.law.observe(x, dt)
         out = self.law.step(x, where(adaptive, dt, 0.0))
         force = as_size(x.force, n)
         hold = mode == _HOLD_FORCE
@@ -216,5 +217,8 @@ class SampleLoop:
         self.theta = where(entering, 0.0, self.theta)
         ctrl.set_mode(mode, x.force)
         self.theta = self.theta + x.w * dt
-        out = ctrl.step(LawInput(force=x.force, v=x.v, w=x.w, theta=self.theta, phi=x.phi), dt)
+        x = LawInput(
+            force=x.force, v=x.v, w=x.w, theta=self.theta, phi=x.phi, force_age=force_age_s
+        )
+        out = ctrl.step(x, dt)
         return (out.v_g if n is None else where(fresh, out.v_g, 0.0)), out

@@ -71,6 +71,7 @@ class LawInput:
     w: Value  # rotational slip velocity, rad/s
     theta: Value = 0.0  # integrated slip angle, rad
     phi: Value = 0.0  # gripper roll, rad
+    force_age: Value = 0.0  # age of the force sample at this tick, s
 
 
 @dataclass
@@ -151,6 +152,9 @@ class ForceLaw:
         They hold ``force`` at slip angle ``theta``. The thesis' laws hold it as it is (nothing to
         do).
         """
+
+    def observe(self, x: LawInput, dt: float) -> None:
+        """See every tick's measurements, whatever the mode (the thesis' laws: nothing)."""
 
     def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
         """Let the objects in ``mask`` enter an adaptive regrasp at the measured ``force``.
@@ -310,7 +314,7 @@ class RelaxGains:
     hold_damping: float = 1.0
     catch_rate_per_s: float = 8.0
     catch_window_s: float = 0.03
-    peak_lag_s: float = 0.015
+    peak_lag_s: float = 0.012
 
     def __post_init__(self) -> None:
         for name in (
@@ -388,6 +392,13 @@ class RelaxLaw(ForceLaw):
             "w_peak": full(n, 0.0),  # measured at them: there the acceleration is zero,
             "f_low": full(n, 0.0),  # so the force is the minimal one (a lower estimate)
             "f_break": full(n, 0.0),  # where static friction let go in the search, N
+            "clock": full(n, 0.0),  # s, for the force samples' times
+            "s_last": full(n, 0.0),  # the last two force samples and their times
+            "s_prev": full(n, 0.0),
+            "t_last": full(n, 0.0),
+            "t_prev": full(n, -1.0),
+            "age": full(n, math.inf),  # the last tick's force age
+            "f_lagged": full(n, 0.0),  # the force peak_lag_s ago, from the samples
             "f_slip": full(n, 0.0),  # the slip force the relaxation found (0: none yet)
             "lowering": falses(n),  # the relaxation has begun to lower the force
             "f_c": full(n, 0.0),  # the force of a regrasp out of the relaxation (a ramp)
@@ -423,7 +434,7 @@ class RelaxLaw(ForceLaw):
         new_w = running & (w > self.w_peak) & (w > gn.peak_w_rad_s)
         self.v_peak = where(new_v, v, self.v_peak)
         self.w_peak = where(new_w, w, self.w_peak)
-        self.f_low = where(new_v | new_w, force, self.f_low)
+        self.f_low = where(new_v | new_w, self.f_lagged, self.f_low)
         # A regrasp out of the relaxation (static friction let go at a force close to the
         # minimum): the force ramps up by catch_rate_per_s of itself per second while the
         # slip goes on, so the force at the peak slip velocity is measured while it changes
@@ -460,7 +471,7 @@ class RelaxLaw(ForceLaw):
         searched = mask & self.searched
         self.gentle = self.gentle & not_(mask)
         self.searched = self.searched & not_(mask)
-        kinetic = self.cap(self.f_low * (1.0 + self.gains.safety_margin))
+        kinetic = self.cap(maximum(self.f_low, self.f_break) * (1.0 + self.gains.safety_margin))
         self.f_slip = where(found, kinetic, self.f_slip)
         f = where(found, minimum(f, kinetic), f)
         self.f_h = where(mask, f, self.f_h)
@@ -475,6 +486,29 @@ class RelaxLaw(ForceLaw):
         self.window = where(mask, 0.0, self.window)
         self.interval = where(mask, 0.0, self.interval)
         self.lowering = self.lowering & not_(mask)
+
+    def observe(self, x: LawInput, dt: float) -> None:
+        """Track the force samples: ``f_lagged`` is the force ``peak_lag_s`` ago.
+
+        The force sensor's samples come every 16 ms; between them the value read is older
+        than the slip velocity. The filtered slip velocity peaks ``peak_lag_s`` after the
+        true one, so the force at the true peak is the last sample moved along the line
+        through the last two samples to that instant.
+        """
+        n = self.n
+        clock = self.clock = self.clock + dt
+        age = as_size(x.force_age, n)
+        new = age < self.age + 0.5 * dt  # a fresh sample (its age went down)
+        self.age = age
+        f = as_size(x.force, n)
+        self.s_prev = where(new, self.s_last, self.s_prev)
+        self.t_prev = where(new, self.t_last, self.t_prev)
+        self.s_last = where(new, f, self.s_last)
+        self.t_last = where(new, clock - age, self.t_last)
+        span = self.t_last - self.t_prev
+        known = (self.t_prev >= 0.0) & (span > 1e-4)
+        rate = where(known, (self.s_last - self.s_prev) / maximum(span, 1e-4), 0.0)
+        self.f_lagged = self.s_last + rate * (clock - self.gains.peak_lag_s - self.t_last)
 
     def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
         """Start a regrasp at the measured ``force``: it is a lower bound of the minimum.
@@ -548,7 +582,7 @@ class RelaxLaw(ForceLaw):
         new_peak = catching & ((v > self.v_peak) | (w > self.w_peak))
         self.v_peak = where(found, 0.0, where(catching & (v > self.v_peak), v, self.v_peak))
         self.w_peak = where(found, 0.0, where(catching & (w > self.w_peak), w, self.w_peak))
-        self.f_low = where(found, 0.0, where(new_peak, as_size(x.force, n), self.f_low))
+        self.f_low = where(found, 0.0, where(new_peak, self.f_lagged, self.f_low))
         ramp = catching & (rest < gn.catch_window_s)
         caught = catching & not_(ramp) & (rest >= gn.rest_s)
         f_h = where(
@@ -556,12 +590,9 @@ class RelaxLaw(ForceLaw):
             self.cap(f_h * (1.0 + where(bump, gn.safety_margin, gn.catch_rate_per_s * dt))),
             where(lower, lowered, f_h),
         )
-        # The filtered slip velocity peaks peak_lag_s after the true one: the force noted
-        # there is one ramp of that length too high.
-        # ... and never below the force where static friction let go (mu_s >= mu_k).
+        # ... never below the force where static friction let go (mu_s >= mu_k).
         self.f_break = where(found, f_h, self.f_break)
-        at_peak = self.f_low / (1.0 + gn.catch_rate_per_s * gn.peak_lag_s)
-        at_peak = maximum(where(self.f_low > 0.0, at_peak, f_h), self.f_break)
+        at_peak = maximum(where(self.f_low > 0.0, self.f_low, f_h), self.f_break)
         kinetic = self.cap(at_peak * (1.0 + gn.safety_margin))
         f_h = where(caught, kinetic, f_h)
         self.f_slip = where(caught, f_h, self.f_slip)

@@ -43,11 +43,25 @@ def test_rotational_estimate_grows_with_time_turning_not_with_the_angle():
     assert switched.b_hat == pytest.approx(2.5 + 16.0 * math.sin(0.3), rel=0.02)
 
 
+def tick(law: RelaxLaw, x: LawInput, hold: bool, held: float) -> float:
+    """One controller tick of the law: it observes the input (a fresh force sample every
+    tick here), then holds (``hold``) or steps."""
+    law.observe(x, DT)
+    if hold:
+        return law.hold_target(x, True, DT, held)
+    return law.step(x, DT).f_d
+
+
 def hold_until(law: RelaxLaw, steps: int, v: float = 0.0, theta: float = 0.0) -> float:
     f = law.f_h
     for _ in range(steps):
-        f = law.hold_target(LawInput(force=f, v=v, w=0.0, theta=theta), True, DT, f)
+        f = tick(law, LawInput(force=f, v=v, w=0.0, theta=theta), True, f)
     return f
+
+
+def lagged(forces: list[float], i: int, lag_s: float) -> float:
+    """The force lag_s before sample i, on the line through samples i - 1 and i."""
+    return forces[i] - (forces[i] - forces[i - 1]) / DT * lag_s
 
 
 def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_margin():
@@ -73,18 +87,16 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     f = f_break
     for v in speeds:
         forces.append(f)
-        f = law.hold_target(LawInput(force=f, v=v, w=0.0), True, DT, f) - (
-            gains.hold_damping * gains.k1 * v
-        )
+        f = tick(law, LawInput(force=f, v=v, w=0.0), True, f) - gains.hold_damping * gains.k1 * v
         law.moved = 0.0  # every tick a micro-slip step: the slip goes on
     assert law.f_h > f_break * (1.0 + 0.5 * gains.catch_rate_per_s * 10 * DT)
-    f_peak = forces[speeds.index(max(speeds))]
-    # At rest for rest_s: the hold is the force at the peak, less the ramp over the
-    # filtered velocity's lag (peak_lag_s), plus the margin ...
+    # At rest for rest_s: the hold is the force peak_lag_s before the filtered peak (where
+    # the true slip velocity peaked), plus the margin ...
+    f_peak = lagged(forces, speeds.index(max(speeds)), gains.peak_lag_s)
     f = hold_until(law, int(gains.rest_s / DT) + 5)
     assert not law.relaxing and law.phase == KEEP
     # ... and never below the force where static friction let go (mu_s >= mu_k).
-    at_peak = max(f_peak / (1.0 + gains.catch_rate_per_s * gains.peak_lag_s), f_break)
+    at_peak = max(f_peak, f_break)
     assert f == pytest.approx(at_peak * (1.0 + gains.safety_margin))
     assert f > f_break
     assert law.f_slip == f
@@ -220,11 +232,10 @@ def test_a_regrasp_out_of_the_relaxation_ramps_and_holds_the_force_at_the_peak()
     forces, f = [], f0
     for v in speeds:
         forces.append(f)
-        out = law.step(LawInput(force=f, v=v, w=0.0), DT)
-        f = out.f_d
+        f = tick(law, LawInput(force=f, v=v, w=0.0), False, f)
     # a ramp of catch_rate_per_s per second while slipping, nothing of k1 v
     assert f == pytest.approx(f0 * (1.0 + gains.catch_rate_per_s * DT) ** len(speeds))
-    f_peak = forces[speeds.index(max(speeds))]
+    f_peak = lagged(forces, speeds.index(max(speeds)), gains.peak_lag_s)
     law.start_hold(True, f, 0.0)
     assert law.phase == KEEP
     assert law.f_h == pytest.approx(f_peak * (1.0 + gains.safety_margin))
@@ -262,3 +273,29 @@ def test_a_fallbacks_hold_is_not_relaxed():
     for _ in range(3000):
         out = ctrl.step(x, DT)
     assert out.f_d == 9.0 and not ctrl.relaxing
+
+
+def test_the_force_at_the_true_peak_comes_from_the_16_ms_samples():
+    """The force sensor's samples come every 16 ms and are older than the slip velocity;
+    the law moves the last sample along the line through the last two to peak_lag_s before
+    now (where the true slip velocity peaked when the filtered one does). On a ramp that
+    is exact; in array mode each object has its own samples."""
+    gains = RelaxGains()
+    law, laws = RelaxLaw(None, gains), RelaxLaw(2, gains)
+    period = 16
+    for k in range(200):
+        t = (k + 1) * DT
+        t_sample = (k // period) * period * DT
+        x = LawInput(force=2.0 + 10.0 * t_sample, v=0.0, w=0.0, force_age=t - t_sample)
+        law.observe(x, DT)
+        xs = LawInput(
+            force=np.array([2.0 + 10.0 * t_sample, 3.0]),
+            v=0.0,
+            w=0.0,
+            force_age=np.array([t - t_sample, 0.0]),
+        )
+        laws.observe(xs, DT)
+        if k >= 2 * period:
+            assert law.f_lagged == pytest.approx(2.0 + 10.0 * (t - gains.peak_lag_s), abs=1e-9)
+            assert laws.f_lagged[0] == pytest.approx(law.f_lagged, abs=1e-12)
+            assert laws.f_lagged[1] == pytest.approx(3.0)
