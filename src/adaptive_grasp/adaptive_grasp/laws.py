@@ -311,7 +311,7 @@ class RelaxGains:
     peak_v_m_s: float = 1e-3
     peak_w_rad_s: float = 0.06
     accel_ratio: float = 0.5
-    hold_damping: float = 1.0
+    hold_damping: float = 0.3
     catch_rate_per_s: float = 8.0
     catch_window_s: float = 0.03
     peak_lag_s: float = 0.012
