@@ -472,6 +472,12 @@ class RelaxLaw(ForceLaw):
         self.gentle = self.gentle & not_(mask)
         self.searched = self.searched & not_(mask)
         kinetic = self.cap(maximum(self.f_low, self.f_break) * (1.0 + self.gains.safety_margin))
+        # A slip out of a kept hold: the minimum found was too low for what came since (a
+        # creep, a transport); the search that follows stops one margin higher each time.
+        again = mask & self.relaxed & not_(searched) & (self.f_slip > 0)
+        self.f_slip = where(
+            again, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)), self.f_slip
+        )
         self.f_slip = where(found, kinetic, self.f_slip)
         f = where(found, minimum(f, kinetic), f)
         self.f_h = where(mask, f, self.f_h)
