@@ -243,7 +243,8 @@ def test_a_regrasp_out_of_the_relaxation_ramps_and_holds_the_force_at_the_peak()
 
 def test_a_slip_out_of_a_kept_hold_gets_the_full_law_then_a_search_above_the_minimum():
     """Transport: out of KEEP the regrasp is (3.27) with its k1 v term, and the hold after
-    it is searched again, but never below the minimum found before (f_slip)."""
+    it is searched again, never below the minimum found before (f_slip), which this slip
+    has shown too low by at least one margin."""
     gains = RelaxGains()
     law = RelaxLaw(None, gains)
     law.start_hold(True, 5.0, 0.0)
@@ -255,7 +256,7 @@ def test_a_slip_out_of_a_kept_hold_gets_the_full_law_then_a_search_above_the_min
     law.start_hold(True, 9.0, 0.0)
     assert law.phase == RELAX
     f = hold_until(law, 20000)
-    assert f == pytest.approx(5.0) and law.phase == KEEP
+    assert f == pytest.approx(5.0 * (1.0 + gains.safety_margin)) and law.phase == KEEP
 
 
 def test_a_fallbacks_hold_is_not_relaxed():
