@@ -349,17 +349,22 @@ class RelaxLaw(ForceLaw):
       within the supervisor's angle limit no object needing more than b_hat(0) + gamma2
       sin(0.6 rad) = 11.5 N could be held). F_d = max(F_d^v, F_d^w) (3.18), inner loop
       v_g = -k3 (F_a - F_d).
-    * Relaxation (the first HOLD after a regrasp): the hold force F_h starts at the
-      supervisor's held force and falls by ``relax_rate_per_s`` of itself per second until
-      micro-slip (``slip_step_m`` of integrated v, or ``angle_step_rad`` of theta); then
-      F_h = F_h (1 + safety_margin): the slip force plus the margin. The estimates are
-      lowered with it (a_hat g cos(phi) <= F_h, b_hat cos(theta) <= F_h), so a regrasp
-      from this hold starts from the relaxed force.
-    * Hold (KEEP): a micro-slip that goes on (it accelerates) raises F_h by the margin
-      again (slip during hold: transport); faster slip is the supervisor's (HOLD ->
-      REGRASP). While relaxing and holding, the damping terms of (3.9) and (3.14) act on
-      top (F_h + k1 v + k2 w for v, w > 0, times ``hold_damping``): slip raises the force
-      at once, before it has moved a micro-slip step.
+    * Search (RELAX, the first HOLD of a grasp): the hold force F_h starts at the held
+      force and falls by ``relax_rate_per_s`` of itself per second until micro-slip
+      (``slip_step_m`` of integrated v, or ``angle_step_rad`` of theta): where static
+      friction lets go, at or below the kinetic minimum (mu_s >= mu_k).
+    * Catch (CATCH): F_h ramps up by ``catch_rate_per_s`` of itself per second while the
+      object slides; at the peak slip velocity kinetic friction balances the load, so the
+      force there (the samples' value ``peak_lag_s`` before the filtered peak,
+      :meth:`observe`) is the minimum. At rest again F_h is that force, never below the
+      break force, times (1 + safety_margin) (KEEP). A supervisor's regrasp out of the
+      search ramps the same way and its hold is taken the same way. The estimates follow
+      F_h down (a_hat g cos(phi) <= F_h, b_hat cos(theta) <= F_h).
+    * Hold (KEEP): a micro-slip that goes on (it accelerates) raises F_h by the margin;
+      faster slip is the supervisor's (HOLD -> REGRASP), and that regrasp is the full law
+      (transport); the search after it stops at the minimum found, one margin higher.
+      While searching and holding, ``hold_damping`` times the damping terms of (3.9) and
+      (3.14) act on top (k1 v + k2 w for v, w > 0): slip raises the force at once.
     """
 
     name = "relax"
@@ -432,9 +437,7 @@ class RelaxLaw(ForceLaw):
         running = dt > 0
         new_v = running & (v > self.v_peak) & (v > gn.peak_v_m_s)
         new_w = running & (w > self.w_peak) & (w > gn.peak_w_rad_s)
-        self.v_peak = where(new_v, v, self.v_peak)
-        self.w_peak = where(new_w, w, self.w_peak)
-        self.f_low = where(new_v | new_w, self.f_lagged, self.f_low)
+        self._note_peaks(new_v, new_w, v, w)
         # A regrasp out of the relaxation (static friction let go at a force close to the
         # minimum): the force ramps up by catch_rate_per_s of itself per second while the
         # slip goes on, so the force at the peak slip velocity is measured while it changes
@@ -471,7 +474,7 @@ class RelaxLaw(ForceLaw):
         searched = mask & self.searched
         self.gentle = self.gentle & not_(mask)
         self.searched = self.searched & not_(mask)
-        kinetic = self.cap(maximum(self.f_low, self.f_break) * (1.0 + self.gains.safety_margin))
+        kinetic = self._kinetic_hold(f)
         # A slip out of a kept hold: the minimum found was too low for what came since (a
         # creep, a transport); the search that follows stops one margin higher each time.
         again = mask & self.relaxed & not_(searched) & (self.f_slip > 0)
@@ -492,6 +495,25 @@ class RelaxLaw(ForceLaw):
         self.window = where(mask, 0.0, self.window)
         self.interval = where(mask, 0.0, self.interval)
         self.lowering = self.lowering & not_(mask)
+
+    def _forget_peaks(self, mask: Value) -> None:
+        """Start the peak slip velocities and the force at them afresh where ``mask``."""
+        for name in ("v_peak", "w_peak", "f_low"):
+            setattr(self, name, where(mask, 0.0, getattr(self, name)))
+
+    def _note_peaks(self, new_v: Value, new_w: Value, v: Value, w: Value) -> None:
+        """Note new peak slip velocities and the force at the true peak (``f_lagged``)."""
+        self.v_peak = where(new_v, v, self.v_peak)
+        self.w_peak = where(new_w, w, self.w_peak)
+        self.f_low = where(new_v | new_w, self.f_lagged, self.f_low)
+
+    def _kinetic_hold(self, without_peak: Value) -> Value:
+        """Return the hold from the force at the peak: the minimum plus the margin.
+
+        Never below the break force (mu_s >= mu_k); ``without_peak`` where none was noted.
+        """
+        at_peak = where(self.f_low > 0.0, self.f_low, without_peak)
+        return self.cap(maximum(at_peak, self.f_break) * (1.0 + self.gains.safety_margin))
 
     def observe(self, x: LawInput, dt: float) -> None:
         """Track the force samples: ``f_lagged`` is the force ``peak_lag_s`` ago.
@@ -529,13 +551,11 @@ class RelaxLaw(ForceLaw):
         self.a_hat = where(mask, maximum(self.a_hat, f / self.g), self.a_hat)
         c = maximum(cos(as_size(theta, n)), 1e-3)
         self.b_hat = where(mask, maximum(self.b_hat, f / c), self.b_hat)
-        for name in ("v_peak", "w_peak", "f_low"):
-            setattr(self, name, where(mask, 0.0, getattr(self, name)))
+        self._forget_peaks(mask)
         self.f_c = where(mask, f, self.f_c)
-        # A regrasp out of the relaxation (RELAX, CATCH) ramps to measure the minimum; out
-        # of a kept hold (transport, a knock) the full law reacts.
-        searching = (self.phase == RELAX) | (self.phase == CATCH)
-        self.searched = where(mask, self.relaxed & searching, self.searched)
+        # A regrasp out of the search (RELAX, CATCH) ramps to measure the minimum; out of a
+        # kept hold (transport, a knock) the full law reacts.
+        self.searched = where(mask, self.relaxed & self.relaxing, self.searched)
         self.gentle = where(mask, self.searched & (self.f_slip <= 0.0), self.gentle)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
@@ -585,10 +605,8 @@ class RelaxLaw(ForceLaw):
         # force plus the margin.
         catching = active & (phase == CATCH)
         v, w = as_size(x.v, n), as_size(x.w, n)
-        new_peak = catching & ((v > self.v_peak) | (w > self.w_peak))
-        self.v_peak = where(found, 0.0, where(catching & (v > self.v_peak), v, self.v_peak))
-        self.w_peak = where(found, 0.0, where(catching & (w > self.w_peak), w, self.w_peak))
-        self.f_low = where(found, 0.0, where(new_peak, self.f_lagged, self.f_low))
+        self._forget_peaks(found)  # found (RELAX) and catching (CATCH) exclude each other
+        self._note_peaks(catching & (v > self.v_peak), catching & (w > self.w_peak), v, w)
         ramp = catching & (rest < gn.catch_window_s)
         caught = catching & not_(ramp) & (rest >= gn.rest_s)
         f_h = where(
@@ -596,11 +614,8 @@ class RelaxLaw(ForceLaw):
             self.cap(f_h * (1.0 + where(bump, gn.safety_margin, gn.catch_rate_per_s * dt))),
             where(lower, lowered, f_h),
         )
-        # ... never below the force where static friction let go (mu_s >= mu_k).
         self.f_break = where(found, f_h, self.f_break)
-        at_peak = maximum(where(self.f_low > 0.0, self.f_low, f_h), self.f_break)
-        kinetic = self.cap(at_peak * (1.0 + gn.safety_margin))
-        f_h = where(caught, kinetic, f_h)
+        f_h = where(caught, self._kinetic_hold(f_h), f_h)
         self.f_slip = where(caught, f_h, self.f_slip)
         # The relaxation ends at the catch after the first micro-slip (or at the floor).
         at_floor = lower & (lowered <= floor)

@@ -364,10 +364,8 @@ def simulate(
         first_motion,
         last_motion,
         k_end * dt,
+        getattr(ctrl.law, "relaxed", False),  # the law searched its hold force (RelaxLaw)
     )
-    relaxed = getattr(ctrl.law, "relaxed", None)  # the law searched its hold force
-    for i, row in enumerate(metrics):
-        row["relaxed"] = bool(_at(relaxed, i)) if relaxed is not None else False
     if transport is not None:
         _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
     return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)
@@ -436,6 +434,7 @@ def _metrics(
     first_motion: Value,
     last_motion: Value,
     t_end: float,
+    relaxed: Value,
 ) -> list[dict]:
     """Per-object metrics at the end of a run (``t_end``, s); see the module docstring."""
     s = plant.state
@@ -472,6 +471,7 @@ def _metrics(
                 "f_gt_final": f_gt_final,
                 "pct_f_dev_final": pct_f_dev(float(_at(f_true, i)), f_gt_final),
                 "regrasped": bool(math.isfinite(onset)),
+                "relaxed": bool(_at(relaxed, i)),
                 "settling_s": settling_time(start, stop, still_moving),
                 "settling_supervisor_s": float(hold - onset)
                 if math.isfinite(onset + hold)

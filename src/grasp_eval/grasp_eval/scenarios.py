@@ -197,8 +197,9 @@ def summarise(res: RunResult) -> dict:
     through a fallback state. ``supervisor_outcomes`` counts what the supervisor alone
     concluded, ``supervisor_disagrees`` the holds it declared that the ground truth
     contradicts. Force, settling and slip statistics are over the objects held adaptively
-    after a regrasp (objects the initial grasp already held say nothing about a law, and a
-    fallback's force is the fallback's, not the law's): ``pct_f_dev_final`` signed and
+    whose hold force the law set, by a regrasp or by its own search (``relaxed``; objects
+    the initial grasp already held say nothing about a thesis law, and a fallback's force
+    is the fallback's, not the law's): ``pct_f_dev_final`` signed and
     ``abs_pct_f_dev_final`` absolute against F_gt of the final pose, ``pct_f_dev`` and
     ``abs_pct_f_dev`` against the initial pose (the thesis' tables), ``settling_s`` from
     the first to the last true slip above the motion threshold, ``settling_supervisor_s``
@@ -208,7 +209,7 @@ def summarise(res: RunResult) -> dict:
     outcome = np.array([r["outcome"] for r in m])
     concluded = np.array([r["supervisor_outcome"] for r in m])
     regrasped = np.array([r["regrasped"] for r in m])
-    relaxed = np.array([r.get("relaxed", False) for r in m], dtype=bool)
+    relaxed = np.array([r["relaxed"] for r in m], dtype=bool)
     adaptive = (outcome == outcomes.HELD_ADAPTIVELY) & (regrasped | relaxed)
 
     def column(key: str) -> np.ndarray:
