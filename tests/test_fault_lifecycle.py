@@ -225,6 +225,15 @@ SIGINT_RUNS = (
 BAD_OUTPUT = ("Traceback", "FATAL", "Exception", "Error occurred", "context is invalid")
 
 
+def _assert_left(client: RosClient, nodes: tuple[str, ...]) -> None:
+    def present() -> set[str]:
+        return set(nodes) & set(client.node.get_node_names())
+
+    assert wait_for(lambda: not present(), 30), (
+        f"{sorted(present())} still in the ROS graph 30 s after the graph exited"
+    )
+
+
 def _sigint_run(
     client: RosClient, mode: str, grasp: bool, nodes: tuple[str, ...]
 ) -> tuple[int | None, str]:
@@ -266,8 +275,9 @@ def _sigint_run(
                 print(f"grasp not in lift or regrasp at the SIGINT ({mode}): {_states(events)}")
         proc.send_signal(signal.SIGINT)
         code = proc.wait(20)
-        if code is not None:  # the next run starts once this graph has left the domain
-            wait_for(lambda: not set(nodes) & set(client.node.get_node_names()), 10)
+        if code is not None:
+            # the next run waits for its own nodes, not for names this graph left behind
+            _assert_left(client, nodes)
         return code, proc.text()
     finally:
         proc.stop()
@@ -304,6 +314,44 @@ def test_sigint_stops_the_graph_cleanly_every_time(domain_id: int) -> None:
     elapsed = time.monotonic() - t0
     assert not failures, "\n".join(failures)
     print(f"{len(SIGINT_RUNS)} SIGINTs in {elapsed:.0f} s")
+
+
+# Seconds from the start of the runner to its SIGINT: while the interpreters import
+# (rclpy, numpy, scipy, rosbags), while rclpy starts and the nodes are built, and once the
+# first of them spin; on a loaded machine each comes later.
+STARTUP_SIGINT_DELAYS_S = (0.1, 0.4, 0.8, 1.5, 3.0)
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize("mode", ["processes", "composed"])
+def test_sigint_while_the_graph_starts_stops_it_cleanly(domain_id: int, mode: str) -> None:
+    """A stop at any moment of the start-up: exit 0, every node exits 0, no traceback."""
+    failures = []
+    cmd = [GRAPH_CLI, "sim_grasp", *(["--composed"] if mode == "composed" else [])]
+    with RosClient(domain_id) as client:
+        for delay in STARTUP_SIGINT_DELAYS_S:
+            proc = start_process(cmd, ros_env(domain_id, ENV), name="grasp_graph")
+            try:
+                time.sleep(delay)
+                proc.send_signal(signal.SIGINT)
+                code = proc.wait(30)
+                text = proc.text()
+            finally:
+                proc.stop()
+            lines = text.splitlines()
+            stopped = [line for line in lines if "] stopped (" in line]
+            bad = [line for line in lines if any(b in line for b in BAD_OUTPUT)]
+            # the runner itself may still have been importing: then it started nothing
+            runner_only = not stopped and lines[-1:] == ["grasp_graph: stopped while starting"]
+            clean = stopped and all(
+                part.endswith("code 0")
+                for part in stopped[-1].split("(", 1)[1].rstrip(")").split(", ")
+            )
+            if code != 0 or bad or not (clean or runner_only):
+                failures.append(f"SIGINT after {delay} s: exit {code}\n" + "\n".join(lines[-40:]))
+            if code is not None:
+                _assert_left(client, NODES)
+    assert not failures, "\n\n".join(failures)
 
 
 # --------------------------------------------------------------------------- shared memory

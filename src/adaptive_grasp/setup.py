@@ -20,8 +20,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "grasp_controller = adaptive_grasp.controller_node:main",
-            "grasp_supervisor = adaptive_grasp.supervisor_node:main",
+            "grasp_controller = adaptive_grasp.executables:grasp_controller",
+            "grasp_supervisor = adaptive_grasp.executables:grasp_supervisor",
         ],
     },
 )

@@ -20,7 +20,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "fsr_driver = fsr_driver.driver_node:main",
+            "fsr_driver = fsr_driver.executables:fsr_driver",
             "fsr_calibrate = fsr_driver.calibrate_cli:main",
         ],
     },

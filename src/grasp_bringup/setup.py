@@ -27,9 +27,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "grasp_graph = grasp_bringup.graph_runner:main",
+            "grasp_graph = grasp_bringup.executables:grasp_graph",
             "grasp_demo = grasp_bringup.demo:main",
-            "foxglove_bridge = grasp_bringup.foxglove_bridge:main",
+            "foxglove_bridge = grasp_bringup.executables:foxglove_bridge",
         ],
     },
 )

@@ -20,8 +20,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "gripper_sim = gripper_sim.sim_node:main",
-            "gripper_driver = gripper_sim.driver_node:main",
+            "gripper_sim = gripper_sim.executables:gripper_sim",
+            "gripper_driver = gripper_sim.executables:gripper_driver",
         ],
     },
 )

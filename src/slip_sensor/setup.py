@@ -20,8 +20,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "slip_sensor = slip_sensor.sensor_node:main",
-            "slip_filter = slip_sensor.filter_node:main",
+            "slip_sensor = slip_sensor.executables:slip_sensor",
+            "slip_filter = slip_sensor.executables:slip_filter",
         ],
     },
 )

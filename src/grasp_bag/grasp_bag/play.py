@@ -21,6 +21,7 @@ from typing import Any
 
 from grasp_bag.reader import BagError, BagReader, TopicInfo, open_bag
 from grasp_common import contract
+from grasp_common.entry import forget_unhandled_interrupt
 
 from .record import _message_class
 
@@ -322,6 +323,7 @@ def play(
             time.sleep(delay_s)
         return player.run(loop=loop)
     except (KeyboardInterrupt, ExternalShutdownException):
+        forget_unhandled_interrupt()  # a handled stop: exit with the code, not SIGINT
         return player.stats if player else PlayStats()
     finally:
         if player is not None:

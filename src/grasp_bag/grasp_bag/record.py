@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_common import contract
+from grasp_common.entry import forget_unhandled_interrupt
 
 from .writer import CONTRACT_QOS, INFINITE_DURATION, BagWriteError, BagWriter
 
@@ -561,7 +562,7 @@ def record(
         if not stop.requested:
             spin_nodes([recorder.node], timeout_sec=STOP_POLL_S, until=done, real_time=False)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        forget_unhandled_interrupt()  # a handled stop: exit with the code, not SIGINT
     finally:
         stop.spinning()
         stats = None

@@ -21,6 +21,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from grasp_common.entry import holding_stop_signals, stop_quietly_while_starting
+
 PROG = "composed"
 
 
@@ -103,25 +105,26 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"{PROG}: bad spec: {exc}", file=sys.stderr)
         return 2
-    from grasp_common.params import ParameterError
-    from grasp_common.runtime import check_ros_args, run_nodes
+    with holding_stop_signals():  # the imports; a stop that comes meanwhile arrives after
+        from grasp_common.params import ParameterError
+        from grasp_common.runtime import check_ros_args, run_nodes
 
-    factories = []
-    for n in nodes:
-        cli_args = [str(a) for a in n["cli_args"]]
-        try:
-            cls = load_plugin(n["plugin"])
-            check_ros_args(cli_args)
-        except (PluginError, ParameterError) as exc:
-            print(f"{PROG}: node '{n['name']}': {exc}", file=sys.stderr)
-            return 2
-        factory = functools.partial(cls, cli_args=cli_args)
-        if n.get("required", True) is False:
-            factory = functools.partial(_optional, factory, n["name"])
-        factories.append(factory)
+        factories = []
+        for n in nodes:
+            cli_args = [str(a) for a in n["cli_args"]]
+            try:
+                cls = load_plugin(n["plugin"])
+                check_ros_args(cli_args)
+            except (PluginError, ParameterError) as exc:
+                print(f"{PROG}: node '{n['name']}': {exc}", file=sys.stderr)
+                return 2
+            factory = functools.partial(cls, cli_args=cli_args)
+            if n.get("required", True) is False:
+                factory = functools.partial(_optional, factory, n["name"])
+            factories.append(factory)
 
     return run_nodes(factories, args=[], prog=PROG)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(stop_quietly_while_starting(PROG, main))

@@ -83,6 +83,7 @@ from grasp_bringup.processes import (
     stop_all,
 )
 from grasp_bringup.shm import clean_stale, fastdds_files
+from grasp_common.entry import releases_stop_signals
 
 PROG = "grasp_graph"
 COMPOSED = "composed"
@@ -142,9 +143,16 @@ def composed_command(graph: Graph) -> list[str]:
 def build_processes(graph: Graph, composed: bool = False) -> list[ProcessSpec]:
     """Return the processes that run ``graph`` (raises GraphError if an executable is missing)."""
     if composed:
-        return [ProcessSpec(COMPOSED, composed_command(graph), required=True)]
+        return [
+            ProcessSpec(COMPOSED, composed_command(graph), required=True, holds_stop_signals=True)
+        ]
     return [
-        ProcessSpec(n.name, node_command(n, graph.namespace), required=n.required)
+        ProcessSpec(
+            n.name,
+            node_command(n, graph.namespace),
+            required=n.required,
+            holds_stop_signals="/" not in n.executable and releases_stop_signals(n.executable),
+        )
         for n in graph.nodes
     ]
 
@@ -274,7 +282,12 @@ def foxglove_process(
         executable is not installed.
     """
     node = foxglove_node(port, host, nice=nice, name=name)
-    return ProcessSpec(name, node_command(node, namespace), required=False)
+    return ProcessSpec(
+        name,
+        node_command(node, namespace),
+        required=False,
+        holds_stop_signals=releases_stop_signals(node.executable),
+    )
 
 
 # --------------------------------------------------------------------------- running

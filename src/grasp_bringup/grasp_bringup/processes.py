@@ -19,6 +19,8 @@ from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
+from grasp_common.entry import STOP_SIGNALS
+
 LineSink = Callable[[str, str], None]
 
 
@@ -91,6 +93,10 @@ class ProcessSpec:
     """A process to start: a name for its output prefix, the command, whether it is required.
 
     ``env`` entries are added to (and override) the environment the process is started with.
+    ``holds_stop_signals``: the process starts with SIGINT and SIGTERM blocked and unblocks
+    them itself once it can take a stop (:func:`grasp_common.entry.holding_stop_signals`),
+    so that a stop during its interpreter's start-up waits instead of printing a traceback;
+    only for programs known to do so, as any other would never see them.
     """
 
     name: str
@@ -98,6 +104,7 @@ class ProcessSpec:
     required: bool = True
     env: Mapping[str, str] | None = None
     cwd: str | None = None
+    holds_stop_signals: bool = False
 
 
 class ManagedProcess:
@@ -118,15 +125,23 @@ class ManagedProcess:
         full_env.update(spec.env or {})
         full_env.setdefault("PYTHONUNBUFFERED", "1")
         self._sink = sink
-        self.popen = subprocess.Popen(
-            list(spec.cmd),
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            env=full_env,
-            cwd=spec.cwd,
-            start_new_session=True,
-        )
+        # the child inherits the signal mask of the thread that starts it
+        held = spec.holds_stop_signals and hasattr(signal, "pthread_sigmask")
+        if held:
+            previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            self.popen = subprocess.Popen(
+                list(spec.cmd),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                env=full_env,
+                cwd=spec.cwd,
+                start_new_session=True,
+            )
+        finally:
+            if held:
+                signal.pthread_sigmask(signal.SIG_SETMASK, previous)
         self.pid = self.popen.pid
         self._reader = threading.Thread(target=self._read, name=f"output-{spec.name}", daemon=True)
         self._reader.start()

@@ -36,6 +36,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from grasp_common.entry import forget_unhandled_interrupt
 from grasp_common.params import ParameterError, check_params_file, params_files
 
 
@@ -376,7 +377,7 @@ def run_nodes(
         print(f"{prog}: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        forget_unhandled_interrupt()  # the stop is handled: exit with the code, not SIGINT
     finally:
         stop.spinning()  # a signal during the clean-up only sets the flag
         for node in nodes:
