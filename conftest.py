@@ -2,10 +2,16 @@
 
 A test with neither the ``ros`` nor the ``graph`` marker is marked ``unit``; every test is
 then checked against its tier, and one whose code does not fit it fails with the reason.
+
+Before each ``ros`` or ``graph`` test the test process's heap is frozen out of the garbage
+collector (``gc.freeze``): by the graph tests a full collection of the suite's heap took up
+to 270 ms (measured with ``gc.callbacks``), a stall of the in-test subscribers that stamp
+arrivals and of the clients that answer within a deadline.
 """
 
 from __future__ import annotations
 
+import gc
 import sys
 from pathlib import Path
 
@@ -43,3 +49,6 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
     problem = item.stash.get(_MISMARKED, None)
     if problem is not None:
         pytest.fail(f"{item.nodeid} {problem} (test tiers: tests/tiers.py)", pytrace=False)
+    if item.get_closest_marker("ros") or item.get_closest_marker("graph"):
+        gc.collect()
+        gc.freeze()  # later collections skip everything allocated so far

@@ -29,11 +29,14 @@ from typing import Any
 def stop_quietly_while_starting(prog: str, start: Callable[[], Any]) -> Any:
     """Return ``start()``; a SIGINT or SIGTERM that it does not handle itself exits 0.
 
-    SIGTERM raises KeyboardInterrupt like SIGINT does until ``start`` installs its own
-    handlers (in the main thread only: elsewhere signals cannot be handled).
+    Both raise KeyboardInterrupt until ``start`` installs its own handlers (in the main
+    thread only: elsewhere signals cannot be handled), SIGINT also when the process was
+    started with it ignored (from a shell's background job): the node's own handlers take
+    it anyway once it runs.
     """
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, signal.default_int_handler)
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, signal.default_int_handler)
     try:
         return start()
     except KeyboardInterrupt:

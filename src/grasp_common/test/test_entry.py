@@ -84,12 +84,18 @@ def test_a_malformed_target_is_refused(target):
 
 def test_a_stop_held_during_the_block_arrives_as_it_ends():
     arrived = []
-    with pytest.raises(KeyboardInterrupt), holding_stop_signals():
-        # to this thread: a process-directed signal may go to another thread of the
-        # test process, one that does not block it
-        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
-        time.sleep(0.05)
-        arrived.append("still in the block")
+    # Python's own handler, whatever the test process was started with (a background job
+    # of a shell ignores SIGINT)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt), holding_stop_signals():
+            # to this thread: a process-directed signal may go to another thread of the
+            # test process, one that does not block it
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            time.sleep(0.05)
+            arrived.append("still in the block")
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert arrived == ["still in the block"]
 
 
