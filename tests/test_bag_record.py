@@ -251,6 +251,49 @@ def test_queue_overflow_is_counted_and_reported(tmp_path: Path, domain_id: int) 
     assert meta["rosbag2_bagfile_information"]["message_count"] == 20 - final.dropped
 
 
+@pytest.mark.ros
+def test_close_takes_what_the_reader_holds_at_the_stop(tmp_path: Path, domain_id: int) -> None:
+    """Messages delivered to the recorder's reader but not yet taken (the stop ended the
+    spinning first) are written, not lost."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import String
+
+    from grasp_bag.record import Recorder
+
+    context = Context()
+    options = SignalHandlerOptions.NO
+    rclpy.init(args=[], context=context, domain_id=domain_id, signal_handler_options=options)
+    node = rclpy.create_node("bag_drain_test", context=context)
+    talker = rclpy.create_node("bag_drain_talker", context=context)
+    try:
+        # a contract topic: subscribed at once, with the contract's QoS
+        recorder = Recorder(node, tmp_path / "drain", ["grasp/state"])
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=100,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        pub = talker.create_publisher(String, "/grasp/state", qos)
+        assert rosgraph.wait_for(lambda: pub.get_subscription_count() > 0, 10.0)
+        for i in range(25):
+            pub.publish(String(data=f"held#{i}"))
+        assert pub.wait_for_all_acked(Duration(seconds=10))  # in the recorder's reader
+        assert recorder.stats.received == 0  # nothing spun: nothing taken yet
+        stats = recorder.close()
+        assert stats.received == 25 and stats.written == 25, stats.summary()
+    finally:
+        talker.destroy_node()
+        node.destroy_node()
+        context.try_shutdown()
+    decoded = _decode_mcap(tmp_path / "drain" / "drain_0.mcap")
+    assert [m.data for m in decoded["/grasp/state"]] == [f"held#{i}" for i in range(25)]
+
+
 CHUNK_DURATION_S = 0.5
 # Messages can be lost only from the chunk being filled (at most CHUNK_DURATION_S old) and
 # from the recorder's queue; the margin covers reception and queue latency on a loaded

@@ -2,7 +2,8 @@
 
 ``sequence`` mode: once every listed topic has a subscriber, publish messages 0..N-1 of
 :func:`bag_sequences.fields` on every topic (round robin, ``--rate`` messages/s in
-total) with the topic's real type, print ``DONE <count>``, and stay up until SIGINT.
+total) with the topic's real type, print ``DONE <count>`` once the subscribers have
+acknowledged them, and stay up until SIGINT.
 
 ``late`` mode: std_msgs/String ``late#i`` on ``--topic`` (a name outside the contract)
 once a subscriber appears, ``--count`` messages, then stay up until SIGINT.
@@ -28,6 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import bag_sequences
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -89,7 +91,9 @@ def run_sequence(
             sent += 1
             next_time += period
             time.sleep(max(0.0, next_time - time.monotonic()))
-    print(f"DONE {sent}", flush=True)
+    # DONE once the readers have them (reliable: acknowledged), not when they are sent
+    acked = all(pub.wait_for_all_acked(Duration(seconds=10)) for pub in pubs)
+    print(f"DONE {sent}" if acked else f"NOT ACKED {sent}", flush=True)
     while rclpy.ok():
         time.sleep(0.05)
 
@@ -138,7 +142,9 @@ def run_late(node, name: str, count: int, timeout: float) -> None:
     for i in range(count):
         pub.publish(String(data=f"late#{i}"))
         time.sleep(0.005)
-    print(f"DONE {count}", flush=True)
+    # DONE once the reader has them (reliable: acknowledged), not when they are sent
+    acked = pub.wait_for_all_acked(Duration(seconds=10))
+    print(f"DONE {count}" if acked else f"NOT ACKED {count}", flush=True)
     while rclpy.ok():
         time.sleep(0.05)
 

@@ -486,10 +486,36 @@ class Recorder:
         print(f"grasp_bag record: {text}", file=sys.stderr, flush=True)
 
     # --- end -----------------------------------------------------------------------------
+    def drain(self) -> int:
+        """Take the messages the readers already hold into the bag; how many.
+
+        A stop ends the spinning with messages received but not yet taken (the last ones of
+        a burst, on a loaded machine): they were recorded before the stop, so they belong in
+        the bag. Called by :meth:`close`; safe once the context is gone (takes nothing).
+        """
+        taken = 0
+        for topic in self._topics.values():
+            sub = topic.subscription
+            if sub is None:
+                continue
+            # (suppress: a handle gone with the context)
+            with contextlib.suppress(Exception), sub.handle:
+                while taken < DRAIN_LIMIT:
+                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if got is None:
+                        break
+                    sub.callback(got[0])
+                    taken += 1
+        return taken
+
     def close(self) -> RecordStats:
-        """Stop subscribing, write what is queued, close the bag (summary, metadata.yaml)."""
+        """Stop subscribing, write what is queued, close the bag (summary, metadata.yaml).
+
+        What the readers hold at that moment is taken first (:meth:`drain`).
+        """
         if self._closed:
             return self.stats
+        self.drain()
         self._closed = True
         with contextlib.suppress(Exception):  # stop discovery and diagnostics on a shared node
             self.node.destroy_timer(self._timer)
@@ -512,6 +538,10 @@ class Recorder:
         if self._own_node:
             self.node.destroy_node()
         return self.stats
+
+
+DRAIN_LIMIT = 100_000
+"""Most messages :meth:`Recorder.drain` takes at the stop (readers keep at most their depth)."""
 
 
 def _header_stamp(data: bytes) -> int:
