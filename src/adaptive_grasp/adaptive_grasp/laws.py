@@ -300,7 +300,7 @@ class RelaxGains:
     rot_rate_per_s: float = 12.0
     w_ref_rad_s: float = 0.06
     safety_margin: float = 0.012
-    relax_rate_per_s: float = 1.5
+    relax_rate_per_s: float = 2.5
     slip_step_m: float = 5e-6
     angle_step_rad: float = 2.8e-4
     min_force_n: float = 0.3
@@ -312,7 +312,7 @@ class RelaxGains:
     peak_w_rad_s: float = 0.06
     accel_ratio: float = 0.5
     hold_damping: float = 0.3
-    catch_rate_per_s: float = 8.0
+    catch_rate_per_s: float = 10.0
     catch_window_s: float = 0.03
     peak_lag_s: float = 0.012
 

@@ -72,7 +72,8 @@ def test_relaxation_lowers_until_micro_slip_then_holds_the_slip_force_plus_the_m
     # At rest for rest_s first: the force is not lowered yet.
     assert hold_until(law, int(gains.rest_s / DT) - 5) == 8.0
     lowered = hold_until(law, 1000)
-    assert lowered < 8.0 * (1.0 - 0.5 * gains.relax_rate_per_s)
+    # lowered by relax_rate_per_s of itself per second for at least half a second
+    assert lowered < 8.0 * math.exp(-0.5 * gains.relax_rate_per_s)
     assert law.relaxing
     # Micro-slip: a little more than slip_step_m of translation in one tick. Static
     # friction let go here; the force is not lowered further and the damping term acts.
