@@ -75,13 +75,12 @@ def test_one_click_grasp_holds_with_near_minimal_force(
     one_click_grasp(name, domain_id, lockstep)
 
 
-@pytest.mark.parametrize("name", ["box1", "water_bottle_113"])
+@pytest.mark.parametrize("name", ["box1", "water_bottle_113", "box2"])
 def test_the_relaxing_law_holds_near_the_minimal_force_live(name: str, domain_id: int) -> None:
-    """``law:=relax`` in the real-time graph, a translational and a rotational object: after
-    its relaxation the grip is within 5 % of F_gt. In the harness over sensor-noise seeds
-    0-19 both end within 5 % every time (box1 +0.2 to +2.8 %, the water bottle 0.0 to
-    +2.5 %); box2 does not (+7.3 % in 1 of 20: docs/known-limitations.md), so it is not
-    the rotational object here."""
+    """``law:=relax`` in the real-time graph, a translational object and two rotational
+    ones: after its relaxation the grip is within 5 % of F_gt. In the harness over
+    sensor-noise seeds 0-19 each ends within 5 % every time (box1 +0.1 to +2.7 %, the water
+    bottle +0.3 to +2.3 %, box2 -0.7 to +2.8 %)."""
     one_click_grasp(name, domain_id, lockstep=False, law="relax", hold_s=6.0, tol=0.05)
 
 
