@@ -256,15 +256,18 @@ def test_rogue_full_speed_commands_never_exceed_the_force_limit(name: str, domai
                 send(-1.0, 0.4)  # open: the force falls to 0, the fingers part
                 n = len(force)
                 # the plan over and over until the limit is pressed, and once more
-                deadline = time.monotonic() + 5.0
+                t_phase = time.monotonic()
+                deadline = t_phase + 5.0
                 pressed = False
                 while not pressed and time.monotonic() < deadline:
                     pressed = pressed_since(n) > 25.0
                     for v, seconds, period in plan:
                         send(v, seconds, period)
+                took = time.monotonic() - t_phase
                 time.sleep(0.1)
-                phases.append(f"{label} {pressed_since(n):.2f} N")
-                assert pressed, (label, pressed_since(n))  # the limit was approached
+                phases.append(f"{label} {pressed_since(n):.2f} N in {took:.1f} s")
+                # the limit was approached (with what the client received of the force)
+                assert pressed, (label, pressed_since(n), took, len(force) - n)
             peak = max(m.wrench.force.z for m in force.messages)
             print(
                 f"\n{name}: peak sim/contact_force {peak:.3f} N (limit "
