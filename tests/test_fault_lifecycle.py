@@ -229,7 +229,7 @@ def _wait_left(client: RosClient, nodes: tuple[str, ...], timeout_s: float = 30.
     """Wait until ``nodes`` are gone from the client's ROS graph (printed if they are not).
 
     A participant whose removal announcement was lost (UDP, a loaded machine) stays in the
-    graph until its lease expires: once in about 20 clean-clone runs a node was still
+    graph until its lease expires: in 1 of 4 clean-clone runs of the suite a node was still
     listed 30 s after its process had exited. The next run may then see these names and
     send its SIGINT while its own nodes are still starting, which must be clean too
     (:func:`test_sigint_while_the_graph_starts_stops_it_cleanly`).
