@@ -146,15 +146,21 @@ def build_processes(graph: Graph, composed: bool = False) -> list[ProcessSpec]:
         return [
             ProcessSpec(COMPOSED, composed_command(graph), required=True, holds_stop_signals=True)
         ]
-    return [
-        ProcessSpec(
-            n.name,
-            node_command(n, graph.namespace),
-            required=n.required,
-            holds_stop_signals="/" not in n.executable and releases_stop_signals(n.executable),
-        )
-        for n in graph.nodes
-    ]
+    return [node_process(n, graph.namespace) for n in graph.nodes]
+
+
+def node_process(node: NodeSpec, namespace: str = "") -> ProcessSpec:
+    """Return the process spec that runs ``node`` on its own.
+
+    Its stop signals are held while it starts when its executable is a
+    :func:`grasp_common.entry.lazy_main`.
+    """
+    return ProcessSpec(
+        node.name,
+        node_command(node, namespace),
+        required=node.required,
+        holds_stop_signals=releases_stop_signals(node.executable),
+    )
 
 
 RECORDER_READY_TIMEOUT_S = 30.0
@@ -281,13 +287,7 @@ def foxglove_process(
         ``port`` is outside 0..65535, ``nice`` outside 0..19, or the ``foxglove_bridge``
         executable is not installed.
     """
-    node = foxglove_node(port, host, nice=nice, name=name)
-    return ProcessSpec(
-        name,
-        node_command(node, namespace),
-        required=False,
-        holds_stop_signals=releases_stop_signals(node.executable),
-    )
+    return node_process(foxglove_node(port, host, nice=nice, name=name), namespace)
 
 
 # --------------------------------------------------------------------------- running

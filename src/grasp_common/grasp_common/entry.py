@@ -121,8 +121,9 @@ def lazy_main(target: str) -> Callable[[], Any]:
 def releases_stop_signals(executable: str) -> bool:
     """Whether the console script ``executable`` of this environment is a :func:`lazy_main`.
 
-    Such a process may be started with SIGINT and SIGTERM blocked: it unblocks them once
-    its module is imported. Any other program would never see them.
+    False for a path or any other program. Such a process may be started with SIGINT and
+    SIGTERM blocked: it unblocks them once its module is imported. Any other program would
+    never see them.
     """
     point = _console_scripts().get(executable)
     if point is None:
