@@ -269,7 +269,7 @@ class GraspControllerNode(Node):
         self._slip_gate = SampleGate(SLIP_V, SLIP_W)
         self.stale_commands = 0
         self.stalled = False  # since a slip sample older than stall_timeout, until a state
-        self._slip_arrival_ns: int | None = None  # node clock of the last slip sample taken
+        self._slip_arrival_ns: int | None = None  # steady clock of the last slip sample taken
         self.stalls = 0
         self.stalled_commands = 0
         self.unknown_states = 0
@@ -397,8 +397,13 @@ class GraspControllerNode(Node):
         if self._slip_gate.check2(t_ns, now_ns, v, w) is not None:
             return
         limit_ns = self.params["stall_timeout"] * 1e9
-        last_arrival_ns, self._slip_arrival_ns = self._slip_arrival_ns, now_ns
-        if not self.stalled and last_arrival_ns is not None and now_ns - last_arrival_ns > limit_ns:
+        arrival_ns = self.clock.steady_ns()  # a step of the system clock is no silence
+        last_arrival_ns, self._slip_arrival_ns = self._slip_arrival_ns, arrival_ns
+        if (
+            not self.stalled
+            and last_arrival_ns is not None
+            and arrival_ns - last_arrival_ns > limit_ns
+        ):
             # The first sample after a silence: this process was stopped or starved (its
             # backlog, if any, arrives now; it may have been dropped on the way; the first
             # samples after start-up are not a stall, whatever their age). The supervisor may

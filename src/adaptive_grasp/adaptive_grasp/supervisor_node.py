@@ -14,13 +14,17 @@ the watch costs no extra subscription and no 1 kHz stream (``gripper/command``) 
 than 50 ms ahead of the node clock, they are dropped and counted by reason and never
 reach the flowchart (``/diagnostics`` is WARN while samples are dropped). At a slip
 sample the ages of the force and controller streams are judged by stamps, against that
-sample's stamp (every stream is stamped when its data was taken, on one clock): a
+sample's stamp, and by arrival (every stream is stamped when its data was taken, on one clock): a
 backlog that a stalled or starved process delivers late, slip samples ahead of the force
 samples queued behind them, is not a stale stream; a stream that stops while slip samples
 go on is, within ``stale_s`` of data time. When slip samples stop, the timer steps the
-flowchart with every age measured on the node clock since the newest valid arrival, so a
+flowchart with every age measured since the newest valid arrival, so a
 stream that stops, or that carries only invalid samples, drives an active grasp to FAULT
-within ``stale_s`` plus one timer period. Publishes
+within ``stale_s`` plus one timer period. Arrival ages and the flowchart's time are on the
+steady clock (simulated time under ``use_sim_time``); at a slip sample a stream is stale
+only when it is by stamp and by arrival, so a step of the system clock (an NTP correction,
+:mod:`grasp_common.clock_step`), which moves every stamp after it, is not a stale stream.
+Publishes
 ``grasp/state`` (std_msgs/String, reliable + transient local) on every change and
 ``grasp/event`` ("from -> to: reason", latched with the contract's history of the last
 :data:`grasp_common.contract.EVENT_HISTORY`); every transition is logged. The state writer keeps
@@ -52,7 +56,7 @@ from grasp_common.constants import FSR_FULL_SCALE_N
 from grasp_common.hops import StampedReader, stamped_subscription
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import SERVICE, STATE_PUBLISHER, create_publisher, for_topic, reader_for
-from grasp_common.runtime import Health, LatestSample, every, node_main
+from grasp_common.runtime import FastClock, Health, LatestSample, every, node_main
 from grasp_common.sample_checks import FSR_FORCE, SLIP_V, SLIP_W, SampleGate, merge_reports
 
 _DEFAULTS = SupervisorConfig()
@@ -180,6 +184,9 @@ class GraspSupervisorNode(Node):
             StampedReader(self, t.type, t.name, reader_for(t))
             for t in (contract.SLIP_DISTANCE, contract.DESIRED_FORCE_SLOW)
         )
+        # Ages by arrival and the flowchart's time are on the steady clock, stamps on the
+        # node clock (which an NTP correction may step).
+        self.clock = FastClock(self)
         self._stepped_ns: int | None = None
         stamped_subscription(
             self,
@@ -192,10 +199,10 @@ class GraspSupervisorNode(Node):
         self.create_service(Trigger, contract.GRASP_START, self._on_start, qos_profile=SERVICE)
         self.create_service(Trigger, contract.GRASP_RELEASE, self._on_release, qos_profile=SERVICE)
         self.force = math.nan
-        self._force_ns: int | None = None  # node clock of the newest valid arrival
+        self._force_ns: int | None = None  # steady clock of the newest valid arrival
         self._force_stamp_ns: int | None = None  # and its stamp
         self._answer_stamp_ns: int | None = None  # stamp of the newest controller output
-        self._answer_ns: int | None = None  # node clock of the last controller output taken
+        self._answer_ns: int | None = None  # steady clock of the last controller output taken
         self._fsr_gate = SampleGate(FSR_FORCE)
         self._slip_gate = SampleGate(SLIP_V, SLIP_W)
         self.v = self.w = 0.0
@@ -221,25 +228,21 @@ class GraspSupervisorNode(Node):
         self.sup.config = config_from_params(values)
 
     def _on_fsr(self, stamp_ns: int, wrench: tuple[float, ...]) -> None:
-        gate = self._fsr_gate
-        now_ns = self.get_clock().now().nanoseconds
-        if gate.check(stamp_ns, now_ns, wrench[2]) is None:
+        if self._fsr_gate.check(stamp_ns, self.clock.now_ns(), wrench[2]) is None:
             self.force = wrench[2]
-            self._force_ns = now_ns
+            self._force_ns = self.clock.steady_ns()
             self._force_stamp_ns = stamp_ns
 
     def _on_slip(self, stamp_ns: int, twist: tuple[float, ...]) -> None:
-        gate = self._slip_gate
         v, w = twist[1], twist[5]
-        now_ns = self.get_clock().now().nanoseconds
-        if gate.check2(stamp_ns, now_ns, v, w) is not None:
+        if self._slip_gate.check2(stamp_ns, self.clock.now_ns(), v, w) is not None:
             return  # the timer steps the flowchart if valid samples stop
         self.v, self.w = v, w
-        self._slip_ns = now_ns
+        self._slip_ns = self.clock.steady_ns()
         self._tick(stamp_ns)
 
     def _on_timer(self) -> None:
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self.clock.steady_ns()
         if self._stepped_ns is None or (now_ns - self._stepped_ns) * 1e-9 > STREAM_LATE_S:
             self._tick()
 
@@ -274,7 +277,7 @@ class GraspSupervisorNode(Node):
 
     # ------------------------------------------------------------------ services
     def _on_start(self, _req, resp):
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self.clock.steady_ns()
         self._read_streams(now_ns)
         limit = self.sup.config.stale_s
         for name, ns in (
@@ -306,7 +309,7 @@ class GraspSupervisorNode(Node):
             self._lift_failed(f"lift service '{name}' is not available")
             return
         future = self._lift_future = self._lift.call_async(Trigger.Request())
-        self._lift_sent_ns = self.get_clock().now().nanoseconds
+        self._lift_sent_ns = self.clock.steady_ns()
         future.add_done_callback(self._lift_done)
 
     def _lift_done(self, future) -> None:
@@ -339,10 +342,12 @@ class GraspSupervisorNode(Node):
     def _tick(self, slip_stamp_ns: int | None = None) -> None:
         """Step the flowchart at a slip sample or from the timer.
 
-        At a slip sample stamped ``slip_stamp_ns`` the force and controller ages are by stamps; from
-        the timer every age is by arrival.
+        At a slip sample stamped ``slip_stamp_ns`` the force and controller streams are stale
+        only when they are by stamp and by arrival: a backlog delivered late is fresh by
+        stamp, and a step of the system clock moves stamps, not arrivals. From the timer every
+        age is by arrival.
         """
-        now_ns = self._stepped_ns = self.get_clock().now().nanoseconds
+        now_ns = self._stepped_ns = self.clock.steady_ns()
         self._read_streams(now_ns)
         self._check_lift_answer(now_ns)
         t = now_ns * 1e-9
@@ -356,8 +361,8 @@ class GraspSupervisorNode(Node):
         if slip_stamp_ns is None:
             force_age, controller_age = age(self._force_ns), age(self._answer_ns)
         else:
-            force_age = data_age(self._force_stamp_ns)
-            controller_age = data_age(self._answer_stamp_ns)
+            force_age = min(data_age(self._force_stamp_ns), age(self._force_ns))
+            controller_age = min(data_age(self._answer_stamp_ns), age(self._answer_ns))
         out = self.sup.update(
             t,
             Inputs(
@@ -377,14 +382,14 @@ class GraspSupervisorNode(Node):
             self.get_logger().info(text)
             self._event(text)
         if out.transitions:
-            self.transition_ns = now_ns
+            self.transition_ns = self.clock.now_ns()
             self._publish_state(self.sup.state)
         if out.request_lift:
             self._request_lift()
 
     def _age_s(self, ns: int | None) -> float:
-        """Seconds since node-clock time ``ns`` (inf for None)."""
-        return math.inf if ns is None else (self.get_clock().now().nanoseconds - ns) * 1e-9
+        """Seconds since steady-clock time ``ns`` (inf for None)."""
+        return math.inf if ns is None else (self.clock.steady_ns() - ns) * 1e-9
 
     def _publish_state(self, state: State) -> None:
         self._pub_state.publish(String(data=state.value))

@@ -8,6 +8,10 @@ stamped samples, as its subscriptions would call them.
   The force is not stale: the grasp goes on (with ages by arrival it would fault, 300 ms).
 * A force stream that stops while slip samples go on is stale after ``stale_s`` of data
   time: FAULT naming the force stream.
+* A step of the stamps: from one slip sample on, every stamp is 150 ms later (the clock
+  the stamps are taken on stepped forwards to the node's, an NTP correction), while the
+  force and controller samples go on arriving. Their newest stamps are 150 ms behind the
+  slip sample's until their next sample, and neither stream is stale: the grasp goes on.
 """
 
 from __future__ import annotations
@@ -39,9 +43,10 @@ def _feed(sup: GraspSupervisorNode, stamp_ns: int, force: bool = True) -> None:
     sup._on_slip(stamp_ns, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
 
 
-def _closing(sup: GraspSupervisorNode) -> int:
-    """Fresh streams, then grasp/start: the grasp is CLOSING; the last stamp fed."""
-    stamp = time.time_ns()
+def _closing(sup: GraspSupervisorNode, behind_ns: int = 0) -> int:
+    """Fresh streams stamped ``behind_ns`` before now, then grasp/start: the grasp is
+    CLOSING; the last stamp fed."""
+    stamp = time.time_ns() - behind_ns
     for _ in range(5):
         _feed(sup, stamp)
         stamp += STEP_NS
@@ -79,3 +84,19 @@ def test_a_force_stream_that_stops_while_slip_goes_on_is_stale(node: GraspSuperv
     # within stale_s of data time (plus the step that crossed it)
     assert steps * STEP_NS * 1e-9 <= stale_s + STEP_NS * 1e-9 + 1e-9, steps
     assert steps * STEP_NS * 1e-9 > stale_s - 1e-9, steps
+
+
+def test_a_step_of_the_stamps_is_not_a_stale_stream(node: GraspSupervisorNode) -> None:
+    jump_ns = 150_000_000
+    assert jump_ns * 1e-9 > node.sup.config.stale_s  # by stamp alone it would fault
+    # The stamps were taken on a clock 150 ms behind the node's, which now catches up.
+    stamp = _closing(node, behind_ns=jump_ns)
+    time.sleep(STEP_NS * 1e-9)
+    stamp += STEP_NS + jump_ns
+    node._on_slip(stamp, (0.0,) * 6)  # ahead of the force and controller samples
+    assert node.sup.state.value == "closing", node.last_event
+    for _ in range(5):  # their samples come again, on the stepped clock
+        _feed(node, stamp)
+        stamp += STEP_NS
+        time.sleep(STEP_NS * 1e-9)
+    assert node.sup.state.value == "closing", node.last_event

@@ -435,6 +435,17 @@ class FastClock:
             return self._clock.now().nanoseconds
         return time.time_ns()
 
+    def steady_ns(self) -> int:
+        """Return the time to measure timeouts on, ns: the steady clock, or simulated time.
+
+        A step of the system clock (:mod:`grasp_common.clock_step`) moves ``now_ns()`` and
+        every stamp, not the time between two arrivals on this clock. Only differences of
+        its values mean anything.
+        """
+        if self.sim_time:
+            return self._clock.now().nanoseconds
+        return time.monotonic_ns()
+
 
 class Health:
     """Publishes one node's ``/diagnostics`` status at a fixed rate.

@@ -16,7 +16,8 @@ sample that is non-finite, outside [0, 111] N, older than 1 s or ahead is droppe
 a valid one limits the force while its stamp is at most ``fsr_timeout`` old. Drops are
 counted by reason and ``/diagnostics`` is WARN while they occur.
 A :class:`~gripper_sim.driver_core.Watchdog` stops the fingers where they are when no
-valid command arrived for ``watchdog_timeout`` and says so in ``/diagnostics``. The
+valid command arrived for ``watchdog_timeout`` (on the steady clock: a step of the system
+clock is no silence) and says so in ``/diagnostics``. The
 node publishes ``gripper/joint_states`` (finger_gap: opening m, its rate of change m/s,
 effort = applied force N) at ``joint_state_rate_hz``.
 
@@ -93,7 +94,10 @@ class Backend:
         raise NotImplementedError
 
     def age(self, now_ns: int) -> float:
-        """Seconds since the last state reading (inf before the first)."""
+        """Seconds since the last state reading (inf before the first).
+
+        ``now_ns`` is the driver clock's :meth:`grasp_common.runtime.FastClock.steady_ns`.
+        """
         raise NotImplementedError
 
     def diagnostics(self) -> dict:
@@ -143,7 +147,7 @@ class SimBackend(Backend):
         sample = self._state.take()
         if sample is not None:
             self._last = sample[1]
-            self._last_ns = self._node.clock.now_ns()
+            self._last_ns = self._node.clock.steady_ns()
         return self._last
 
     def age(self, now_ns: int) -> float:
@@ -442,7 +446,8 @@ class GripperDriverNode(Node):
         self.watchdog.timeout_s = self.limits.watchdog_s
 
     def _now_s(self) -> float:
-        return self.clock.now_ns() * 1e-9
+        """Return the watchdog's time, s: the steady clock (a system clock step is no silence)."""
+        return self.clock.steady_ns() * 1e-9
 
     def _on_malformed(self, _exc: ValueError) -> None:
         self.malformed += 1
@@ -472,14 +477,15 @@ class GripperDriverNode(Node):
             gate.max_age_s = self._cmd_age_s = watchdog_s
         if gate.check(stamp_ns, now_ns, v) is not None:
             return  # not acted on; the watchdog stops the fingers if no valid one follows
-        self.watchdog.feed(now_ns * 1e-9)
+        steady_ns = self.clock.steady_ns()
+        self.watchdog.feed(steady_ns * 1e-9)
         self.tripped = False
         state = self.backend.state()
         if state is None:  # no reading of the gripper yet: do not move it
             self.backend.command(0.0, stamp_ns)
             return
         gap, _, effort = state
-        if self.backend.age(now_ns) > self.params["state_timeout"]:
+        if self.backend.age(steady_ns) > self.params["state_timeout"]:
             v = min(v, 0.0)  # the force is not known: opening only
             self.stale_state += 1
         out = limit_command(v, self._force(now_ns, effort), gap, self.limits)
@@ -524,7 +530,7 @@ class GripperDriverNode(Node):
             return
         now_ns = self.clock.now_ns()
         gap, _, effort = state
-        if self.backend.age(now_ns) > self.params["state_timeout"]:
+        if self.backend.age(self.clock.steady_ns()) > self.params["state_timeout"]:
             out = 0.0  # the force is not known: no closing
         else:
             out = limit_command(requested, self._force(now_ns, effort), gap, self.limits)
@@ -534,7 +540,7 @@ class GripperDriverNode(Node):
             self.backend.command(out, stamp_ns)
 
     def _report(self) -> tuple[int, str, dict]:
-        now_ns = self.clock.now_ns()
+        steady_ns = self.clock.steady_ns()
         values = {
             "commands": self.commands,
             "watchdog_trips": self.trips,
@@ -548,25 +554,25 @@ class GripperDriverNode(Node):
             "max_speed_m_s": self.limits.max_speed_m_s,
             "min_gap_m": self.limits.min_gap_m,
             "max_gap_m": self.limits.max_gap_m,
-            "backend_state_age_s": self.backend.age(now_ns),
+            "backend_state_age_s": self.backend.age(steady_ns),
             **self._cmd_gate.values("command"),
             **self._fsr_gate.values("fsr"),
         }
         values.update(self.backend.diagnostics())
-        level, text = merge_reports(*self._status(now_ns), [self._cmd_gate, self._fsr_gate])
+        level, text = merge_reports(*self._status(steady_ns), [self._cmd_gate, self._fsr_gate])
         return level, text, values
 
-    def _status(self, now_ns: int) -> tuple[int, str]:
+    def _status(self, steady_ns: int) -> tuple[int, str]:
         health = self.backend.health()
         if self.tripped:
-            age = now_ns * 1e-9 - self.watchdog.last_t
+            age = steady_ns * 1e-9 - self.watchdog.last_t
             return 2, (
                 f"watchdog tripped: no gripper/command for {age:.2f} s, fingers "
                 f"stopped ({self.trips} trips)"
             )
         if health is not None and health[0] >= 2:
             return health[0], health[1]
-        if self.backend.age(now_ns) > 0.5:
+        if self.backend.age(steady_ns) > 0.5:
             return 2, "no state from the gripper backend"
         if health is not None and health[0] == 1:
             return 1, health[1]

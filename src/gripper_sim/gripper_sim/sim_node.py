@@ -5,7 +5,9 @@ the steady clock says are due, so the simulation keeps real time despite timer j
 (at most ``max_catch_up_steps`` per tick; a longer stall is skipped and counted, and an
 FSR sample instant skipped with it is taken at the first step run after the skip, so the
 force stream never lags the mice's across a skip). Each
-step is stamped ``t0 + k dt`` and publishes the ground truth (``sim/contact_force``,
+step is stamped ``t0 + k dt`` (``t0`` moves with a step of the system clock, an NTP
+correction, so the stamps keep to the node clocks that judge their age; counted as
+``clock_steps``) and publishes the ground truth (``sim/contact_force``,
 ``sim/surface``; ``sim/slip`` every 10th step); the gripper backend state ``sim/gripper/state``
 (Vector3Stamped: x = gap m, y = d(gap)/dt m/s, z = true force N) goes out every
 ``1000 / state_rate_hz`` steps. The finger velocity comes from the gripper driver on
@@ -43,6 +45,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from grasp_common import contract
+from grasp_common.clock_step import ClockStepWatch
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
 from grasp_common.params import (
     FRAME_PREFIX,
@@ -256,6 +259,7 @@ class GripperSimNode(Node):
         self._lags: list[int] = []
         self._lag = (math.nan, math.nan, math.nan)
         self.lockstep_timeouts = 0
+        self._clock_steps: ClockStepWatch | None = None
         self.steps = 0
         self._peak_v = self._peak_w = 0.0  # sim/slip: the largest |v|, |w| since its last
         self._next_fsr_step = self.fsr_every  # the step of the FSR's next sample
@@ -279,6 +283,8 @@ class GripperSimNode(Node):
             self._t0_ns = self.get_clock().now().nanoseconds - (
                 time.monotonic_ns() - periodic.start_ns
             )
+            if not self.sim_time:  # the stamps follow a step of the system clock
+                self._clock_steps = ClockStepWatch()
         self.health = Health(
             self, self._report, rate_hz=contract.DIAGNOSTICS_RATE_HZ, hardware_id="sim"
         )
@@ -363,6 +369,9 @@ class GripperSimNode(Node):
         due = (now - self._mono0) // DT_NS - self.steps
         if due <= 0:
             return
+        watch = self._clock_steps
+        if watch is not None and (step_ns := watch.check()):
+            self._follow_clock_step(step_ns)
         # How late the oldest due step runs after its own time (timer and executor delay).
         self._lags.append(now - self._mono0 - (self.steps + 1) * DT_NS)
         limit = self.params["max_catch_up_steps"]
@@ -373,6 +382,19 @@ class GripperSimNode(Node):
         self._read_command(time.monotonic_ns())
         for _ in range(due):
             self._step()
+
+    def _follow_clock_step(self, step_ns: int) -> None:
+        """Move the step stamps with a step of the system clock, and sample the FSR at once.
+
+        The node clocks that judge the stamps' ages moved by ``step_ns``; the stamps move
+        with them, and the next step is also an FSR sample, so that the force's stamp moves
+        over the step with the mice's (as after a skipped stall).
+        """
+        self._t0_ns += step_ns
+        self._next_fsr_step = self.steps + 1
+        self.get_logger().warning(
+            f"the system clock stepped {step_ns * 1e-6:+.1f} ms; step stamps follow it"
+        )
 
     def _step(self) -> None:
         out = self.plant.step(self.v_cmd)
@@ -429,6 +451,7 @@ class GripperSimNode(Node):
             "skipped_steps": self.skipped_steps,
             "lockstep": self.lockstep,
             "lockstep_timeouts": self.lockstep_timeouts,
+            "clock_steps": 0 if self._clock_steps is None else self._clock_steps.steps,
             "step_lag_p50_ms": lag_p50 * 1e3,
             "step_lag_p99_ms": lag_p99 * 1e3,
             "step_lag_max_ms": lag_max * 1e3,
