@@ -120,7 +120,7 @@ class Live:
     release: Any
     states: list[str]
     states_after_release: list[str]
-    late: dict[str, tuple[float, Any]] = field(default_factory=dict)
+    late: dict[str, tuple[float, list[str], Any, list[str]]] = field(default_factory=dict)
     exit_codes: dict[str, int] = field(default_factory=dict)
     output: list[str] = field(default_factory=list)
 
@@ -237,11 +237,13 @@ def live(request: pytest.FixtureRequest) -> Live:
             for t in (contract.GRASP_STATE, contract.SIM_OBJECT):
                 t_sub = time.monotonic()
                 got = client.subscribe(t.name, message_class(t.type), for_topic(t))
-                got.wait_for_count(1, 5.0)
+                current = rx.last(t.name)
+                got.wait_until(lambda m, c=current: bool(m) and m[-1].data == c.data, 5.0)
                 late[t.name] = (
                     time.monotonic() - t_sub,
-                    got.messages[0] if len(got) else None,
-                    rx.last(t.name),
+                    [m.data for m in got.messages],
+                    current,
+                    [m.data for m in rx.messages[t.name]],
                 )
             states_before = [m.data for m in rx.messages[contract.GRASP_STATE.name]]
             release = client.call(Trigger, contract.GRASP_RELEASE, timeout=10.0)
@@ -434,9 +436,15 @@ def test_command_carries_the_stamp_of_its_slip_sample(live: Live) -> None:
 # --------------------------------------------------------------------------- QoS, services
 @pytest.mark.parametrize("name", [contract.GRASP_STATE.name, contract.SIM_OBJECT.name])
 def test_late_transient_local_subscriber_gets_the_current_value(live: Live, name: str) -> None:
-    waited, got, current = live.late[name]
-    assert got is not None, f"a late subscriber to {name} got nothing in 5 s"
-    assert got.data == current.data
+    """The current value comes last; the writer's history may bring the ones before it first.
+
+    A reader of depth 1 keeps only the newest sample, but the executor can take one while
+    the rest of the history is still on the way (seen once: 'regrasp', then 'hold').
+    """
+    waited, got, current, history = live.late[name]
+    assert got, f"a late subscriber to {name} got nothing in 5 s"
+    assert got[-1] == current.data, (got, current.data)
+    assert got == history[len(history) - len(got) :], (got, history)  # the history's end
     assert waited < 2.0, waited  # at once: discovery and matching only, no new publication
 
 

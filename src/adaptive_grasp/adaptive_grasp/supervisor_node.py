@@ -20,7 +20,10 @@ samples queued behind them, is not a stale stream; a stream that stops while sli
 go on is, within ``stale_s`` of data time. When slip samples stop, the timer steps the
 flowchart with every age measured since the newest valid arrival, so a
 stream that stops, or that carries only invalid samples, drives an active grasp to FAULT
-within ``stale_s`` plus one timer period. Arrival ages and the flowchart's time are on the
+within ``stale_s`` plus one timer period (two when this process itself did not run for
+``stale_s / 2`` before it: the first timer run after such a gap, in which it may not yet
+have taken the samples that waited, is held back and counted as ``self_stalls``). Arrival
+ages and the flowchart's time are on the
 steady clock (simulated time under ``use_sim_time``); at a slip sample a stream is stale
 only when it is by stamp and by arrival, so a step of the system clock (an NTP correction,
 :mod:`grasp_common.clock_step`), which moves every stamp after it, is not a stale stream.
@@ -188,6 +191,9 @@ class GraspSupervisorNode(Node):
         # node clock (which an NTP correction may step).
         self.clock = FastClock(self)
         self._stepped_ns: int | None = None
+        self._timer_ns: int | None = None  # steady clock of the last timer run
+        self._held_back = False
+        self.self_stalls = 0  # timer runs held back after this process did not run
         stamped_subscription(
             self,
             contract.FSR_FORCE.type,
@@ -243,6 +249,19 @@ class GraspSupervisorNode(Node):
 
     def _on_timer(self) -> None:
         now_ns = self.clock.steady_ns()
+        last_ns, self._timer_ns = self._timer_ns, now_ns
+        if (
+            last_ns is not None
+            and (now_ns - last_ns) * 1e-9 > 0.5 * self.sup.config.stale_s
+            and not self._held_back
+        ):
+            # This process did not run for a while (paused, starved), maybe right after
+            # taking the newest samples: the samples that waited meanwhile are taken before
+            # any age by arrival is judged (once; the next period judges whatever came).
+            self._held_back = True
+            self.self_stalls += 1
+            return
+        self._held_back = False
         if self._stepped_ns is None or (now_ns - self._stepped_ns) * 1e-9 > STREAM_LATE_S:
             self._tick()
 
@@ -406,6 +425,7 @@ class GraspSupervisorNode(Node):
             "transitions": len(self.sup.history),
             "lift_calls": self.lift_calls,
             "lift_failures": self.lift_failures,
+            "self_stalls": self.self_stalls,
             "force_n": self.force,
             "v_m_s": self.v,
             "w_rad_s": self.w,

@@ -12,6 +12,10 @@ stamped samples, as its subscriptions would call them.
   the stamps are taken on stepped forwards to the node's, an NTP correction), while the
   force and controller samples go on arriving. Their newest stamps are 150 ms behind the
   slip sample's until their next sample, and neither stream is stale: the grasp goes on.
+* The node's process did not run for 150 ms right after it took the newest samples (a
+  paused virtual machine): its first timer run after that comes before the samples that
+  waited and is held back; the grasp goes on once they come. If none come, the next timer
+  run faults the grasp.
 """
 
 from __future__ import annotations
@@ -100,3 +104,30 @@ def test_a_step_of_the_stamps_is_not_a_stale_stream(node: GraspSupervisorNode) -
         stamp += STEP_NS
         time.sleep(STEP_NS * 1e-9)
     assert node.sup.state.value == "closing", node.last_event
+
+
+def _stalled_then_timer(sup: GraspSupervisorNode) -> None:
+    """The process did not run for 150 ms after the newest samples; then its timer runs."""
+    _closing(sup)
+    sup._on_timer()  # it runs every 5 ms
+    time.sleep(0.15)
+    assert sup.sup.config.stale_s < 0.15
+    sup._on_timer()
+
+
+def test_a_stall_of_its_own_process_is_not_a_stale_stream(node: GraspSupervisorNode) -> None:
+    _stalled_then_timer(node)
+    assert node.sup.state.value == "closing", node.last_event
+    assert node.self_stalls == 1
+    _feed(node, time.time_ns())  # the samples that waited
+    node._on_timer()
+    assert node.sup.state.value == "closing", node.last_event
+
+
+def test_streams_still_silent_after_its_stall_fault_at_the_next_timer_run(
+    node: GraspSupervisorNode,
+) -> None:
+    _stalled_then_timer(node)
+    node._on_timer()
+    assert node.sup.state.value == "fault", node.last_event
+    assert "stale" in node.last_event, node.last_event

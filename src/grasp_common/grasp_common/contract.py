@@ -166,7 +166,8 @@ GRASP_STATE = Topic(
     "supervisor state name: idle, closing, lifting, regrasp, "
     "open_loop_regrasp, open_loop_check, hardware_limit_regrasp, hold, "
     "timeout, not_lifted, dropped, fault, releasing; a depth-1 reader "
-    "joining late gets the current state, and the "
+    "joining late gets the current state last (it may take an earlier one "
+    "first while the history arrives), and the "
     "writer's history re-sends every transition to a reader that fell behind "
     "(a recorder under load)",
     "grasp_supervisor",

@@ -63,8 +63,9 @@ STATE_PUBLISHER = QoSProfile(
 states, so a reader that fell behind (a recorder starved of CPU, whose shared-memory queue
 overflowed) gets the ones it missed re-sent; with a history of 1 a newer state replaced an
 undelivered one and the transition was lost for good. A reader keeps what its own depth
-says: one of depth 1 (:data:`TRANSIENT_LOCAL`) joining late still gets just the current
-state."""
+says: one of depth 1 (:data:`TRANSIENT_LOCAL`) joining late gets the current state, last;
+its executor may take one of the states before it first, while the history is still on
+the way."""
 
 BY_NAME = {"stream": STREAM, "reliable": RELIABLE, "transient_local": TRANSIENT_LOCAL}
 """The contract's profiles by the name a :class:`grasp_common.contract.Topic` gives."""
