@@ -225,23 +225,6 @@ SIGINT_RUNS = (
 BAD_OUTPUT = ("Traceback", "FATAL", "Exception", "Error occurred", "context is invalid")
 
 
-def _wait_left(client: RosClient, nodes: tuple[str, ...], timeout_s: float = 30.0) -> None:
-    """Wait until ``nodes`` are gone from the client's ROS graph (printed if they are not).
-
-    A participant whose removal announcement was lost (UDP, a loaded machine) stays in the
-    graph until its lease expires: in 1 of 4 clean-clone runs of the suite a node was still
-    listed 30 s after its process had exited. The next run may then see these names and
-    send its SIGINT while its own nodes are still starting, which must be clean too
-    (:func:`test_sigint_while_the_graph_starts_stops_it_cleanly`).
-    """
-
-    def present() -> set[str]:
-        return set(nodes) & set(client.node.get_node_names())
-
-    if not wait_for(lambda: not present(), timeout_s):
-        print(f"{sorted(present())} still in the ROS graph {timeout_s:g} s after the graph exited")
-
-
 def _sigint_run(
     client: RosClient, mode: str, grasp: bool, nodes: tuple[str, ...]
 ) -> tuple[int | None, str]:
@@ -282,11 +265,7 @@ def _sigint_run(
             if not state.wait_until(lambda m: m[-1].data in ("lifting", "regrasp"), 5):
                 print(f"grasp not in lift or regrasp at the SIGINT ({mode}): {_states(events)}")
         proc.send_signal(signal.SIGINT)
-        code = proc.wait(20)
-        if code is not None:
-            # the next run waits for its own nodes, not for names this graph left behind
-            _wait_left(client, nodes)
-        return code, proc.text()
+        return proc.wait(20), proc.text()
     finally:
         proc.stop()
         client.node.destroy_subscription(sub)
@@ -297,8 +276,12 @@ def _sigint_run(
 def test_sigint_stops_the_graph_cleanly_every_time(domain_id: int) -> None:
     failures = []
     t0 = time.monotonic()
-    with RosClient(domain_id) as client:
-        for i, (mode, grasp, nodes) in enumerate(SIGINT_RUNS):
+    for i, (mode, grasp, nodes) in enumerate(SIGINT_RUNS):
+        # A client of its own per run: it knows only the graph that is up. A long-lived one
+        # may keep the names of an exited graph whose removal announcement it missed (UDP, a
+        # loaded machine) until their lease ends: beside a busy loop, once, every run's
+        # seven names for more than 30 s.
+        with RosClient(domain_id) as client:
             code, text = _sigint_run(client, mode, grasp, nodes)
             stopped = [line for line in text.splitlines() if "] stopped (" in line]
             bad = [line for line in text.splitlines() if any(b in line for b in BAD_OUTPUT)]
@@ -336,29 +319,25 @@ def test_sigint_while_the_graph_starts_stops_it_cleanly(domain_id: int, mode: st
     """A stop at any moment of the start-up: exit 0, every node exits 0, no traceback."""
     failures = []
     cmd = [GRAPH_CLI, "sim_grasp", *(["--composed"] if mode == "composed" else [])]
-    with RosClient(domain_id) as client:
-        for delay in STARTUP_SIGINT_DELAYS_S:
-            proc = start_process(cmd, ros_env(domain_id, ENV), name="grasp_graph")
-            try:
-                time.sleep(delay)
-                proc.send_signal(signal.SIGINT)
-                code = proc.wait(30)
-                text = proc.text()
-            finally:
-                proc.stop()
-            lines = text.splitlines()
-            stopped = [line for line in lines if "] stopped (" in line]
-            bad = [line for line in lines if any(b in line for b in BAD_OUTPUT)]
-            # the runner itself may still have been importing: then it started nothing
-            runner_only = not stopped and lines[-1:] == ["grasp_graph: stopped while starting"]
-            clean = stopped and all(
-                part.endswith("code 0")
-                for part in stopped[-1].split("(", 1)[1].rstrip(")").split(", ")
-            )
-            if code != 0 or bad or not (clean or runner_only):
-                failures.append(f"SIGINT after {delay} s: exit {code}\n" + "\n".join(lines[-40:]))
-            if code is not None:
-                _wait_left(client, NODES)
+    for delay in STARTUP_SIGINT_DELAYS_S:
+        proc = start_process(cmd, ros_env(domain_id, ENV), name="grasp_graph")
+        try:
+            time.sleep(delay)
+            proc.send_signal(signal.SIGINT)
+            code = proc.wait(30)
+            text = proc.text()
+        finally:
+            proc.stop()
+        lines = text.splitlines()
+        stopped = [line for line in lines if "] stopped (" in line]
+        bad = [line for line in lines if any(b in line for b in BAD_OUTPUT)]
+        # the runner itself may still have been importing: then it started nothing
+        runner_only = not stopped and lines[-1:] == ["grasp_graph: stopped while starting"]
+        clean = stopped and all(
+            part.endswith("code 0") for part in stopped[-1].split("(", 1)[1].rstrip(")").split(", ")
+        )
+        if code != 0 or bad or not (clean or runner_only):
+            failures.append(f"SIGINT after {delay} s: exit {code}\n" + "\n".join(lines[-40:]))
     assert not failures, "\n\n".join(failures)
 
 

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grasp_common.entry import holding_stop_signals, stop_quietly_while_starting
+from grasp_common.entry import exiting_on_stop_signals, stop_quietly_while_starting
 
 PROG = "composed"
 
@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"{PROG}: bad spec: {exc}", file=sys.stderr)
         return 2
-    with holding_stop_signals():  # the imports; a stop that comes meanwhile arrives after
+    with exiting_on_stop_signals(PROG):  # the imports: a stop meanwhile exits at once
         from grasp_common.params import ParameterError
         from grasp_common.runtime import check_ros_args, run_nodes
 

@@ -94,7 +94,7 @@ class ProcessSpec:
 
     ``env`` entries are added to (and override) the environment the process is started with.
     ``holds_stop_signals``: the process starts with SIGINT and SIGTERM blocked and unblocks
-    them itself once it can take a stop (:func:`grasp_common.entry.holding_stop_signals`),
+    them itself once it can take a stop (:func:`grasp_common.entry.exiting_on_stop_signals`),
     so that a stop during its interpreter's start-up waits instead of printing a traceback;
     only for programs known to do so, as any other would never see them.
     """

@@ -6,9 +6,10 @@ StopRequest`), SIGINT raises KeyboardInterrupt wherever the import is (numpy tur
 its C extension into an ImportError) and SIGTERM kills the process, so a graph stopped
 while it started printed one traceback per node and reported its nodes killed by a
 signal. :func:`lazy_main` gives a ``main`` that imports the node's module only when it
-runs, with both signals held back during the import (:func:`holding_stop_signals`) and
-raising KeyboardInterrupt after it until the node takes them over; a stop before then ends
-the process with one line on stderr and exit code 0, as a stop of a running node does.
+runs: a stop during the import ends the process at once (:func:`exiting_on_stop_signals`),
+one after it raises KeyboardInterrupt until the node takes the signals over; either way
+the process exits with one line on stderr and exit code 0, as a stop of a running node
+does.
 
 This module imports only the standard library, so that importing it is instant.
 """
@@ -72,45 +73,55 @@ STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 
 @contextlib.contextmanager
-def holding_stop_signals() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back for the block; they are unblocked as it ends.
+def exiting_on_stop_signals(prog: str) -> Iterator[None]:
+    """Exit at once, with code 0 and one line on stderr, on SIGINT or SIGTERM in the block.
 
-    For imports: a KeyboardInterrupt inside an extension module's initialisation can come
-    out as another error. A signal that came meanwhile is delivered (its handler runs) as
-    the block is left. They are unblocked also when they were blocked before the block: a
-    graph runner starts its nodes so (:attr:`grasp_bringup.processes.ProcessSpec.
-    holds_stop_signals`), so that a stop during the interpreter's own start-up waits too.
-    Threads started in the block keep the signals blocked and leave them to the main
-    thread; a thread that was there before it may still take them (a node's module is
-    imported before it starts any). Outside the main thread the block runs as it is.
+    For a node's imports, before it has anything to clean up (no rclpy context, no DDS
+    participant, no file): a stop then ends the process at the next bytecode of the import,
+    without waiting for the import to finish (several seconds for seven processes importing
+    numpy, scipy and rclpy at once on two cores) and with no KeyboardInterrupt inside an
+    extension module's initialisation (numpy turns one into an ImportError). The signals
+    are unblocked as the block starts: a graph runner starts its nodes with them blocked
+    (:attr:`grasp_bringup.processes.ProcessSpec.holds_stop_signals`), so that a stop during
+    the interpreter's own start-up is delivered here. The previous handlers come back as the
+    block ends. Outside the main thread the block runs as it is.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    line = f"{prog}: stopped while starting\n".encode()
+
+    def exit_now(_signum: int, _frame: Any) -> None:
+        os.write(2, line)
+        os._exit(0)
+
+    previous = {signum: signal.signal(signum, exit_now) for signum in STOP_SIGNALS}
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def lazy_main(target: str) -> Callable[[], Any]:
     """Return a console-script ``main`` that imports and runs ``target`` (``module:func``).
 
-    The import (with :func:`holding_stop_signals`) and the run go through
+    The import (with :func:`exiting_on_stop_signals`) and the run go through
     :func:`stop_quietly_while_starting`.
     """
     module_name, _, func_name = target.partition(":")
     if not module_name or not func_name:
         raise ValueError(f"entry point {target!r} is not 'module:function'")
 
-    def start() -> Any:
-        with holding_stop_signals():
-            func = getattr(importlib.import_module(module_name), func_name)
-        return func()
-
     def main() -> Any:
         prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else module_name
+
+        def start() -> Any:
+            with exiting_on_stop_signals(prog):
+                func = getattr(importlib.import_module(module_name), func_name)
+            return func()
+
         return stop_quietly_while_starting(prog, start)
 
     main.__doc__ = f"Run {target} (imported when called)."
@@ -122,7 +133,7 @@ def releases_stop_signals(executable: str) -> bool:
     """Whether the console script ``executable`` of this environment is a :func:`lazy_main`.
 
     False for a path or any other program. Such a process may be started with SIGINT and
-    SIGTERM blocked: it unblocks them once its module is imported. Any other program would
+    SIGTERM blocked: it unblocks them as its module's import starts. Any other program would
     never see them.
     """
     point = _console_scripts().get(executable)

@@ -6,28 +6,14 @@ needs CAP_SYS_TIME (root); without it they are skipped, saying so.
 
 from __future__ import annotations
 
-import time
-
 import pytest
+from clock_steps import can_step_clock, step_clock
 
 from grasp_common.clock_step import ClockStepWatch, clock_offset_ns
 
-
-def _can_set_the_clock() -> bool:
-    try:
-        time.clock_settime_ns(time.CLOCK_REALTIME, time.time_ns())
-    except PermissionError:
-        return False
-    return True
-
-
 needs_clock = pytest.mark.skipif(
-    not _can_set_the_clock(), reason="stepping the system clock needs CAP_SYS_TIME"
+    not can_step_clock(), reason="stepping the system clock needs CAP_SYS_TIME"
 )
-
-
-def _step_clock(step_ns: int) -> None:
-    time.clock_settime_ns(time.CLOCK_REALTIME, time.time_ns() + step_ns)
 
 
 def test_no_step_reads_as_none() -> None:
@@ -50,12 +36,12 @@ def test_threshold_must_be_positive() -> None:
 @pytest.mark.parametrize("step_ms", [50, -50])
 def test_a_step_is_reported_once_with_its_size(step_ms: int) -> None:
     watch = ClockStepWatch()
-    _step_clock(step_ms * 1_000_000)
+    step_clock(step_ms * 1_000_000)
     try:
         seen = watch.check()
         again = watch.check()
     finally:
-        _step_clock(-step_ms * 1_000_000)
+        step_clock(-step_ms * 1_000_000)
     assert abs(seen - step_ms * 1_000_000) < 2_000_000, seen
     assert again == 0
     assert watch.steps == 1 and watch.last_step_ns == seen

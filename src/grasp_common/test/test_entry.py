@@ -1,6 +1,6 @@
-"""Console-script entry points: a stop while the node's module is imported exits 0 quietly,
-the target's exit code passes through, a malformed target is refused; signals held over a
-block, and the interrupt flag of CPython cleared."""
+"""Console-script entry points: a stop while the node's module is imported exits 0 quietly
+and at once, the target's exit code passes through, a malformed target is refused; the
+interrupt flag of CPython cleared."""
 
 from __future__ import annotations
 
@@ -8,22 +8,22 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from grasp_common.entry import holding_stop_signals, lazy_main
+from grasp_common.entry import lazy_main
 
 # A node module that takes its time to import, and tells the test when it is inside an
-# ``exec`` of a string (where dataclasses and namedtuples build their methods): a
-# KeyboardInterrupt there sets CPython's flag that kills the process with SIGINT at exit;
-# the stop is held until the import is done.
+# ``exec`` of a string (where dataclasses and namedtuples build their methods: a
+# KeyboardInterrupt there would set CPython's flag that kills the process with SIGINT at
+# exit) and when its import is done; a stop ends the process before that.
 SLOW_MODULE = """
 import pathlib, sys, time
 pathlib.Path(sys.argv[1]).write_text("importing")
-exec("import time\\nt0 = time.monotonic()\\nwhile time.monotonic() < t0 + 1:\\n  time.sleep(0.01)")
+exec("import time\\nt0 = time.monotonic()\\nwhile time.monotonic() < t0 + 3:\\n  time.sleep(0.01)")
+pathlib.Path(sys.argv[1]).write_text("imported")
 
 
 def main():
@@ -68,6 +68,7 @@ def test_a_stop_while_the_node_module_imports_exits_0_with_one_line(tmp_path, si
     assert proc.returncode == 0, (proc.returncode, err)
     assert "Traceback" not in err, err
     assert err.strip().endswith("stopped while starting"), err
+    assert marker.read_text() == "importing"  # it did not wait for the import to end
 
 
 def test_the_targets_exit_code_passes_through(tmp_path):
@@ -80,23 +81,6 @@ def test_the_targets_exit_code_passes_through(tmp_path):
 def test_a_malformed_target_is_refused(target):
     with pytest.raises(ValueError, match="module:function"):
         lazy_main(target)
-
-
-def test_a_stop_held_during_the_block_arrives_as_it_ends():
-    arrived = []
-    # Python's own handler, whatever the test process was started with (a background job
-    # of a shell ignores SIGINT)
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        with pytest.raises(KeyboardInterrupt), holding_stop_signals():
-            # to this thread: a process-directed signal may go to another thread of the
-            # test process, one that does not block it
-            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
-            time.sleep(0.05)
-            arrived.append("still in the block")
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    assert arrived == ["still in the block"]
 
 
 CAUGHT_IN_EXEC = """
