@@ -6,10 +6,25 @@ needs CAP_SYS_TIME (root); without it they are skipped, saying so.
 
 from __future__ import annotations
 
+import time
+
 import pytest
-from clock_steps import can_step_clock, step_clock
 
 from grasp_common.clock_step import ClockStepWatch, clock_offset_ns
+
+
+def can_step_clock() -> bool:
+    """Whether this process may set CLOCK_REALTIME (a package test: no repository helper)."""
+    try:
+        time.clock_settime_ns(time.CLOCK_REALTIME, time.time_ns())
+    except PermissionError:
+        return False
+    return True
+
+
+def step_clock(step_ns: int) -> None:
+    time.clock_settime_ns(time.CLOCK_REALTIME, time.time_ns() + step_ns)
+
 
 needs_clock = pytest.mark.skipif(
     not can_step_clock(), reason="stepping the system clock needs CAP_SYS_TIME"
