@@ -4,8 +4,8 @@ Header stamps and the node clock are the system clock (ROS time without simulate
 NTP correction or a virtual machine's clock sync steps it, forwards or back, while the steady
 clock (``CLOCK_MONOTONIC``) goes on. Timeouts are therefore measured on the steady clock
 (:meth:`grasp_common.runtime.FastClock.steady_ns`), and a node that keeps stamps of its own
-making (the simulator's step stamps) or compares stamps taken on both sides of a step (the
-supervisor's stream ages) asks :class:`ClockStepWatch` whether the clock stepped.
+making (the simulator's step stamps, on the steady clock plus an offset) asks
+:class:`ClockStepWatch` whether the clock stepped, to move the offset with it.
 """
 
 from __future__ import annotations
@@ -22,8 +22,11 @@ system clock was read (the thread was not preempted in between)."""
 
 
 def clock_offset_ns() -> int:
-    """Return the system clock minus the steady clock, ns, read without a preemption between."""
-    best = None
+    """Return the system clock minus the steady clock, ns, read without a preemption between.
+
+    Up to four readings; the first is taken when none was free of a preemption.
+    """
+    offsets = []
     for _ in range(4):
         before = time.monotonic_ns()
         wall = time.time_ns()
@@ -31,9 +34,8 @@ def clock_offset_ns() -> int:
         offset = wall - (before + after) // 2
         if after - before < _READ_WINDOW_NS:
             return offset
-        if best is None:
-            best = offset
-    return offset if best is None else best
+        offsets.append(offset)
+    return offsets[0]
 
 
 class ClockStepWatch:
