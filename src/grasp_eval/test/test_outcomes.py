@@ -121,9 +121,12 @@ def test_held_open_loop_on_box1_past_a_small_slip_limit():
     assert BOX1.f_gt_n < m["f_a"] < 8.0
 
 
-# Novel objects of seed 0 (indices 62, 85, 22 of random_objects(100, 0)) that the
-# switched law turns past the 0.6 rad angle limit with the default settings.
-NOVEL = random_objects(100, 0)
+# Novel objects of seed 0 (indices 62, 85, 22 of random_objects(100, 0)) on a stand (no
+# base edge to tip about, as in the thesis' experiments): they leave it at their
+# translational force and the switched law turns them past the 0.6 rad angle limit with
+# the default settings. (On their own bases they tip while the arm lifts, slowly enough for
+# the law to follow: test_plant.py.)
+NOVEL = [replace(o, base_half_length_m=None) for o in random_objects(100, 0)]
 
 
 @pytest.mark.parametrize("index,stiffness", [(62, 7837.0), (85, 1608.0)])

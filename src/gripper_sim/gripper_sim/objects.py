@@ -28,6 +28,16 @@ objects draw ``static_ratio`` uniformly in :data:`STATIC_RATIO_RANGE` from a str
 own (seed and index), so the other draws are unchanged. The catalog objects take
 :data:`CATALOG_STATIC_RATIO`: the thesis publishes one F_gt per object and no static
 coefficient, so the catalog keeps it and the published F_gt as the kinetic minimum.
+
+The base. A novel object rests on a base centred under its COM, the base's edge on the
+COM side ``base_edge_m = com_offset_m + base_half_length_m`` from the contact; when the
+arm lifts an object whose weight the pads carry but not its gravity torque, it tips about
+that edge (the plant's lift). The novel objects draw the half-length uniformly in
+:data:`BASE_HALF_LENGTH_RANGE` from a stream of their own. The catalog objects reproduce
+the thesis' experiments, where a stand under the object was removed once the initial grasp
+was made (section 3.4) and no tipping was seen or published: their ``base_half_length_m``
+is None, a stand that holds the object level until the pads carry its weight, after which
+(3.4), (3.5) govern it, as with the stand taken away.
 """
 
 from __future__ import annotations
@@ -66,6 +76,11 @@ class GraspObject:
     initial_force_n : initial grasp force of the experiment (figure captions), N.
     published_f_gt_n : F_gt published by the thesis, N (None for generated objects).
     static_ratio : mu_s / mu (= beta_s / beta): static friction over kinetic, >= 1.
+    base_half_length_m : half the length of the object's base along the line from the
+        contact to the COM, the base centred under the COM; the object tips about the base
+        edge on the COM side, :attr:`base_edge_m` from the contact. None: a stand that
+        holds the object level until the pads carry its weight (the thesis' experiments,
+        module docstring).
     """
 
     name: str
@@ -84,6 +99,7 @@ class GraspObject:
     motion: str = "translational"
     source: str = ""
     static_ratio: float = 1.0
+    base_half_length_m: float | None = None
 
     def __post_init__(self) -> None:
         for field in (
@@ -98,6 +114,12 @@ class GraspObject:
             value = getattr(self, field)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"object '{self.name}': {field} must be > 0, got {value!r}")
+        half = self.base_half_length_m
+        if half is not None and not (math.isfinite(half) and 0.0 < half < 1.0):
+            raise ValueError(
+                f"object '{self.name}': base_half_length_m must be in (0, 1) m or None, "
+                f"got {half!r}"
+            )
         if not 0.0 <= self.com_offset_m < 1.0:
             raise ValueError(f"object '{self.name}': com_offset_m must be in [0, 1) m")
         if not abs(self.roll_rad) < math.pi / 2:
@@ -116,6 +138,12 @@ class GraspObject:
     def beta_s_m(self) -> float:
         """Static rotational friction coefficient, ``static_ratio * beta_m``, m."""
         return self.static_ratio * self.beta_m
+
+    @property
+    def base_edge_m(self) -> float | None:
+        """Horizontal distance from the contact to the base edge it tips about, m (None: no tipping)."""
+        half = self.base_half_length_m
+        return None if half is None else self.com_offset_m + half
 
     @property
     def f_translational_n(self) -> float:
@@ -159,6 +187,17 @@ def static_ratio_of(seed: int | None, index: int) -> float:
     """Draw the static ratio of novel object ``index`` of seed ``seed`` from its own stream."""
     rng = np.random.default_rng(None if seed is None else [_STATIC_STREAM, seed, index])
     return float(rng.uniform(*STATIC_RATIO_RANGE))
+
+
+BASE_HALF_LENGTH_RANGE = (0.02, 0.06)
+"""Half the base length of the novel objects, m: uniform in this range, per object."""
+_BASE_STREAM = 0xBA5E  # tags the per-object stream of the base length
+
+
+def base_half_length_of(seed: int | None, index: int) -> float:
+    """Draw the base half-length of novel object ``index`` of seed ``seed`` from its own stream."""
+    rng = np.random.default_rng(None if seed is None else [_BASE_STREAM, seed, index])
+    return float(rng.uniform(*BASE_HALF_LENGTH_RANGE))
 
 
 def _box_inertia(mass: float, height: float, depth: float, r: float) -> float:
@@ -395,7 +434,8 @@ NOVEL_RANGES = {
 def random_objects(n: int, seed: int | None = None) -> list[GraspObject]:
     """Draw ``n`` random novel objects from :data:`NOVEL_RANGES` (reproducible by seed).
 
-    Each has a static ratio from :func:`static_ratio_of`.
+    Each has a static ratio from :func:`static_ratio_of` and a base from
+    :func:`base_half_length_of`.
     """
     rng = np.random.default_rng(seed)
     out = []
@@ -431,6 +471,7 @@ def random_objects(n: int, seed: int | None = None) -> list[GraspObject]:
                 crush_force_n=crush,
                 motion=motion,
                 static_ratio=static_ratio_of(seed, len(out)),
+                base_half_length_m=base_half_length_of(seed, len(out)),
             )
         )
     return out

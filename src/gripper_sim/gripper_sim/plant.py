@@ -20,8 +20,16 @@ State and equations (thesis chapter 3), per object, at a fixed step ``dt``:
   at the lift speed (static friction, ``mu_s F_a``, decides whether the fingers start to
   slide, kinetic friction, ``mu F_a``, whether sliding fingers take the object along);
   once friction carries it, it leaves the base with the fingers and (3.4), (3.5) govern
-  it; if it slips back down to the base it rests there again. ``LiftMode.REMOVE_BASE``
-  takes the base away at once (the protocol text of chapter 3). The base blocks rotation.
+  it; if it slips back down to the base it rests there again. An object whose weight the
+  pads carry but not its gravity torque (static ``beta_s F``, or kinetic ``beta F`` while
+  it turns, below ``m g r cos(phi) cos(theta)``) tips about its base edge instead, the edge
+  ``b`` (``GraspObject.base_edge_m``) from the contact on the COM side: the edge stays on
+  the base, which takes the rest of the torque, and the object turns in the pads at
+  ``w = lift_speed / (b cos(theta))`` (the grasp height's own term of the tipping
+  kinematics neglected), until the pads carry the torque and it leaves the base turning at
+  that rate (an object with no base edge, ``base_edge_m`` None, rests on a stand that holds
+  it level until the pads carry its weight). Otherwise the base blocks rotation. ``LiftMode.REMOVE_BASE`` takes the base
+  away at once (the protocol text of chapter 3).
 * Transport (:class:`TransportParams`, :meth:`GripperPlant.start_transport`): the arm
   moves the fingers up by ``distance_m`` and back down, each leg a cycloidal move (sine
   acceleration, peak ``peak_accel_m_s2``, at rest at both ends), with a pause between.
@@ -284,6 +292,9 @@ class GripperPlant:
         self.mu_s = _per_object(o, "mu_s", n)  # static
         self.beta_s = _per_object(o, "beta_s_m", n)
         self.r = _per_object(o, "com_offset_m", n)
+        edges = [o.base_edge_m for o in o]
+        self.tips = _as_mask([e is not None for e in edges] if n else edges[0] is not None, n)
+        self.base_edge = values(n, [1.0 if e is None else e for e in edges])
         self.inertia = _per_object(o, "inertia_kgm2", n)
         self.k_obj = _per_object(o, "stiffness_n_per_m", n)
         self.crush = _per_object(o, "crush_force_n", n)
@@ -468,8 +479,17 @@ class GripperPlant:
         # object along once kinetic friction carries it.
         carry_s = self.mu_s * f >= weight
         carry = where(v > 0.0, friction >= weight, carry_s)
+        # The same for the gravity torque: an object carried but not held against rotation
+        # tips about its base edge while the fingers rise (the edge takes the rest).
+        theta = s.theta
+        torque = weight * self.r * cos(theta)
+        rot_friction = self.beta * f  # kinetic
+        rot_carry_s = self.beta_s * f >= torque
+        rot_carry = where(s.w > 0.0, rot_friction >= torque, rot_carry_s)
         on_base = s.on_base
-        leave = on_base & (lift_v > 0) & carry
+        rising = on_base & (lift_v > 0) & carry
+        leave = rising & (rot_carry | not_(self.tips))
+        tip = rising & not_(leave)
         slide = on_base & not_(carry)
         on_base = on_base & not_(leave)
         s.lifted_off |= leave
@@ -487,14 +507,14 @@ class GripperPlant:
             if any_(land):
                 on_base = on_base | land
                 object_height = where(land, 0.0, object_height)
-        # Rotational slip (3.5) with Coulomb stick, w >= 0; the base blocks rotation.
-        theta = s.theta
-        torque = weight * self.r * cos(theta)
-        rot_friction = self.beta * f  # kinetic
-        rstuck = (s.w <= 0.0) & (self.beta_s * f >= torque)
+        # Rotational slip (3.5) with Coulomb stick, w >= 0. On the base the object does not
+        # turn, except while it tips about its base edge: the edge stays on the base as the
+        # fingers rise, lift_v = d(b sin theta)/dt.
+        rstuck = (s.w <= 0.0) & rot_carry_s
         alpha = (torque - rot_friction) / self.inertia
         w_free = where(rstuck, 0.0, maximum(s.w + alpha * dt, 0.0))
-        w = where(on_base, 0.0, w_free)
+        w_tip = where(tip, lift_v / (self.base_edge * maximum(cos(theta), 0.1)), 0.0)
+        w = where(on_base, w_tip, w_free)
         theta = minimum(theta + w * dt, _HALF_PI)
         w = where(theta >= _HALF_PI, 0.0, w)
         # Bookkeeping.

@@ -1,6 +1,7 @@
 """Plant (3.4), (3.5), (3.7): Coulomb stick/slip, lift, limits; the object catalog."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -180,6 +181,62 @@ def test_arm_lift_slides_until_friction_carries_the_object():
         out = p.step(0.0)
     assert not out.on_base[0] and out.v[0] == 0.0
     assert out.object_height[0] == pytest.approx(0.005 * 0.5, abs=1e-4)
+
+
+def _on_base(obj, half_length, force):
+    """box3 on a base of ``half_length`` (None: a stand), squeezed at ``force``, lift started."""
+    lift = LiftParams(mode=LiftMode.ARM, speed_m_s=0.005, height_m=0.01)
+    p = GripperPlant([replace(obj, base_half_length_m=half_length)], lift=lift)
+    p.set_contact_force(force)
+    p.start_lift()
+    return p
+
+
+def test_an_object_carried_but_not_held_against_rotation_tips_about_its_base_edge():
+    """The pads carry box3's weight (mu F > m g) but not its torque: it stays on its base
+    edge and turns at lift_speed / (b cos theta), with no translational slip."""
+    box3 = CATALOG["box3"]
+    force = 0.5 * (box3.f_translational_n + box3.f_rotational_n)
+    p = _on_base(box3, 0.04, force)
+    edge = box3.com_offset_m + 0.04
+    for _ in range(400):
+        out = p.step(0.0)
+    theta = p.state.theta[0]
+    assert out.on_base[0] and not p.state.lifted_off[0] and out.v[0] == 0.0
+    assert out.w[0] == pytest.approx(0.005 / (edge * math.cos(theta)), rel=1e-3)
+    # the edge stays on the base: the fingers rose by b sin(theta)
+    assert edge * math.sin(theta) == pytest.approx(p.state.lift_height[0], rel=0.01)
+    # once the pads carry the torque it leaves the base and stops turning
+    p.set_contact_force(box3.f_gt_n * 1.05)
+    for _ in range(300):
+        out = p.step(0.0)
+    assert not out.on_base[0] and p.state.lifted_off[0] and out.w[0] == 0.0
+    # on a stand (no base edge) the same grip leaves at once and then turns freely (3.5)
+    p = _on_base(box3, None, force)
+    out = p.step(0.0)
+    alpha = (box3.mass_kg * G * box3.com_offset_m - box3.beta_m * force) / box3.inertia_kgm2
+    assert not out.on_base[0] and out.w[0] == pytest.approx(alpha * p.dt, rel=0.01)
+
+
+def test_a_grip_that_holds_the_torque_lifts_the_object_level():
+    box3 = CATALOG["box3"]
+    p = _on_base(box3, 0.04, box3.f_gt_n * 1.05)
+    for _ in range(100):
+        out = p.step(0.0)
+    assert not out.on_base[0] and p.state.theta[0] == 0.0
+
+
+def test_novel_objects_rest_on_bases_drawn_from_their_own_stream():
+    from gripper_sim.objects import BASE_HALF_LENGTH_RANGE
+
+    a, b = random_objects(50, 3), random_objects(60, 3)
+    assert [o.base_half_length_m for o in a] == [o.base_half_length_m for o in b[:50]]
+    lo, hi = BASE_HALF_LENGTH_RANGE
+    assert all(lo <= o.base_half_length_m <= hi for o in a)
+    assert all(o.base_edge_m > o.com_offset_m for o in a)
+    assert all(o.base_half_length_m is None for o in CATALOG.values())
+    with pytest.raises(ValueError, match="base_half_length_m"):
+        replace(CATALOG["box1"], base_half_length_m=-0.01)
 
 
 def test_object_that_slips_back_lands_on_its_base():
