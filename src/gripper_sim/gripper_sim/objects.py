@@ -141,7 +141,7 @@ class GraspObject:
 
     @property
     def base_edge_m(self) -> float | None:
-        """Horizontal distance from the contact to the base edge it tips about, m (None: no tipping)."""
+        """Horizontal distance from the contact to the base edge it tips on, m (None: a stand)."""
         half = self.base_half_length_m
         return None if half is None else self.com_offset_m + half
 

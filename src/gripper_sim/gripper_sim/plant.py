@@ -28,8 +28,8 @@ State and equations (thesis chapter 3), per object, at a fixed step ``dt``:
   ``w = lift_speed / (b cos(theta))`` (the grasp height's own term of the tipping
   kinematics neglected), until the pads carry the torque and it leaves the base turning at
   that rate (an object with no base edge, ``base_edge_m`` None, rests on a stand that holds
-  it level until the pads carry its weight). Otherwise the base blocks rotation. ``LiftMode.REMOVE_BASE`` takes the base
-  away at once (the protocol text of chapter 3).
+  it level until the pads carry its weight). Otherwise the base blocks rotation.
+  ``LiftMode.REMOVE_BASE`` takes the base away at once (the protocol text of chapter 3).
 * Transport (:class:`TransportParams`, :meth:`GripperPlant.start_transport`): the arm
   moves the fingers up by ``distance_m`` and back down, each leg a cycloidal move (sine
   acceleration, peak ``peak_accel_m_s2``, at rest at both ends), with a pause between.
