@@ -277,6 +277,9 @@ class SwitchedAdaptiveLaw(ForceLaw):
 ADAPT, RELAX, KEEP, CATCH = 0.0, 1.0, 2.0, 3.0
 
 
+_SLIP_SUMS = ("v_sum", "v_span", "w_sum", "w_span")
+
+
 @dataclass(frozen=True)
 class RelaxGains:
     """Gains of :class:`RelaxLaw` (SI; k3 in (cm/s)/N as in (3.30)).
@@ -311,10 +314,11 @@ class RelaxGains:
     peak_v_m_s: float = 1e-3
     peak_w_rad_s: float = 0.06
     accel_ratio: float = 0.5
-    hold_damping: float = 0.3
-    catch_rate_per_s: float = 10.0
+    hold_damping: float = 0.6
+    catch_rate_per_s: float = 14.0
     catch_window_s: float = 0.03
     peak_lag_s: float = 0.012
+    mean_min_s: float = 0.02
 
     def __post_init__(self) -> None:
         for name in (
@@ -354,10 +358,12 @@ class RelaxLaw(ForceLaw):
       (``slip_step_m`` of integrated v, or ``angle_step_rad`` of theta): where static
       friction lets go, at or below the kinetic minimum (mu_s >= mu_k).
     * Catch (CATCH): F_h ramps up by ``catch_rate_per_s`` of itself per second while the
-      object slides; at the peak slip velocity kinetic friction balances the load, so the
-      force there (the samples' value ``peak_lag_s`` before the filtered peak,
-      :meth:`observe`) is the minimum. At rest again F_h is that force, never below the
-      break force, times (1 + safety_margin) (KEEP). A supervisor's regrasp out of the
+      object slides. The mean force over the whole slip is the kinetic minimum
+      (:meth:`_slip_means`, from (3.4) and (3.5) integrated over it); without a whole slip
+      the force at the peak slip velocity, where kinetic friction balances the load (the
+      samples' value ``peak_lag_s`` before the filtered peak, :meth:`observe`). At rest
+      again F_h is that minimum, never below the break force, times (1 + safety_margin)
+      (KEEP). A supervisor's regrasp out of the
       search ramps the same way and its hold is taken the same way. The estimates follow
       F_h down (a_hat g cos(phi) <= F_h, b_hat cos(theta) <= F_h).
     * Hold (KEEP): a micro-slip that goes on (it accelerates) raises F_h by the margin;
@@ -396,6 +402,11 @@ class RelaxLaw(ForceLaw):
             "v_peak": full(n, 0.0),  # the regrasp's peak slip velocities and the force
             "w_peak": full(n, 0.0),  # measured at them: there the acceleration is zero,
             "f_low": full(n, 0.0),  # so the force is the minimal one (a lower estimate)
+            "v_sum": full(n, 0.0),  # integral of the force over the slip so far, N s
+            "v_span": full(n, 0.0),  # ... and its duration, s (translational slip)
+            "w_sum": full(n, 0.0),
+            "w_span": full(n, 0.0),  # (rotational slip)
+            "f_mean": full(n, 0.0),  # the slip's estimate of the minimum (0: none)
             "f_break": full(n, 0.0),  # where static friction let go in the search, N
             "clock": full(n, 0.0),  # s, for the force samples' times
             "s_last": full(n, 0.0),  # the last two force samples and their times
@@ -498,7 +509,7 @@ class RelaxLaw(ForceLaw):
 
     def _forget_peaks(self, mask: Value) -> None:
         """Start the peak slip velocities and the force at them afresh where ``mask``."""
-        for name in ("v_peak", "w_peak", "f_low"):
+        for name in ("v_peak", "w_peak", "f_low", "f_mean", *_SLIP_SUMS):
             setattr(self, name, where(mask, 0.0, getattr(self, name)))
 
     def _note_peaks(self, new_v: Value, new_w: Value, v: Value, w: Value) -> None:
@@ -512,7 +523,9 @@ class RelaxLaw(ForceLaw):
 
         Never below the break force (mu_s >= mu_k); ``without_peak`` where none was noted.
         """
-        at_peak = where(self.f_low > 0.0, self.f_low, without_peak)
+        at_peak = where(
+            self.f_mean > 0.0, self.f_mean, where(self.f_low > 0.0, self.f_low, without_peak)
+        )
         return self.cap(maximum(at_peak, self.f_break) * (1.0 + self.gains.safety_margin))
 
     def observe(self, x: LawInput, dt: float) -> None:
@@ -536,7 +549,28 @@ class RelaxLaw(ForceLaw):
         span = self.t_last - self.t_prev
         known = (self.t_prev >= 0.0) & (span > 1e-4)
         rate = where(known, (self.s_last - self.s_prev) / maximum(span, 1e-4), 0.0)
-        self.f_lagged = self.s_last + rate * (clock - self.gains.peak_lag_s - self.t_last)
+        f_lagged = self.f_lagged = self.s_last + rate * (
+            clock - self.gains.peak_lag_s - self.t_last
+        )
+        self._slip_means(as_size(x.v, n), as_size(x.w, n), f_lagged, dt)
+
+    def _slip_means(self, v: Value, w: Value, f_lagged: Value, dt: float) -> None:
+        """Estimate the minimum from each whole slip, translational and rotational.
+
+        From the slip velocity's rise past a threshold to its fall below it, (3.4)
+        integrated gives 0 = g cos(phi) T - (mu / m) int F dt: the mean force over the slip
+        is m g cos(phi) / mu, the kinetic minimum; (3.5) gives the same for rotation. The
+        force is taken ``peak_lag_s`` back, as the filtered velocity lags the true one.
+        """
+        gn = self.gains
+        for speed, limit, k in ((v, gn.peak_v_m_s, "v"), (w, gn.peak_w_rad_s, "w")):
+            slipping = speed > limit
+            total, span = getattr(self, k + "_sum"), getattr(self, k + "_span")
+            ended = not_(slipping) & (span >= gn.mean_min_s)
+            mean = total / maximum(span, 1e-9)
+            self.f_mean = where(ended, maximum(self.f_mean, mean), self.f_mean)
+            setattr(self, k + "_sum", where(slipping, total + f_lagged * dt, 0.0))
+            setattr(self, k + "_span", where(slipping, span + dt, 0.0))
 
     def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
         """Start a regrasp at the measured ``force``: it is a lower bound of the minimum.
