@@ -280,6 +280,19 @@ ADAPT, RELAX, KEEP, CATCH = 0.0, 1.0, 2.0, 3.0
 _SLIP_SUMS = ("v_sum", "v_span", "w_sum", "w_span")
 
 
+def _whole_slip_mean(
+    slipping: Value, total: Value, span: Value, force: Value, dt: float, min_s: float
+) -> tuple[Value, Value, Value]:
+    """Advance a slip's force integral by one tick.
+
+    Returns the new integral and duration, and the mean force where a slip of at least
+    ``min_s`` has just ended (0 elsewhere).
+    """
+    ended = not_(slipping) & (span >= min_s)
+    mean = where(ended, total / maximum(span, 1e-9), 0.0)
+    return where(slipping, total + force * dt, 0.0), where(slipping, span + dt, 0.0), mean
+
+
 @dataclass(frozen=True)
 class RelaxGains:
     """Gains of :class:`RelaxLaw` (SI; k3 in (cm/s)/N as in (3.30)).
@@ -563,14 +576,13 @@ class RelaxLaw(ForceLaw):
         force is taken ``peak_lag_s`` back, as the filtered velocity lags the true one.
         """
         gn = self.gains
-        for speed, limit, k in ((v, gn.peak_v_m_s, "v"), (w, gn.peak_w_rad_s, "w")):
-            slipping = speed > limit
-            total, span = getattr(self, k + "_sum"), getattr(self, k + "_span")
-            ended = not_(slipping) & (span >= gn.mean_min_s)
-            mean = total / maximum(span, 1e-9)
-            self.f_mean = where(ended, maximum(self.f_mean, mean), self.f_mean)
-            setattr(self, k + "_sum", where(slipping, total + f_lagged * dt, 0.0))
-            setattr(self, k + "_span", where(slipping, span + dt, 0.0))
+        self.v_sum, self.v_span, v_mean = _whole_slip_mean(
+            v > gn.peak_v_m_s, self.v_sum, self.v_span, f_lagged, dt, gn.mean_min_s
+        )
+        self.w_sum, self.w_span, w_mean = _whole_slip_mean(
+            w > gn.peak_w_rad_s, self.w_sum, self.w_span, f_lagged, dt, gn.mean_min_s
+        )
+        self.f_mean = maximum(self.f_mean, maximum(v_mean, w_mean))
 
     def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
         """Start a regrasp at the measured ``force``: it is a lower bound of the minimum.

@@ -142,6 +142,26 @@ def test_held_open_loop_with_the_default_settings_rigid_and_compliant(index, sti
     assert not m["crushed"] and not m["supervisor_disagrees"]
 
 
+@pytest.mark.parametrize("index", [62, 85])
+def test_on_its_own_base_the_object_tips_and_only_a_law_that_follows_it_lifts_it(index):
+    """The same objects on their own bases: carried but not held against rotation, they tip
+    about the base edge while the arm lifts, at the arm's rate. The relaxing law follows
+    the rotation and lifts them, within 2 % of the final pose's minimum; the switched
+    law's estimate grows with the angle turned (3.16), so they stay tipped on their edge,
+    never lifted off, and the supervisor, seeing the rotation stop, declares a hold."""
+    obj = random_objects(100, 0)[index]
+    assert obj.base_edge_m is not None and obj.f_rotational_n > 15.0
+    relax = ControllerConfig(law=LawConfig(name="relax"))
+    m, res = one(obj, controller=relax, duration_s=10.0)
+    assert m["outcome"] == m["supervisor_outcome"] == "held_adaptively" and m["lifted_off"]
+    assert abs(m["pct_f_dev_final"]) < 2.0 and m["slip_angle_rad"] < 0.6
+    assert "open_loop_regrasp" not in visited(res)
+    m, res = one(obj, duration_s=10.0)
+    assert m["outcome"] == "not_lifted" and not m["lifted_off"] and m["on_base"]
+    assert m["supervisor_outcome"] == "held_adaptively" and m["supervisor_disagrees"]
+    assert 0.2 < m["slip_angle_rad"] < 0.6
+
+
 def test_held_hardware_limit_when_the_open_loop_regrasp_fails():
     """An object needing 23 N: the open loop reaches the 25 N hardware force before the
     slip stops, and the hardware-limited squeeze holds it."""

@@ -301,3 +301,46 @@ def test_the_force_at_the_true_peak_comes_from_the_16_ms_samples():
             assert law.f_lagged == pytest.approx(2.0 + 10.0 * (t - gains.peak_lag_s), abs=1e-9)
             assert laws.f_lagged[0] == pytest.approx(law.f_lagged, abs=1e-12)
             assert laws.f_lagged[1] == pytest.approx(3.0)
+
+
+def _slide_and_catch(gains: RelaxGains, phase: int) -> tuple[RelaxLaw, float, list[float]]:
+    """A free object (m 0.5 kg, mu 0.5: m g / mu = 9.81 N) slides from rest at 80 % of its
+    minimum while the supervisor's regrasp out of the search ramps the force. The law sees
+    the force as 16 ms samples (the first ``phase`` ms into a period) and the slip velocity
+    ``peak_lag_s`` late, as the filter delivers it. Returns the law, the force and the
+    true slip velocities."""
+    mass, mu = 0.5, 0.5
+    law = _searching_law(gains)
+    f = 0.8 * mass * 9.81 / mu
+    law.start_regrasp(True, f, 0.0)
+    lag = round(gains.peak_lag_s / DT)
+    true_v = [0.0] * lag
+    sample, t_sample = f, 0.0
+    for k in range(3000):
+        true_v.append(max(true_v[-1] + (9.81 - mu * f / mass) * DT, 0.0))
+        if (k + phase) % 16 == 0:
+            sample, t_sample = f, k * DT
+        x = LawInput(force=sample, v=true_v[-1 - lag], w=0.0, force_age=k * DT - t_sample)
+        f = tick(law, x, False, f)
+    return law, f, true_v
+
+
+def test_a_whole_slip_gives_the_kinetic_minimum_as_its_mean_force():
+    """Integrated over a whole slip, (3.4) gives 0 = g T - (mu/m) int F dt: the mean force
+    over it is m g / mu whatever the force did. Stated tolerance: the median over the 16
+    phases of the force samples within 0.5 % of it, every phase within 6 % (the force
+    between samples is a line through the last two, off where the ramp starts). The hold
+    after it is that mean plus the margin."""
+    gains = RelaxGains()
+    f_gt = 9.81
+    means = []
+    for phase in range(16):
+        law, f, true_v = _slide_and_catch(gains, phase)
+        assert true_v[-1] == 0.0 and max(true_v) > 0.01  # it slid and stopped
+        assert f > 1.1 * f_gt  # the force that stopped it was well above the minimum
+        means.append(law.f_mean)
+        law.start_hold(True, f, 0.0)
+        assert law.phase == KEEP
+        assert law.f_h == pytest.approx(law.f_mean * (1.0 + gains.safety_margin))
+    assert np.median(means) == pytest.approx(f_gt, rel=0.005)
+    assert max(abs(m / f_gt - 1.0) for m in means) < 0.06
