@@ -277,20 +277,37 @@ class SwitchedAdaptiveLaw(ForceLaw):
 ADAPT, RELAX, KEEP, CATCH = 0.0, 1.0, 2.0, 3.0
 
 
-_SLIP_SUMS = ("v_sum", "v_span", "w_sum", "w_span")
+_SLIP_SUMS = (
+    *(k + part for k in ("v", "w", "vs", "ws") for part in ("_sum", "_span", "_top")),
+    "f_small",
+)
 
 
 def _whole_slip_mean(
-    slipping: Value, total: Value, span: Value, force: Value, dt: float, min_s: float
-) -> tuple[Value, Value, Value]:
-    """Advance a slip's force integral by one tick.
+    speed: Value,
+    limit: float,
+    total: Value,
+    span: Value,
+    top: Value,
+    force: Value,
+    dt: float,
+    min_s: float,
+    top_ratio: float,
+) -> tuple[Value, Value, Value, Value]:
+    """Advance a slip's force integral by one tick; the slip is ``speed > limit``.
 
-    Returns the new integral and duration, and the mean force where a slip of at least
-    ``min_s`` has just ended (0 elsewhere).
+    Returns the new integral, duration and top speed, and the mean force where a slip of at
+    least ``min_s`` that reached ``top_ratio`` times ``limit`` has just ended (0 elsewhere).
     """
-    ended = not_(slipping) & (span >= min_s)
+    slipping = speed > limit
+    ended = not_(slipping) & (span >= min_s) & (top >= top_ratio * limit)
     mean = where(ended, total / maximum(span, 1e-9), 0.0)
-    return where(slipping, total + force * dt, 0.0), where(slipping, span + dt, 0.0), mean
+    return (
+        where(slipping, total + force * dt, 0.0),
+        where(slipping, span + dt, 0.0),
+        where(slipping, maximum(top, speed), 0.0),
+        mean,
+    )
 
 
 @dataclass(frozen=True)
@@ -327,11 +344,14 @@ class RelaxGains:
     peak_v_m_s: float = 1e-3
     peak_w_rad_s: float = 0.06
     accel_ratio: float = 0.5
-    hold_damping: float = 0.6
+    hold_damping: float = 0.3
     catch_rate_per_s: float = 14.0
     catch_window_s: float = 0.03
     peak_lag_s: float = 0.012
     mean_min_s: float = 0.02
+    mean_v_m_s: float = 1e-3
+    mean_w_rad_s: float = 0.06
+    mean_top_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -372,9 +392,10 @@ class RelaxLaw(ForceLaw):
       friction lets go, at or below the kinetic minimum (mu_s >= mu_k).
     * Catch (CATCH): F_h ramps up by ``catch_rate_per_s`` of itself per second while the
       object slides. The mean force over the whole slip is the kinetic minimum
-      (:meth:`_slip_means`, from (3.4) and (3.5) integrated over it); without a whole slip
-      the force at the peak slip velocity, where kinetic friction balances the load (the
-      samples' value ``peak_lag_s`` before the filtered peak, :meth:`observe`). At rest
+      (:meth:`_slip_means`, from (3.4) and (3.5) integrated over it; over a micro-slip that
+      stays below the slip thresholds, the same with thresholds a third as high); without a
+      whole slip the force at the peak slip velocity, where kinetic friction balances the
+      load (the samples' value ``peak_lag_s`` before the filtered peak, :meth:`observe`). At rest
       again F_h is that minimum, never below the break force, times (1 + safety_margin)
       (KEEP). A supervisor's regrasp out of the
       search ramps the same way and its hold is taken the same way. The estimates follow
@@ -419,6 +440,10 @@ class RelaxLaw(ForceLaw):
             "v_span": full(n, 0.0),  # ... and its duration, s (translational slip)
             "w_sum": full(n, 0.0),
             "w_span": full(n, 0.0),  # (rotational slip)
+            "v_top": full(n, 0.0),  # the slips' top speeds so far
+            "w_top": full(n, 0.0),
+            **{k + part: full(n, 0.0) for k in ("vs", "ws") for part in ("_sum", "_span", "_top")},
+            "f_small": full(n, 0.0),  # the estimate of a micro-slip below those (0: none)
             "f_mean": full(n, 0.0),  # the slip's estimate of the minimum (0: none)
             "f_break": full(n, 0.0),  # where static friction let go in the search, N
             "clock": full(n, 0.0),  # s, for the force samples' times
@@ -494,7 +519,7 @@ class RelaxLaw(ForceLaw):
         # velocity plus the margin. There kinetic friction balanced the load, so it is the
         # minimal force of the sliding object; the relaxation's own slip force is where
         # static friction let go, which is lower when mu_s > mu_k and would slip again.
-        found = mask & self.gentle & (self.f_low > 0)
+        found = mask & self.gentle & ((self.f_low > 0) | (self.f_mean > 0) | (self.f_small > 0))
         searched = mask & self.searched
         self.gentle = self.gentle & not_(mask)
         self.searched = self.searched & not_(mask)
@@ -537,7 +562,13 @@ class RelaxLaw(ForceLaw):
         Never below the break force (mu_s >= mu_k); ``without_peak`` where none was noted.
         """
         at_peak = where(
-            self.f_mean > 0.0, self.f_mean, where(self.f_low > 0.0, self.f_low, without_peak)
+            self.f_mean > 0.0,
+            self.f_mean,
+            where(
+                self.f_small > 0.0,
+                self.f_small,
+                where(self.f_low > 0.0, self.f_low, without_peak),
+            ),
         )
         return self.cap(maximum(at_peak, self.f_break) * (1.0 + self.gains.safety_margin))
 
@@ -576,13 +607,24 @@ class RelaxLaw(ForceLaw):
         force is taken ``peak_lag_s`` back, as the filtered velocity lags the true one.
         """
         gn = self.gains
-        self.v_sum, self.v_span, v_mean = _whole_slip_mean(
-            v > gn.peak_v_m_s, self.v_sum, self.v_span, f_lagged, dt, gn.mean_min_s
+        top = (gn.mean_min_s, gn.mean_top_ratio)
+        self.v_sum, self.v_span, self.v_top, v_mean = _whole_slip_mean(
+            v, gn.mean_v_m_s, self.v_sum, self.v_span, self.v_top, f_lagged, dt, *top
         )
-        self.w_sum, self.w_span, w_mean = _whole_slip_mean(
-            w > gn.peak_w_rad_s, self.w_sum, self.w_span, f_lagged, dt, gn.mean_min_s
+        self.w_sum, self.w_span, self.w_top, w_mean = _whole_slip_mean(
+            w, gn.mean_w_rad_s, self.w_sum, self.w_span, self.w_top, f_lagged, dt, *top
         )
         self.f_mean = maximum(self.f_mean, maximum(v_mean, w_mean))
+        # The same over a micro-slip that stays below those thresholds (past a third of
+        # them, and half of them at its top: not the sensors' noise).
+        small = (gn.mean_min_s, 1.5)
+        self.vs_sum, self.vs_span, self.vs_top, v_mean = _whole_slip_mean(
+            v, gn.mean_v_m_s / 3, self.vs_sum, self.vs_span, self.vs_top, f_lagged, dt, *small
+        )
+        self.ws_sum, self.ws_span, self.ws_top, w_mean = _whole_slip_mean(
+            w, gn.mean_w_rad_s / 3, self.ws_sum, self.ws_span, self.ws_top, f_lagged, dt, *small
+        )
+        self.f_small = maximum(self.f_small, maximum(v_mean, w_mean))
 
     def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
         """Start a regrasp at the measured ``force``: it is a lower bound of the minimum.

@@ -344,3 +344,32 @@ def test_a_whole_slip_gives_the_kinetic_minimum_as_its_mean_force():
         assert law.f_h == pytest.approx(law.f_mean * (1.0 + gains.safety_margin))
     assert np.median(means) == pytest.approx(f_gt, rel=0.005)
     assert max(abs(m / f_gt - 1.0) for m in means) < 0.06
+
+
+def test_a_micro_slip_below_the_slip_thresholds_gives_its_mean_too():
+    """A rotational micro-slip whose speed never reaches the 0.06 rad/s slip threshold (a
+    bump of 0.05 rad/s at its top, 60 ms long): its mean force is taken between thresholds
+    a third as high, and the hold is that mean plus the margin, not the force at its peak.
+    The same bump at a tenth of the size is the sensors' noise and gives none."""
+    gains = RelaxGains()
+    for top, expected in ((0.05, True), (0.005, False)):
+        law = _searching_law(gains)
+        law.start_regrasp(True, 3.0, 0.0)
+        forces = [3.0 + 0.02 * k for k in range(100)]
+        for k, f in enumerate(forces):
+            w = top * math.sin(math.pi * (k - 20) / 60) if 20 <= k < 80 else 0.0
+            law.observe(LawInput(force=f, v=0.0, w=w), DT)
+        assert law.f_mean == 0.0  # below the slip threshold: no whole slip
+        if expected:
+            # the mean of the force peak_lag_s back over the span above 0.02 rad/s
+            span = [
+                k
+                for k in range(20, 80)
+                if top * math.sin(math.pi * (k - 20) / 60) > gains.mean_w_rad_s / 3
+            ]
+            mean = np.mean([forces[k] - 0.02 * gains.peak_lag_s / DT for k in span])
+            assert law.f_small == pytest.approx(mean, rel=1e-3)
+            law.start_hold(True, forces[-1], 0.0)
+            assert law.f_h == pytest.approx(law.f_small * (1.0 + gains.safety_margin))
+        else:
+            assert law.f_small == 0.0
