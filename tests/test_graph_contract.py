@@ -436,15 +436,18 @@ def test_command_carries_the_stamp_of_its_slip_sample(live: Live) -> None:
 # --------------------------------------------------------------------------- QoS, services
 @pytest.mark.parametrize("name", [contract.GRASP_STATE.name, contract.SIM_OBJECT.name])
 def test_late_transient_local_subscriber_gets_the_current_value(live: Live, name: str) -> None:
-    """The current value comes last; the writer's history may bring the ones before it first.
+    """The current value comes last; the writer's history may bring some before it first.
 
     A reader of depth 1 keeps only the newest sample, but the executor can take one while
-    the rest of the history is still on the way (seen once: 'regrasp', then 'hold').
+    the rest of the history is still on the way (seen: 'regrasp', then 'hold'; 'idle',
+    then 'hold'): what it gets is the history in its order, with gaps, ending in the
+    current value.
     """
     waited, got, current, history = live.late[name]
     assert got, f"a late subscriber to {name} got nothing in 5 s"
     assert got[-1] == current.data, (got, current.data)
-    assert got == history[len(history) - len(got) :], (got, history)  # the history's end
+    rest = iter(history)
+    assert all(value in rest for value in got), (got, history)  # in the history's order
     assert waited < 2.0, waited  # at once: discovery and matching only, no new publication
 
 

@@ -243,8 +243,9 @@ class GraspControllerNode(Node):
             "stall_timeout",
             0.1,
             "a slip sample this long after the previous one: "
-            "the controller was not running; command 0 until grasp/state comes again",
-            0.005,
+            "the controller was not running; command 0 until grasp/state comes again "
+            "(the supervisor re-sends it after a 50 ms gap in this node's answers)",
+            0.06,
             10.0,
             unit="s",
         ),

@@ -62,6 +62,12 @@ from grasp_common.qos import SERVICE, STATE_PUBLISHER, create_publisher, for_top
 from grasp_common.runtime import FastClock, Health, LatestSample, every, node_main
 from grasp_common.sample_checks import FSR_FORCE, SLIP_V, SLIP_W, SampleGate, merge_reports
 
+REANNOUNCE_GAP_S = 0.05
+"""A gap in the controller's answers (``grasp/desired_force_slow``, every 10 ms) longer than
+this: the state is published again. Below the controller's shortest ``stall_timeout``
+(0.06 s), whatever ``stale_s`` is: a controller that saw itself stall commands 0 until it
+hears the state, so a stall this node did not answer would stop the grasp for good."""
+
 _DEFAULTS = SupervisorConfig()
 _DESCRIPTIONS = {
     "contact_force_n": ("initial grasp ends above this force (1.5 N in ch. 3)", "N"),
@@ -274,7 +280,7 @@ class GraspSupervisorNode(Node):
             self.f_d = fd[1][2]
             self._answer_stamp_ns = fd[0]
             last_ns, self._answer_ns = self._answer_ns, now_ns
-            if last_ns is not None and (now_ns - last_ns) * 1e-9 > self.sup.config.stale_s:
+            if last_ns is not None and (now_ns - last_ns) * 1e-9 > REANNOUNCE_GAP_S:
                 self._reannounce((now_ns - last_ns) * 1e-9)
 
     def _reannounce(self, silent_s: float) -> None:

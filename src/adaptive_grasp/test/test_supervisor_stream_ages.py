@@ -21,6 +21,7 @@ stamped samples, as its subscriptions would call them.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import pytest
 from std_srvs.srv import Trigger
@@ -131,3 +132,25 @@ def test_streams_still_silent_after_its_stall_fault_at_the_next_timer_run(
     node._on_timer()
     assert node.sup.state.value == "fault", node.last_event
     assert "stale" in node.last_event, node.last_event
+
+
+def test_a_gap_in_the_controllers_answers_re_announces_the_state_whatever_stale_s_is(
+    node: GraspSupervisorNode,
+) -> None:
+    """The controller commands 0 after a stall (a slip sample more than its stall_timeout,
+    at least 60 ms, after the one before) until it hears grasp/state. A gap of 65 ms in its
+    answers gets the state published again, with stale_s at 0.5 s as in the fault tests:
+    a gap this node did not answer would leave the grasp closing at 0 mm/s for good."""
+    from adaptive_grasp.supervisor_node import REANNOUNCE_GAP_S
+
+    node.sup.config = replace(node.sup.config, stale_s=0.5)
+    stamp = _closing(node)
+    published: list[str] = []
+    node._publish_state = lambda state: published.append(state.value)
+    _feed(node, stamp + STEP_NS)  # an answer 10 ms after the last: no gap
+    assert published == []
+    time.sleep(0.065)
+    assert REANNOUNCE_GAP_S < 0.065 - 0.01
+    _feed(node, stamp + 2 * STEP_NS + 65_000_000)
+    assert published == ["closing"], node.last_event
+    assert node.sup.state.value == "closing", node.last_event
