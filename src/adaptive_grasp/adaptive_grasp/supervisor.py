@@ -7,7 +7,8 @@ contact force is held) -> REGRASP (the adaptive law runs once slip is seen) -> H
 has ceased, v, w -> 0, and |F_e| is small for ``settle_s``). Around it:
 
 * TIMEOUT: the grasp did not finish within ``timeout_s`` (10 s in the thesis) of the
-  lift: the force is held and the user is asked to intervene.
+  lift, or CLOSING found no bilateral contact within ``contact_timeout_s`` (nothing
+  between the fingers): the force is held and the user is asked to intervene.
 * Slip-limit fallbacks: if the object slips more than ``slip_limit_m`` (or turns more
   than ``angle_limit_rad``) during the adaptive regrasp, the open-loop regrasp of the
   thesis' reference [18] ("close till it detects force flatness") runs in steps:
@@ -160,6 +161,7 @@ class SupervisorConfig:
     drop_height_m: float = 0.002  # carried 2x this high, then back within it -> dropped
     pad_length_m: float = 0.04  # slip since the lift beyond this -> dropped (out of the pads)
     timeout_s: float = 10.0
+    contact_timeout_s: float = 10.0  # CLOSING without bilateral contact this long -> timeout
     slip_limit_m: float = 0.02
     angle_limit_rad: float = 0.6
     flat_rate_n_s: float = 0.5  # a fifth of the slowest closing ramp (2 mm/s, 1.2 kN/m)
@@ -251,7 +253,8 @@ _RELEASING = _IDX[State.RELEASING]
     R_NOT_LIFTED,
     R_BACK_ON_BASE,
     R_OUT_OF_PADS,
-) = range(24)
+    R_NO_CONTACT,
+) = range(25)
 
 _FLOAT_MAX = sys.float_info.max
 
@@ -552,6 +555,7 @@ class Supervisor:
                 (controller_lost, _FAULT, R_CONTROLLER_LOST),
                 (watched & not_(isfinite(f) & isfinite(v) & isfinite(w)), _FAULT, R_NONFINITE),
                 (closing & (f > self.contact_force) & slip_seen, _LIFTING, R_CONTACT),
+                (closing & (in_state > c.contact_timeout_s), _TIMEOUT, R_NO_CONTACT),
                 ((working | hold) & lift_failed, _FAULT, R_LIFT_FAILED),
                 (out_of_pads, _DROPPED, R_OUT_OF_PADS),
                 (back_on_base, _DROPPED, R_BACK_ON_BASE),
@@ -710,6 +714,11 @@ def _reason(code_: int, c: SupervisorConfig, f, v, w, f_age, s_age, c_age) -> st
         return f"controller stream stale: grasp_controller lost ({silent}, slip samples arrive)"
     if code_ == R_TIMEOUT:
         return f"grasp not settled {c.timeout_s:g} s after the lift: user intervention needed"
+    if code_ == R_NO_CONTACT:
+        return (
+            f"no contact {c.contact_timeout_s:g} s after the closing began: "
+            "user intervention needed"
+        )
     return _FIXED_REASONS[code_]
 
 

@@ -91,6 +91,7 @@ _DESCRIPTIONS = {
     "drop_height_m": ("carried twice this high, then back within it -> dropped", "m"),
     "pad_length_m": ("slip since the lift beyond this -> dropped (out of the pads)", "m"),
     "timeout_s": ("grasp not settled this long after the lift -> timeout (10 s)", "s"),
+    "contact_timeout_s": ("no bilateral contact this long after the closing began -> timeout", "s"),
     "slip_limit_m": ("slip beyond this -> the next fallback regrasp", "m"),
     "angle_limit_rad": ("rotation beyond this -> the next fallback regrasp", "rad"),
     "flat_rate_n_s": ("|dF/dt| of the averaged force below this counts as force-flat", "N/s"),

@@ -66,6 +66,21 @@ def test_timeout_ten_seconds_after_the_lift():
     assert "user intervention" in sup.history[-1].reason
 
 
+def test_no_contact_times_out_the_closing_after_timeout_s():
+    """Nothing between the fingers (no force, no surface motion): CLOSING does not wait for
+    ever; after contact_timeout_s it is TIMEOUT (the force held, 0 N here), and the reason
+    says so."""
+    sup = Supervisor()
+    assert sup.start()[0]
+    t, _ = run(sup, 0.0, 9.9)
+    assert sup.state is State.CLOSING
+    t, _ = run(sup, t, t + 0.2)
+    assert sup.state is State.TIMEOUT and sup.mode is Mode.HOLD_FORCE
+    assert sup.history[-1].source is State.CLOSING
+    assert sup.history[-1].reason.startswith("no contact 10 s after the closing began")
+    assert sup.release()[0]
+
+
 def test_slip_limit_falls_back_to_open_loop_then_hardware_limit():
     """The angle limit, twice: the second time counted from the open loop's start."""
     sup, t = to_regrasp()
