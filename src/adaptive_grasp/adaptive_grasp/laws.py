@@ -596,7 +596,10 @@ class RelaxLaw(ForceLaw):
         f_lagged = self.f_lagged = self.s_last + rate * (
             clock - self.gains.peak_lag_s - self.t_last
         )
-        self._slip_means(as_size(x.v, n), as_size(x.w, n), f_lagged, dt)
+        # The slip means are read only after a catch or a regrasp out of the search, and both
+        # start them afresh (_forget_peaks): elsewhere they are not kept (1 kHz path).
+        if any_(self.gentle | (self.phase == CATCH)):
+            self._slip_means(as_size(x.v, n), as_size(x.w, n), f_lagged, dt)
 
     def _slip_means(self, v: Value, w: Value, f_lagged: Value, dt: float) -> None:
         """Estimate the minimum from each whole slip, translational and rotational.
