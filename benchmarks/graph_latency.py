@@ -30,8 +30,15 @@ busy loop loss <= 0.1 %, window p99 <= 3 ms.
 ``--platform`` adds the floor under the latency tail: how late this machine wakes a bare
 1 kHz loop that does nothing else (key ``platform``).
 
+``--probe`` runs that bare loop beside the graph, one process pinned to each CPU
+(SCHED_FIFO where allowed, about 2 % of a core each), and tells each controller window
+whether a CPU woke its probe 2 ms or more late in it (the target's bound): ``windows_stalled``,
+``windows_p99_over_2ms_stalled`` (the windows over 2 ms that had such a stall) and
+``p99_worst_unstalled_ms`` (the worst window p99 of the others). A window's p99 can only
+be blamed on the machine when the machine stalled in it.
+
 Usage: ``python benchmarks/graph_latency.py [--duration 30] [--mode composed|split|processes|all]
-[--busy] [--platform] [--json PATH]``. Uses ROS_DOMAIN_ID (default 77), localhost only.
+[--busy] [--platform] [--probe] [--json PATH]``. Uses ROS_DOMAIN_ID (default 77), localhost only.
 """
 
 from __future__ import annotations
@@ -40,9 +47,11 @@ import argparse
 import contextlib
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -100,9 +109,11 @@ def start(mode: str, env: dict):
     ]
 
 
-def run(mode: str, duration: float, domain: int) -> dict:
+def run(mode: str, duration: float, domain: int, probe: bool = False) -> dict:
     env = ros_env(domain, {})
     graphs = start(mode, env)
+    tmp = Path(tempfile.mkdtemp(prefix="graph_latency_"))
+    probes: list[tuple[subprocess.Popen, Path]] = []
     diag: dict[str, list[tuple[int, dict]]] = {}
     lock = threading.Lock()
 
@@ -121,6 +132,8 @@ def run(mode: str, duration: float, domain: int) -> dict:
             time.sleep(1.0)
             resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10))
             assert resp.success, resp.message
+            # the probes run from before the first window to after the last
+            probes = start_probes(duration + 3.0, tmp) if probe else []
             time.sleep(1.0)  # past the first diagnostics window of the grasp
             with lock:
                 diag.clear()
@@ -138,9 +151,15 @@ def run(mode: str, duration: float, domain: int) -> dict:
             rss = sum(rss_mb(p) for p in pids)
             with lock:
                 got = {k: list(v) for k, v in diag.items()}
+        stalls = probe_stalls(probes) if probe else None
     finally:
         for g in graphs:
             g.stop()
+        for proc, _ in probes:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        shutil.rmtree(tmp, ignore_errors=True)
 
     def rate(node: str, key: str) -> float:
         (ta, a), (tb, b) = got[node][0], got[node][-1]
@@ -148,10 +167,13 @@ def run(mode: str, duration: float, domain: int) -> dict:
 
     cmd_rate = rate("grasp_controller", "commands")
     sim = [w for _, w in got["gripper_sim"][1:]]
-    windows = [w for _, w in got["grasp_controller"][1:]]
+    stamped = got["grasp_controller"][1:]
+    windows = [w for _, w in stamped]
     p50s = [float(w["latency_p50_ms"]) for w in windows]
     p99s = [float(w["latency_p99_ms"]) for w in windows]
+    extra = {} if stalls is None else stall_figures(stamped, p99s, stalls)
     return {
+        **extra,
         "loss_pct": max(0.0, 100.0 * (1.0 - cmd_rate / SIM_RATE_HZ)),
         "p50_ms": statistics.median(p50s),
         "p99_window_median_ms": statistics.median(p99s),
@@ -172,15 +194,75 @@ def run(mode: str, duration: float, domain: int) -> dict:
     }
 
 
-def platform_floor(duration: float) -> dict:
-    """How late this machine wakes a bare 1 kHz loop (SCHED_FIFO if allowed, 1 us timer
-    slack, nothing else to do): the floor under the graph's latency tail."""
+PROBE_STALL_MS = 2.0  # a probe woken this late marks its window as stalled (the target)
+
+
+def _realtime_1khz() -> None:
+    """Put this process in SCHED_FIFO with 1 us timer slack, where allowed."""
     import ctypes
 
     with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None).prctl(29, 1000, 0, 0, 0)
+        ctypes.CDLL(None).prctl(29, 1000, 0, 0, 0)  # PR_SET_TIMERSLACK
     with contextlib.suppress(PermissionError, OSError):
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+
+
+def probe_child(cpu: int, duration: float, path: str) -> None:
+    """A bare 1 kHz loop pinned to ``cpu``: writes the wall-clock ns and the lateness (ms)
+    of every wake-up later than 0.5 ms to ``path`` (JSON)."""
+    os.sched_setaffinity(0, {cpu})
+    _realtime_1khz()
+    t0 = time.monotonic_ns()
+    offset = time.time_ns() - t0  # wall clock = monotonic + offset (the diagnostics' clock)
+    late = []
+    for k in range(1, int(duration * 1000) + 1):
+        deadline = t0 + k * 1_000_000
+        delay = deadline - time.monotonic_ns()
+        if delay > 0:
+            time.sleep(delay * 1e-9)
+        lag = time.monotonic_ns() - deadline
+        if lag > 500_000:
+            late.append((deadline + offset, lag * 1e-6))
+    Path(path).write_text(json.dumps(late))
+
+
+def start_probes(duration: float, tmp: Path) -> list[tuple[subprocess.Popen, Path]]:
+    """One probe process per CPU this process may run on."""
+    probes = []
+    for cpu in sorted(os.sched_getaffinity(0)):
+        out = tmp / f"probe{cpu}.json"
+        cmd = [sys.executable, __file__, "--probe-child", f"{cpu},{duration},{out}"]
+        probes.append((subprocess.Popen(cmd), out))
+    return probes
+
+
+def probe_stalls(probes: list[tuple[subprocess.Popen, Path]]) -> list[tuple[int, float]]:
+    """Wait for the probes; every wake-up of any of them PROBE_STALL_MS or more late."""
+    stalls = []
+    for proc, out in probes:
+        proc.wait(timeout=120)
+        stalls += [(int(t), lag) for t, lag in json.loads(out.read_text())]
+    return [(t, lag) for t, lag in stalls if lag >= PROBE_STALL_MS]
+
+
+def stall_figures(
+    stamped: list[tuple[int, dict]], p99s: list[float], stalls: list[tuple[int, float]]
+) -> dict:
+    """Which controller windows (the 0.5 s before each diagnostics stamp) had a stall."""
+    hit = [any(t - 500_000_000 < s <= t for s, _ in stalls) for t, _ in stamped]
+    unstalled = [p for p, h in zip(p99s, hit, strict=True) if not h]
+    return {
+        "windows_stalled": sum(hit),
+        "windows_p99_over_2ms_stalled": sum(p > 2.0 and h for p, h in zip(p99s, hit, strict=True)),
+        "p99_worst_unstalled_ms": max(unstalled, default=float("nan")),
+        "probe_stall_max_ms": max((lag for _, lag in stalls), default=0.0),
+    }
+
+
+def platform_floor(duration: float) -> dict:
+    """How late this machine wakes a bare 1 kHz loop (SCHED_FIFO if allowed, 1 us timer
+    slack, nothing else to do): the floor under the graph's latency tail."""
+    _realtime_1khz()
     t0 = time.monotonic_ns()
     late = []
     for k in range(1, int(duration * 1000) + 1):
@@ -217,14 +299,24 @@ def main() -> int:
         action="store_true",
         help="also measure how late the machine wakes a bare 1 kHz loop",
     )
+    ap.add_argument(
+        "--probe",
+        action="store_true",
+        help="run a bare 1 kHz loop on each CPU beside the graph and tell the stalled windows",
+    )
+    ap.add_argument("--probe-child", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.probe_child:
+        cpu, duration, path = args.probe_child.split(",", 2)
+        probe_child(int(cpu), float(duration), path)
+        return 0
     domain = int(os.environ.get("ROS_DOMAIN_ID", "77"))
     modes = MODES if args.mode == "all" else (args.mode,)
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None
     results = {}
     try:
         for mode in modes:
-            r = results[mode] = run(mode, args.duration, domain)
+            r = results[mode] = run(mode, args.duration, domain, args.probe)
             print(f"== {mode}{' + busy loop' if busy else ''}, {r['duration_s']:.0f} s")
             print(
                 f"latency mouse stamp -> gripper/command: p50 {r['p50_ms']:.3f} ms; p99 per "
@@ -242,6 +334,14 @@ def main() -> int:
                 f"worst window p99 {r['sim_step_lag_p99_worst_ms']:.3f} ms"
             )
             print(f"CPU {r['cpu_pct']:.1f} % of one core, RSS {r['rss_mb']:.0f} MB")
+            if args.probe:
+                print(
+                    f"machine stalls (a bare 1 kHz loop on a CPU >= {PROBE_STALL_MS:g} ms late, "
+                    f"worst {r['probe_stall_max_ms']:.1f} ms) in {r['windows_stalled']} of "
+                    f"{r['windows']} windows; of the {r['windows_p99_over_2ms']} windows above "
+                    f"2 ms, {r['windows_p99_over_2ms_stalled']} had one; worst p99 of the "
+                    f"windows without: {r['p99_worst_unstalled_ms']:.3f} ms"
+                )
     finally:
         if busy is not None:
             busy.kill()
