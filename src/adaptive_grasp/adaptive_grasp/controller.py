@@ -20,7 +20,7 @@ import numpy as np
 
 from adaptive_grasp.laws import LawConfig, LawInput, LawOutput, make_law
 from adaptive_grasp.supervisor import Mode
-from grasp_common.arrays import Value, any_, as_size, copy, falses, full, maximum, not_, where
+from grasp_common.arrays import Value, as_size, falses, full, ops
 
 _M = {m: i for i, m in enumerate(Mode)}
 _STOP = _M[Mode.STOP]
@@ -87,6 +87,7 @@ class GraspController:
     def __init__(self, config: ControllerConfig | None = None, n: int | None = 1) -> None:
         self.config = config or ControllerConfig()
         self.n = n
+        self._op = ops(n)  # the element-wise operations for floats or for arrays
         self.law = make_law(self.config.law, n)
         self.mode = _as_codes(_STOP, n)
         self.held_force = full(n, 0.0)
@@ -105,28 +106,29 @@ class GraspController:
 
     def set_mode(self, modes: Value, force: Value) -> None:
         """Apply new mode codes; entering a force-holding mode freezes the force to hold."""
-        n = self.n
+        n, op = self.n, self._op
         modes = _as_codes(modes, n)
         changed = modes != self.mode
-        if not any_(changed):
+        if not op.any_(changed):
             return
+        where, not_ = op.where, op.not_
         f = as_size(force, n)
         adapted = self.adapted
         hold = changed & (modes == _HOLD_FORCE)
         # Hold the measured force, which has just been seen to immobilise the object, and once
         # the law has run at least what it asks for at rest (its adapted estimate of the
         # minimal force, ForceLaw.hold_force). A noise spike of F_d is not frozen in.
-        estimate = maximum(self.law.hold_force(self.last, self.theta), f)
+        estimate = op.maximum(self.law.hold_force(self.last, self.theta), f)
         self.held_force = where(hold, where(adapted, estimate, f), self.held_force)
         # A law that searches for its hold force (RelaxLaw) starts from the held one.
         self.law.start_hold(hold & adapted, self.held_force, self.theta)
         fresh = changed & (modes == _ADAPTIVE) & not_(adapted)
-        if any_(fresh):
+        if op.any_(fresh):
             self.law.reset(force=f, mask=fresh)
             adapted = adapted | fresh
         restart = changed & (modes == _CLOSE)
         self.adapted = adapted & not_(restart)
-        self.mode = copy(modes)
+        self.mode = op.copy(modes)
 
     @property
     def relaxing(self) -> Value:
@@ -135,14 +137,15 @@ class GraspController:
 
     def step(self, x: LawInput, dt: float) -> ControlOutput:
         """One control tick: the command for every object in its current mode."""
-        n, mode, last = self.n, self.mode, self.last
+        n, mode, last, op = self.n, self.mode, self.last, self._op
+        where = op.where
         adaptive = mode == _ADAPTIVE
         self.theta = as_size(x.theta, n)
         out = self.law.step(x, where(adaptive, dt, 0.0))
         force = as_size(x.force, n)
         hold = mode == _HOLD_FORCE
         hw = mode == _HARDWARE_LIMIT
-        if any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
+        if op.any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
             self.held_force = self.law.hold_target(x, hold, dt, self.held_force)
         # The force each mode asks for (the measured one where a mode sets a speed instead).
         f_d = where(
@@ -185,6 +188,7 @@ class SampleLoop:
         self.ctrl = ctrl
         self.fsr_timeout_s = fsr_timeout_s
         self.theta: Value = as_size(0.0, ctrl.n)
+        self._op = ops(ctrl.n)
         self._last_t_ns: int | None = None
 
     def dt(self, t_ns: int) -> float:
@@ -201,14 +205,16 @@ class SampleLoop:
         ``x`` is the sample (its theta is ignored: integrated here), with the force's age at the
         sample, s.
         """
-        ctrl, n = self.ctrl, self.ctrl.n
+        ctrl = self.ctrl
+        n = ctrl.n
         dt = self.dt(t_ns)
         fresh = force_age_s <= self.fsr_timeout_s
         if n is None and not fresh:
             return 0.0, None
         entering = (_as_codes(mode, n) == _CLOSE) & (ctrl.mode != _CLOSE)
+        where = self._op.where
         self.theta = where(entering, 0.0, self.theta)
         ctrl.set_mode(mode, x.force)
         self.theta = self.theta + x.w * dt
-        out = ctrl.step(LawInput(force=x.force, v=x.v, w=x.w, theta=self.theta, phi=x.phi), dt)
+        out = ctrl.step(LawInput(x.force, x.v, x.w, self.theta, x.phi), dt)
         return (out.v_g if n is None else where(fresh, out.v_g, 0.0)), out

@@ -52,6 +52,7 @@ from grasp_common.arrays import (
     maximum,
     minimum,
     not_,
+    ops,
     where,
 )
 from grasp_common.constants import FSR_FULL_SCALE_N, G
@@ -115,6 +116,7 @@ class ForceLaw:
         if not inner_gain_cm > 0:
             raise ValueError("the inner-loop gain must be > 0")
         self.n = n
+        self._op = ops(n)  # the element-wise operations for floats or for arrays
         self.limits = limits or Limits()
         self.k_inner = inner_gain_cm * CM  # (m/s)/N
         self._max_force = float(self.limits.max_force_n)
@@ -167,11 +169,11 @@ class ForceLaw:
     def inner(self, force: Value, f_d: Value) -> Value:
         """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
         vmax = self._max_speed
-        return clamp(-self.k_inner * (force - f_d), -vmax, vmax)
+        return self._op.clamp(-self.k_inner * (force - f_d), -vmax, vmax)
 
     def cap(self, f: Value) -> Value:
         """Clamp a force demand to [0, max_force_n]."""
-        return clamp(f, 0.0, self._max_force)
+        return self._op.clamp(f, 0.0, self._max_force)
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:  # pragma: no cover
         """One control tick. ``dt`` may be an array: 0 freezes an object's estimates."""
@@ -234,6 +236,8 @@ class SwitchedAdaptiveLaw(ForceLaw):
         The estimates are updated by (3.11), (3.16).
         """
         gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
+        op = self._op
+        where, clamp, cos = op.where, op.clamp, op.cos
         v, w = as_size(x.v, n), as_size(x.w, n)
         v_ad = where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
         w_ad = where(abs(w) > gn.w_deadband_rad_s, w, 0.0)
@@ -251,7 +255,7 @@ class SwitchedAdaptiveLaw(ForceLaw):
         f_dv = clamp(a_n + gn.k1 * v, 0.0, fmax)  # (3.9)
         f_dw = clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
         b_hat = self.b_hat = clamp(b_hat + gn.gamma2 * w_ad * cos_t * dt, 0.0, fmax)  # (3.16)
-        f_d = maximum(f_dv, f_dw)  # (3.18)
+        f_d = op.maximum(f_dv, f_dw)  # (3.18)
         return LawOutput(self.inner(as_size(x.force, n), f_d), f_d, f_dv, f_dw, a_n, b_hat)
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:

@@ -253,3 +253,155 @@ class Noise:
     def uniform(self) -> Value:
         """One draw in [0, 1) per object (a float, or an (n,) array)."""
         return self._next("uniform")
+
+
+# ---------------------------------------------------------------------- operation sets
+# A core chooses its operations once (``self._op = ops(n)``) instead of testing the type of
+# every argument on every call: on floats that test costs more than the operation itself.
+
+
+def _where_f(cond: Any, a: Any, b: Any) -> Any:
+    return a if cond else b
+
+
+def _maximum_f(a: Any, b: Any) -> Any:
+    return a if (a >= b or a != a) else b
+
+
+def _minimum_f(a: Any, b: Any) -> Any:
+    return a if (a <= b or a != a) else b
+
+
+def _clamp_f(x: Any, lo: Any, hi: Any) -> Any:
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
+
+
+def _not_f(x: Any) -> bool:
+    return not x
+
+
+def _isnan_f(x: Any) -> bool:
+    return x != x
+
+
+def _finite_or_f(x: Any, fallback: Any) -> Any:
+    return x if math.isfinite(x) else fallback
+
+
+def _sign_f(x: Any) -> Any:
+    return float((x > 0) - (x < 0)) if x == x else x
+
+
+def _rint_f(x: Any) -> float:
+    return float(round(x))
+
+
+def _floor_f(x: Any) -> float:
+    return float(math.floor(x))
+
+
+def _same(x: Any) -> Any:
+    return x
+
+
+def _take_f(x: Any, mask: Any) -> list:
+    return [x] if mask else []
+
+
+class Ops:
+    """One set of this module's element-wise operations, under the same names.
+
+    :data:`FLOAT_OPS` holds the scalar branches alone (no type test: every argument a Python
+    or NumPy scalar), :data:`DUAL_OPS` the functions of this module as they are (any
+    argument an array selects NumPy). ``ops(n)`` picks the set for a core of size ``n``
+    once, at construction; the core then calls ``op.where(...)`` etc. on every step. Both
+    sets compute exactly what the module's functions compute for the same arguments.
+    """
+
+    __slots__ = (
+        "all_",
+        "any_",
+        "clamp",
+        "copy",
+        "cos",
+        "exp",
+        "finite_or",
+        "floor",
+        "isfinite",
+        "isnan",
+        "maximum",
+        "minimum",
+        "not_",
+        "rint",
+        "sign",
+        "sin",
+        "sqrt",
+        "take",
+        "tanh",
+        "where",
+    )
+
+    def __init__(self, **functions: Any) -> None:
+        missing = set(self.__slots__) - set(functions)
+        if missing or len(functions) != len(self.__slots__):
+            raise TypeError(f"an Ops set needs exactly {self.__slots__}, missing {missing}")
+        for name, function in functions.items():
+            setattr(self, name, function)
+
+
+FLOAT_OPS = Ops(
+    where=_where_f,
+    maximum=_maximum_f,
+    minimum=_minimum_f,
+    clamp=_clamp_f,
+    not_=_not_f,
+    any_=bool,
+    all_=bool,
+    isfinite=math.isfinite,
+    isnan=_isnan_f,
+    finite_or=_finite_or_f,
+    sqrt=math.sqrt,
+    exp=math.exp,
+    sin=math.sin,
+    cos=math.cos,
+    tanh=math.tanh,
+    sign=_sign_f,
+    rint=_rint_f,
+    floor=_floor_f,
+    copy=_same,
+    take=_take_f,
+)
+"""The operations on scalars only (a core in scalar mode, ``n = None``)."""
+
+DUAL_OPS = Ops(
+    where=where,
+    maximum=maximum,
+    minimum=minimum,
+    clamp=clamp,
+    not_=not_,
+    any_=any_,
+    all_=all_,
+    isfinite=isfinite,
+    isnan=isnan,
+    finite_or=finite_or,
+    sqrt=sqrt,
+    exp=exp,
+    sin=sin,
+    cos=cos,
+    tanh=tanh,
+    sign=sign,
+    rint=rint,
+    floor=floor,
+    copy=copy,
+    take=take,
+)
+"""The module's functions (a core in array mode, where scalars and arrays mix)."""
+
+
+def ops(n: int | None) -> Ops:
+    """Return the operation set of a core of size ``n``: :data:`FLOAT_OPS` for None, else dual."""
+    return FLOAT_OPS if n is None else DUAL_OPS

@@ -48,8 +48,8 @@ from grasp_common.arrays import (
     is_array,
     isfinite,
     isnan,
-    maximum,
     not_,
+    ops,
     values,
     where,
 )
@@ -74,6 +74,20 @@ from slip_sensor.slip_filter import SlipFilter, SlipFilterParams, slip_velocitie
 
 FSR_PERIOD_STEPS = 16  # 62.5 Hz at a 1 kHz step
 SUPERVISOR_PERIOD_STEPS = 10  # the supervisor runs at 100 Hz, as its node's timer does
+RECORD_BLOCK = 1000  # recorded rows are moved into the series' array every so many steps
+SERIES_SIGNALS = (
+    "force",
+    "true_force",
+    "f_d",
+    "f_dv",
+    "f_dw",
+    "v",
+    "w",
+    "true_v",
+    "true_w",
+    "v_g",
+    "state",
+)  # the recorded fields of :class:`Series`, in the order of a recorded row
 
 
 @dataclass(frozen=True)
@@ -215,26 +229,12 @@ def simulate(
     transport_theta0 = full(n, math.nan)
     transport_on_base0 = full(n, 0.0)
     rec = list(record)
-    buf = (
-        {
-            k: np.zeros((steps, len(rec)))
-            for k in (
-                "force",
-                "true_force",
-                "f_d",
-                "f_dv",
-                "f_dw",
-                "v",
-                "w",
-                "true_v",
-                "true_w",
-                "v_g",
-                "state",
-            )
-        }
-        if rec
-        else None
-    )
+    # The recorded signals: one row per step (a tuple of floats, or of arrays of the
+    # recorded objects), moved into ``buf`` (steps, signal, object) every RECORD_BLOCK steps.
+    buf = np.zeros((steps, len(SERIES_SIGNALS), len(rec))) if rec else None
+    rows: list[tuple] = []
+    rows_from = 0  # the step of rows[0]
+    pick = None if scalar else np.asarray(rec, dtype=np.intp)
     sup.start_all()
     out = plant.output()
     prev1, prev2 = out.surface1, out.surface2
@@ -253,11 +253,16 @@ def simulate(
     first_motion = full(n, math.nan)
     last_motion = full(n, math.nan)
     k_end = steps
+    op = ops(n)
+    realistic, stop_when_settled = sc.realistic, cfg.stop_when_settled
+    measure_pair, update_pair = mice.measure_pair, filt.update_pair
+    loop_step, plant_step, driver = loop.step, plant.step, cfg.driver
+    maximum, any_ = op.maximum, op.any_
     for k in range(steps):
         t = k * dt
-        if sc.realistic:
-            p1, p2 = mice.measure_pair(out.surface1, out.surface2, out.in_contact)
-            est = filt.update_pair(p1, p2)
+        if realistic:
+            p1, p2 = measure_pair(out.surface1, out.surface2, out.in_contact)
+            est = update_pair(p1, p2)
             v, w, v1, v2 = est.v, est.w, est.v1, est.v2
             dist, ang = est.distance, est.angle
             if k % FSR_PERIOD_STEPS == 0:
@@ -302,35 +307,35 @@ def simulate(
                     plant.start_transport(due)
             onset = (so.state == onset_code) & isnan(slip_at_onset)
             slip_at_onset = where(onset, plant.state.slip, slip_at_onset)
-        v_g, co = loop.step(
-            k * 1_000_000, so.mode, LawInput(force=f_meas, v=v, w=w, phi=phi), f_age
-        )
+        v_g, co = loop_step(k * 1_000_000, so.mode, LawInput(f_meas, v, w, 0.0, phi), f_age)
         effort = maximum(f_meas, out.force)  # the gripper's own effort reading
-        v_cmd = limit_command(v_g, effort, out.gap, cfg.driver)
-        if buf is not None:
-            for key, arr in (
-                ("force", f_meas),
-                ("true_force", out.force),
-                ("f_d", co.f_d),
-                ("f_dv", co.f_dv),
-                ("f_dw", co.f_dw),
-                ("v", v),
-                ("w", w),
-                ("true_v", out.v),
-                ("true_w", out.w),
-                ("v_g", v_cmd),
-                ("state", so.state),
-            ):
-                buf[key][k] = arr if scalar else arr[rec]
-        out = plant.step(v_cmd)
+        v_cmd = limit_command(v_g, effort, out.gap, driver)
+        if buf is not None:  # in the order of SERIES_SIGNALS
+            row = (
+                f_meas,
+                out.force,
+                co.f_d,
+                co.f_dv,
+                co.f_dw,
+                v,
+                w,
+                out.v,
+                out.w,
+                v_cmd,
+                so.state,
+            )
+            rows.append(row if scalar else tuple(x[pick] for x in row))
+            if len(rows) == RECORD_BLOCK:
+                rows_from = _flush(buf, rows, rows_from)
+        out = plant_step(v_cmd)
         moving = (out.v > motion_v) | (out.w > motion_w)  # the plant keeps v, w >= 0
         if any_(moving):
-            first_motion = where(moving & isnan(first_motion), t, first_motion)
-            last_motion = where(moving, t + dt, last_motion)
+            first_motion = op.where(moving & op.isnan(first_motion), t, first_motion)
+            last_motion = op.where(moving, t + dt, last_motion)
         if progress is not None and k % 500 == 0:
             progress(k / steps)
         if (
-            cfg.stop_when_settled
+            stop_when_settled
             and k % 100 == 0
             and not any_(ctrl.relaxing)
             and _settled(so.state, sup.hold_t, t, settled_codes)
@@ -342,8 +347,11 @@ def simulate(
         progress(1.0)
     series = None
     if buf is not None:
+        _flush(buf, rows, rows_from)
         series = Series(
-            t=np.arange(k_end) * dt, index=rec, **{key: arr[:k_end] for key, arr in buf.items()}
+            t=np.arange(k_end) * dt,
+            index=rec,
+            **{key: buf[:k_end, i] for i, key in enumerate(SERIES_SIGNALS)},
         )
     visited: list[set[State]] = [set() for _ in objects]
     transitions = [[] for _ in objects]
@@ -366,6 +374,15 @@ def simulate(
     if transport is not None:
         _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
     return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)
+
+
+def _flush(buf: np.ndarray, rows: list[tuple], first: int) -> int:
+    """Move the recorded ``rows`` (from step ``first``) into ``buf``; return the next step."""
+    end = first + len(rows)
+    if rows:
+        buf[first:end] = np.asarray(rows, dtype=float).reshape(len(rows), *buf.shape[1:])
+        rows.clear()
+    return end
 
 
 def _settled(state, hold_t, t: float, settled_codes: set[int]) -> bool:

@@ -54,7 +54,6 @@ from grasp_common.arrays import (
     Value,
     any_,
     as_size,
-    clamp,
     copy,
     cos,
     falses,
@@ -65,6 +64,7 @@ from grasp_common.arrays import (
     maximum,
     minimum,
     not_,
+    ops,
     sin,
     values,
     where,
@@ -278,6 +278,7 @@ class GripperPlant:
             raise ValueError(f"dt must be in (0, 0.01] s, got {self.dt!r}")
         o = self.objects
         n = self.n = None if self.scalar else len(o)
+        self._op = ops(n)  # the element-wise operations for floats or for arrays
         self.mass = _per_object(o, "mass_kg", n)
         self.mu = _per_object(o, "mu", n)  # kinetic
         self.beta = _per_object(o, "beta_m", n)
@@ -428,16 +429,18 @@ class GripperPlant:
         (take :meth:`output` for a snapshot that stays).
         """
         s, gp, lp, dt = self.state, self.gripper, self.lift, self.dt
+        op = self._op
+        where, maximum, not_ = op.where, op.maximum, op.not_
         width, kappa, mass, g_eff = self.width, self.kappa, self.mass, self.g_eff
         vmax = gp.max_speed_m_s
         travel = gp.travel_m
-        cmd = finite_or(clamp(as_size(v_cmd, self.n), -vmax, vmax), 0.0)
+        cmd = op.finite_or(op.clamp(as_size(v_cmd, self.n), -vmax, vmax), 0.0)
         # Gripper (3.7): first-order actuator, travel limits.
         fv = s.finger_velocity
         fv += dt / (gp.actuator_tau_s + dt) * (cmd - fv)
         gap = s.gap - fv * dt
         at_end = (gap <= 0.0) | (gap >= travel)
-        gap = clamp(gap, 0.0, travel)
+        gap = op.clamp(gap, 0.0, travel)
         fv = where(at_end, 0.0, fv)
         squeeze = width - gap
         f = kappa * maximum(squeeze, 0.0)  # (3.6)
@@ -452,11 +455,11 @@ class GripperPlant:
         s.lifting = lifting & not_(done)
         arm_v = lift_v
         if self._transporting:  # the transport profile adds to the load and the height
-            acc_arm, vel_arm = self.transport.motion(s.t - finite_or(s.transport_t0, s.t + 1.0))
+            acc_arm, vel_arm = self.transport.motion(s.t - op.finite_or(s.transport_t0, s.t + 1.0))
             s.arm_accel = acc_arm  # (the lift's own height is not changed by it)
             arm_v = lift_v + vel_arm
             g_eff = (self.g + acc_arm) * self.cos_phi
-            if not any_(isfinite(s.transport_t0) & not_(self.transport_done())):
+            if not op.any_(op.isfinite(s.transport_t0) & not_(self.transport_done())):
                 self._transporting = False
                 s.arm_accel = full(self.n, 0.0)
 
@@ -484,18 +487,18 @@ class GripperPlant:
         object_height = where(free, s.object_height + (arm_v - v) * dt, 0.0)
         if lp.mode is LiftMode.ARM:
             land = free & (object_height <= 0.0) & s.lifted_off
-            if any_(land):
+            if op.any_(land):
                 on_base = on_base | land
                 object_height = where(land, 0.0, object_height)
         # Rotational slip (3.5) with Coulomb stick, w >= 0; the base blocks rotation.
         theta = s.theta
-        torque = weight * self.r * cos(theta)
+        torque = weight * self.r * op.cos(theta)
         rot_friction = self.beta * f  # kinetic
         rstuck = (s.w <= 0.0) & (self.beta_s * f >= torque)
         alpha = (torque - rot_friction) / self.inertia
         w_free = where(rstuck, 0.0, maximum(s.w + alpha * dt, 0.0))
         w = where(on_base, 0.0, w_free)
-        theta = minimum(theta + w * dt, _HALF_PI)
+        theta = op.minimum(theta + w * dt, _HALF_PI)
         w = where(theta >= _HALF_PI, 0.0, w)
         # Bookkeeping.
         s.gap, s.finger_velocity, s.v, s.w, s.theta = gap, fv, v, w, theta
@@ -506,7 +509,7 @@ class GripperPlant:
             s.lost |= (s.slip > gp.pad_length_m) & free
         else:  # in transport the pads' length is what holds the object, not the base
             s.lost |= (
-                isfinite(s.transport_t0) & free & (s.slip - s.transport_slip0 > gp.pad_length_m)
+                op.isfinite(s.transport_t0) & free & (s.slip - s.transport_slip0 > gp.pad_length_m)
             )
         s.t += dt
         return self._outputs(f, self._reused)
