@@ -24,6 +24,7 @@ bool, NumPy scalars) the scalar path.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -218,17 +219,17 @@ class Noise:
         self._rngs = [np.random.default_rng(c) for c in children]
         self.n = n
         self.block = int(block)
-        self._buf: dict[str, Any] = {}
-        self._pos: dict[str, int] = {}
+        # One endless stream per kind; a block is drawn when the stream needs it.
+        self._next_normal = self._stream("normal").__next__
+        self._next_uniform = self._stream("uniform").__next__
 
-    def _refill(self, kind: str) -> None:
+    def _stream(self, kind: str) -> Iterator[Value]:
         b = self.block
-        if self.n is None:
-            block = self._draw(self._rngs[0], kind, b).tolist()
-        else:
-            block = np.stack([self._draw(r, kind, b) for r in self._rngs], axis=1)
-        self._buf[kind] = block
-        self._pos[kind] = 0
+        while True:
+            if self.n is None:
+                yield from self._draw(self._rngs[0], kind, b).tolist()
+            else:
+                yield from np.stack([self._draw(r, kind, b) for r in self._rngs], axis=1)
 
     @staticmethod
     def _draw(rng: np.random.Generator, kind: str, size: int) -> np.ndarray:
@@ -238,21 +239,13 @@ class Noise:
             return rng.random(size)
         raise ValueError(f"unknown draw kind {kind!r}")
 
-    def _next(self, kind: str) -> Value:
-        pos = self._pos.get(kind, self.block)
-        if pos >= self.block:
-            self._refill(kind)
-            pos = 0
-        self._pos[kind] = pos + 1
-        return self._buf[kind][pos]
-
     def normal(self) -> Value:
         """One standard-normal draw per object (a float, or an (n,) array)."""
-        return self._next("normal")
+        return self._next_normal()
 
     def uniform(self) -> Value:
         """One draw in [0, 1) per object (a float, or an (n,) array)."""
-        return self._next("uniform")
+        return self._next_uniform()
 
 
 # ---------------------------------------------------------------------- operation sets

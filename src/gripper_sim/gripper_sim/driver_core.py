@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp_common.arrays import Value, clamp, finite_or, maximum, minimum, where
+from grasp_common.arrays import DUAL_OPS, FLOAT_OPS, Value
 from grasp_common.constants import FSR_FULL_SCALE_N
 
 
@@ -123,13 +123,14 @@ def limit_command(v_cmd: Value, force_n: Value, gap_m: Value, limits: DriverLimi
     the closed end of the travel. Opening is zero at the open end. A non-finite
     command is zero; a non-finite force allows no closing.
     """
+    v, f, gap = _value(v_cmd), _value(force_n), _value(gap_m)  # floats or arrays
+    op = FLOAT_OPS if type(v) is float and type(f) is float and type(gap) is float else DUAL_OPS
     vmax, f_max = limits.max_speed_m_s, limits.max_force_n
-    v = clamp(finite_or(_value(v_cmd), 0.0), -vmax, vmax)
-    f = finite_or(_value(force_n), f_max)  # unknown force: no closing
-    headroom = clamp((limits.stop_force_n - f) / limits.stopping_band_n, 0.0, 1.0)
-    gap = _value(gap_m)
-    closing = where(gap <= limits.min_gap_m, 0.0, maximum(v, 0.0) * headroom)
-    opening = where(gap >= limits.max_gap_m, 0.0, minimum(v, 0.0))
+    v = op.clamp(op.finite_or(v, 0.0), -vmax, vmax)
+    f = op.finite_or(f, f_max)  # unknown force: no closing
+    headroom = op.clamp((limits.stop_force_n - f) / limits.stopping_band_n, 0.0, 1.0)
+    closing = op.where(gap <= limits.min_gap_m, 0.0, op.maximum(v, 0.0) * headroom)
+    opening = op.where(gap >= limits.max_gap_m, 0.0, op.minimum(v, 0.0))
     return closing + opening
 
 

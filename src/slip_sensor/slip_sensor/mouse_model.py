@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_common.arrays import Noise, Value, all_, any_, copy, full, rint, where
+from grasp_common.arrays import Noise, Value, full, ops
 from grasp_common.constants import MOUSE_RATE_HZ
 
 DPI = 4000
@@ -115,6 +115,7 @@ class MousePair:
         self, params: MouseParams = MouseParams(), n: int | None = 1, seed: int | None = None
     ):
         self.n = _size(n)
+        self._op = ops(self.n)  # the element-wise operations for floats or for arrays
         self.params = params
         self._noise = Noise(seed, self.n)
         self._meters_per_count = params.meters_per_count
@@ -178,23 +179,24 @@ class MousePair:
             contact = bool(in_contact)
         else:
             y1, y2, contact = self._arrays(y1, y2, in_contact)
+        op = self._op
         if not self._started:
-            self._origin1 = copy(y1)
-            self._origin2 = copy(y2)
+            self._origin1 = op.copy(y1)
+            self._origin2 = op.copy(y2)
             self._started = True
         base1 = self._base1
         base2 = self._base2
-        if not all_(contact):
+        if not op.all_(contact):
             # Re-anchor: motion up to this sample is not counted, the remainder is dropped.
-            self._origin1 = where(contact, self._origin1, y1)
-            self._origin2 = where(contact, self._origin2, y2)
-            base1 = where(contact, base1, self._counts1)
-            base2 = where(contact, base2, self._counts2)
+            self._origin1 = op.where(contact, self._origin1, y1)
+            self._origin2 = op.where(contact, self._origin2, y2)
+            base1 = op.where(contact, base1, self._counts1)
+            base2 = op.where(contact, base2, self._counts2)
         p = self._glitch_prob
         if p > 0.0:
             u1 = self._noise.uniform()
             u2 = self._noise.uniform()
-            if any_((u1 < p) | (u2 < p)):
+            if op.any_((u1 < p) | (u2 < p)):
                 # +1 count with probability p/2, -1 with probability p/2, only in contact.
                 half = self._half_glitch_prob
                 glitch1 = (1.0 * (u1 < half) - ((u1 >= half) & (u1 < p))) * contact
@@ -203,8 +205,8 @@ class MousePair:
                 base2 = base2 + glitch2
                 self._glitches1 = self._glitches1 + glitch1
                 self._glitches2 = self._glitches2 + glitch2
-        counts1 = rint((y1 - self._origin1) * self._counts_per_m1) + base1
-        counts2 = rint((y2 - self._origin2) * self._counts_per_m2) + base2
+        counts1 = op.rint((y1 - self._origin1) * self._counts_per_m1) + base1
+        counts2 = op.rint((y2 - self._origin2) * self._counts_per_m2) + base2
         self._base1 = base1
         self._base2 = base2
         self._counts1 = counts1

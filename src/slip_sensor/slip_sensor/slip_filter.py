@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import signal
 
-from grasp_common.arrays import Value, all_, copy, falses, full, not_, where
+from grasp_common.arrays import Value, all_, falses, full, not_, ops, where
 from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 
 from .mouse_model import _size
@@ -221,6 +221,7 @@ class SlipFilter:
 
     def __init__(self, params: SlipFilterParams = SlipFilterParams(), n: int | None = 1) -> None:
         self.n = _size(n)
+        self._op = ops(self.n)  # the element-wise operations for floats or for arrays
         self.params = params
         self.sos = design_lowpass(params)
         self._dt = 1.0 / params.rate_hz
@@ -416,8 +417,8 @@ class SlipFilter:
                 raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         if not self._all_init:
             # The first sample of an object starts its smoother there: output 0, no spike.
-            self._y1 = where(self._init, self._y1, y1)
-            self._y2 = where(self._init, self._y2, y2)
+            self._y1 = self._op.where(self._init, self._y1, y1)
+            self._y2 = self._op.where(self._init, self._y2, y2)
             self._init = not_(falses(self.n))
             self._all_init = True
         # Smoother y_k = y_{k-1} + alpha (x_k - y_{k-1}), then the backward difference.
@@ -435,6 +436,7 @@ class SlipFilter:
         angle = self._angle + w * dt
         self._distance = distance
         self._angle = angle
+        copy = self._op.copy
         return SlipEstimate(v1, v2, v, w, copy(distance), copy(angle))
 
     def update(self, positions_m: ArrayLike, dt: float | None = None) -> SlipEstimate:
