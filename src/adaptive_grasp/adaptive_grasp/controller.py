@@ -20,7 +20,7 @@ import numpy as np
 
 from adaptive_grasp.laws import LawConfig, LawInput, LawOutput, make_law
 from adaptive_grasp.supervisor import Mode
-from grasp_common.arrays import Value, as_size, falses, full, ops
+from grasp_common.arrays import Value, as_size, falses, full, ops, sizer
 
 _M = {m: i for i, m in enumerate(Mode)}
 _STOP = _M[Mode.STOP]
@@ -88,6 +88,7 @@ class GraspController:
         self.config = config or ControllerConfig()
         self.n = n
         self._op = ops(n)  # the element-wise operations for floats or for arrays
+        self._size = sizer(n)  # as_size(., n)
         self.law = make_law(self.config.law, n)
         self.mode = _as_codes(_STOP, n)
         self.held_force = full(n, 0.0)
@@ -137,22 +138,22 @@ class GraspController:
 
     def step(self, x: LawInput, dt: float) -> ControlOutput:
         """One control tick: the command for every object in its current mode."""
-        n, mode, last, op = self.n, self.mode, self.last, self._op
+        mode, last, op, size, law = self.mode, self.last, self._op, self._size, self.law
         where = op.where
         adaptive = mode == _ADAPTIVE
-        self.theta = as_size(x.theta, n)
-        out = self.law.step(x, where(adaptive, dt, 0.0))
-        force = as_size(x.force, n)
+        self.theta = size(x.theta)
+        out = law.step(x, where(adaptive, dt, 0.0))
+        force = size(x.force)
         hold = mode == _HOLD_FORCE
         hw = mode == _HARDWARE_LIMIT
         if op.any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
-            self.held_force = self.law.hold_target(x, hold, dt, self.held_force)
+            self.held_force = law.hold_target(x, hold, dt, self.held_force)
         # The force each mode asks for (the measured one where a mode sets a speed instead).
         f_d = where(
             adaptive, out.f_d, where(hold, self.held_force, where(hw, self._hardware_force, force))
         )
         v_g = where(
-            adaptive, out.v_g, where(hold | hw, self.law.inner(force, f_d), self._mode_speed[mode])
+            adaptive, out.v_g, where(hold | hw, law.inner(force, f_d), self._mode_speed[mode])
         )
         # Outside ADAPTIVE the law's demands stay at their last values (shown frozen).
         f_dv = where(adaptive, out.f_dv, last.f_dv)

@@ -53,6 +53,7 @@ from grasp_common.arrays import (
     minimum,
     not_,
     ops,
+    sizer,
     where,
 )
 from grasp_common.constants import FSR_FULL_SCALE_N, G
@@ -117,6 +118,7 @@ class ForceLaw:
             raise ValueError("the inner-loop gain must be > 0")
         self.n = n
         self._op = ops(n)  # the element-wise operations for floats or for arrays
+        self._size = sizer(n)  # as_size(., n)
         self.limits = limits or Limits()
         self.k_inner = inner_gain_cm * CM  # (m/s)/N
         self._max_force = float(self.limits.max_force_n)
@@ -235,18 +237,17 @@ class SwitchedAdaptiveLaw(ForceLaw):
 
         The estimates are updated by (3.11), (3.16).
         """
-        gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
-        op = self._op
+        gn, g, fmax, op, size = self.gains, self.g, self._max_force, self._op, self._size
         where, clamp, cos = op.where, op.clamp, op.cos
-        v, w = as_size(x.v, n), as_size(x.w, n)
+        v, w = size(x.v), size(x.w)
         v_ad = where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
         w_ad = where(abs(w) > gn.w_deadband_rad_s, w, 0.0)
-        cos_t = cos(as_size(x.theta, n))
+        cos_t = cos(size(x.theta))
         if self.footnote3:
             a_n = self.a_sub
             self.a_sub = clamp(a_n + gn.gamma1 * g * g * v_ad * dt, 0.0, fmax)
         else:
-            g_eff = g * cos(as_size(x.phi, n))
+            g_eff = g * cos(size(x.phi))
             a_hat = self.a_hat
             a_n = a_hat * g_eff
             # (3.11) with g cos(phi): da_hat/dt = gamma1 g cos(phi) v, projected
@@ -256,7 +257,7 @@ class SwitchedAdaptiveLaw(ForceLaw):
         f_dw = clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
         b_hat = self.b_hat = clamp(b_hat + gn.gamma2 * w_ad * cos_t * dt, 0.0, fmax)  # (3.16)
         f_d = op.maximum(f_dv, f_dw)  # (3.18)
-        return LawOutput(self.inner(as_size(x.force, n), f_d), f_d, f_dv, f_dw, a_n, b_hat)
+        return LawOutput(self.inner(size(x.force), f_d), f_d, f_dv, f_dw, a_n, b_hat)
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
         """Return (3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)).

@@ -23,8 +23,9 @@ bool, NumPy scalars) the scalar path.
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -75,6 +76,16 @@ def as_size(x: Any, n: int | None) -> Value:
     if n is None:
         return float(x)
     return as_vector(x, n)
+
+
+def sizer(n: int | None) -> Callable[[Any], Value]:
+    """Return ``as_size(., n)`` as a function of one argument: ``float`` itself for None.
+
+    A core keeps it (``self._size = sizer(n)``) and converts each input with one call.
+    """
+    if n is None:
+        return float
+    return functools.partial(as_vector, n=n)
 
 
 def where(cond: Any, a: Any, b: Any) -> Value:

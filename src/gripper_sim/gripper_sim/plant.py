@@ -66,6 +66,7 @@ from grasp_common.arrays import (
     not_,
     ops,
     sin,
+    sizer,
     values,
     where,
 )
@@ -80,6 +81,9 @@ class LiftMode(enum.StrEnum):
 
     ARM = "arm"
     REMOVE_BASE = "remove_base"
+
+
+_ARM, _REMOVE_BASE = LiftMode.ARM, LiftMode.REMOVE_BASE  # (a global is cheaper to look up)
 
 
 @dataclass(frozen=True)
@@ -279,6 +283,7 @@ class GripperPlant:
         o = self.objects
         n = self.n = None if self.scalar else len(o)
         self._op = ops(n)  # the element-wise operations for floats or for arrays
+        self._size = sizer(n)  # as_size(., n)
         self.mass = _per_object(o, "mass_kg", n)
         self.mu = _per_object(o, "mu", n)  # kinetic
         self.beta = _per_object(o, "beta_m", n)
@@ -434,7 +439,7 @@ class GripperPlant:
         width, kappa, mass, g_eff = self.width, self.kappa, self.mass, self.g_eff
         vmax = gp.max_speed_m_s
         travel = gp.travel_m
-        cmd = op.finite_or(op.clamp(as_size(v_cmd, self.n), -vmax, vmax), 0.0)
+        cmd = op.finite_or(op.clamp(self._size(v_cmd), -vmax, vmax), 0.0)
         # Gripper (3.7): first-order actuator, travel limits.
         fv = s.finger_velocity
         fv += dt / (gp.actuator_tau_s + dt) * (cmd - fv)
@@ -485,7 +490,7 @@ class GripperPlant:
         s.slip += v * dt
         # Object height: rises with the fingers, falls by its slip; back on the base at 0.
         object_height = where(free, s.object_height + (arm_v - v) * dt, 0.0)
-        if lp.mode is LiftMode.ARM:
+        if lp.mode is _ARM:
             land = free & (object_height <= 0.0) & s.lifted_off
             if op.any_(land):
                 on_base = on_base | land
@@ -505,7 +510,7 @@ class GripperPlant:
         s.object_height, s.on_base = object_height, on_base
         s.peak_force = maximum(s.peak_force, f)
         s.crushed |= f > self.crush
-        if lp.mode is LiftMode.REMOVE_BASE:
+        if lp.mode is _REMOVE_BASE:
             s.lost |= (s.slip > gp.pad_length_m) & free
         else:  # in transport the pads' length is what holds the object, not the base
             s.lost |= (
