@@ -193,9 +193,12 @@ def _sections_step(
     the ``[z0, z1]`` of each section, replaced in place. The operations are those of
     ``scipy.signal.sosfilt``, in the same order, on floats or on arrays.
     """
-    for (b0, b1, b2, a1, a2), z in zip(coefficients, state, strict=True):
-        y = b0 * x + z[0]
-        z[0] = b1 * x - a1 * y + z[1]
+    # Equal lengths by construction (one state per section); a keyword to zip costs more
+    # than the section itself on floats.
+    for (b0, b1, b2, a1, a2), z in zip(coefficients, state):  # noqa: B905
+        z0, z1 = z
+        y = b0 * x + z0
+        z[0] = b1 * x - a1 * y + z1
         z[1] = b2 * x - a2 * y
         x = y
     return x
