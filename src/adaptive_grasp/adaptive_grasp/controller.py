@@ -20,7 +20,7 @@ import numpy as np
 
 from adaptive_grasp.laws import LawConfig, LawInput, LawOutput, make_law
 from adaptive_grasp.supervisor import Mode
-from grasp_common.arrays import Value, as_size, falses, full, ops, sizer
+from grasp_common.arrays import Value, as_size, falses, float_methods, full, ops, sizer
 
 _M = {m: i for i, m in enumerate(Mode)}
 _STOP = _M[Mode.STOP]
@@ -104,6 +104,7 @@ class GraspController:
         }
         by_code = [float(speeds.get(m, 0.0)) for m in Mode]
         self._mode_speed = tuple(by_code) if n is None else np.array(by_code)  # by mode code
+        float_methods(self, n, "step", "set_mode")  # their operations written out on floats
 
     def set_mode(self, modes: Value, force: Value) -> None:
         """Apply new mode codes; entering a force-holding mode freezes the force to hold."""
@@ -112,7 +113,6 @@ class GraspController:
         changed = modes != self.mode
         if not op.any_(changed):
             return
-        where, not_ = op.where, op.not_
         f = as_size(force, n)
         adapted = self.adapted
         hold = changed & (modes == _HOLD_FORCE)
@@ -120,15 +120,15 @@ class GraspController:
         # the law has run at least what it asks for at rest (its adapted estimate of the
         # minimal force, ForceLaw.hold_force). A noise spike of F_d is not frozen in.
         estimate = op.maximum(self.law.hold_force(self.last, self.theta), f)
-        self.held_force = where(hold, where(adapted, estimate, f), self.held_force)
+        self.held_force = op.where(hold, op.where(adapted, estimate, f), self.held_force)
         # A law that searches for its hold force (RelaxLaw) starts from the held one.
         self.law.start_hold(hold & adapted, self.held_force, self.theta)
-        fresh = changed & (modes == _ADAPTIVE) & not_(adapted)
+        fresh = changed & (modes == _ADAPTIVE) & op.not_(adapted)
         if op.any_(fresh):
             self.law.reset(force=f, mask=fresh)
             adapted = adapted | fresh
         restart = changed & (modes == _CLOSE)
-        self.adapted = adapted & not_(restart)
+        self.adapted = adapted & op.not_(restart)
         self.mode = op.copy(modes)
 
     @property
@@ -139,27 +139,30 @@ class GraspController:
     def step(self, x: LawInput, dt: float) -> ControlOutput:
         """One control tick: the command for every object in its current mode."""
         mode, last, op, size, law = self.mode, self.last, self._op, self._size, self.law
-        where = op.where
         adaptive = mode == _ADAPTIVE
         self.theta = size(x.theta)
-        out = law.step(x, where(adaptive, dt, 0.0))
+        out = law.step(x, op.where(adaptive, dt, 0.0))
         force = size(x.force)
         hold = mode == _HOLD_FORCE
         hw = mode == _HARDWARE_LIMIT
         if op.any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
             self.held_force = law.hold_target(x, hold, dt, self.held_force)
         # The force each mode asks for (the measured one where a mode sets a speed instead).
-        f_d = where(
-            adaptive, out.f_d, where(hold, self.held_force, where(hw, self._hardware_force, force))
+        f_d = op.where(
+            adaptive,
+            out.f_d,
+            op.where(hold, self.held_force, op.where(hw, self._hardware_force, force)),
         )
-        v_g = where(
-            adaptive, out.v_g, where(hold | hw, law.inner(force, f_d), self._mode_speed[mode])
+        v_g = op.where(
+            adaptive, out.v_g, op.where(hold | hw, law.inner(force, f_d), self._mode_speed[mode])
         )
         # Outside ADAPTIVE the law's demands stay at their last values (shown frozen).
-        f_dv = where(adaptive, out.f_dv, last.f_dv)
-        f_dw = where(adaptive, out.f_dw, last.f_dw)
+        f_dv = op.where(adaptive, out.f_dv, last.f_dv)
+        f_dw = op.where(adaptive, out.f_dw, last.f_dw)
         a_hat_g, b_hat = out.a_hat_g, out.b_hat
-        self.last = LawOutput(v_g, where(adaptive, out.f_d, last.f_d), f_dv, f_dw, a_hat_g, b_hat)
+        self.last = LawOutput(
+            v_g, op.where(adaptive, out.f_d, last.f_d), f_dv, f_dw, a_hat_g, b_hat
+        )
         return ControlOutput(v_g, f_d, f_dv, f_dw, a_hat_g, b_hat)
 
 
@@ -190,6 +193,7 @@ class SampleLoop:
         self.fsr_timeout_s = fsr_timeout_s
         self.theta: Value = as_size(0.0, ctrl.n)
         self._op = ops(ctrl.n)
+        float_methods(self, ctrl.n, "step")
         self._last_t_ns: int | None = None
 
     def dt(self, t_ns: int) -> float:
@@ -213,9 +217,9 @@ class SampleLoop:
         if n is None and not fresh:
             return 0.0, None
         entering = (_as_codes(mode, n) == _CLOSE) & (ctrl.mode != _CLOSE)
-        where = self._op.where
-        self.theta = where(entering, 0.0, self.theta)
+        op = self._op
+        self.theta = op.where(entering, 0.0, self.theta)
         ctrl.set_mode(mode, x.force)
         self.theta = self.theta + x.w * dt
         out = ctrl.step(LawInput(x.force, x.v, x.w, self.theta, x.phi), dt)
-        return (out.v_g if n is None else where(fresh, out.v_g, 0.0)), out
+        return (out.v_g if n is None else op.where(fresh, out.v_g, 0.0)), out

@@ -47,6 +47,7 @@ from grasp_common.arrays import (
     copy,
     cos,
     falses,
+    float_methods,
     full,
     isnan,
     maximum,
@@ -124,6 +125,7 @@ class ForceLaw:
         self._max_force = float(self.limits.max_force_n)
         self._max_speed = float(self.limits.max_speed_m_s)
         self.reset()
+        float_methods(self, n, "step", "inner")  # their operations written out on floats
 
     def reset(self, force: Value | None = None, mask: Value | None = None) -> None:
         """Reset the estimates of the objects in ``mask``.
@@ -170,8 +172,8 @@ class ForceLaw:
 
     def inner(self, force: Value, f_d: Value) -> Value:
         """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
-        vmax = self._max_speed
-        return self._op.clamp(-self.k_inner * (force - f_d), -vmax, vmax)
+        vmax, op = self._max_speed, self._op
+        return op.clamp(-self.k_inner * (force - f_d), -vmax, vmax)
 
     def cap(self, f: Value) -> Value:
         """Clamp a force demand to [0, max_force_n]."""
@@ -238,24 +240,23 @@ class SwitchedAdaptiveLaw(ForceLaw):
         The estimates are updated by (3.11), (3.16).
         """
         gn, g, fmax, op, size = self.gains, self.g, self._max_force, self._op, self._size
-        where, clamp, cos = op.where, op.clamp, op.cos
         v, w = size(x.v), size(x.w)
-        v_ad = where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
-        w_ad = where(abs(w) > gn.w_deadband_rad_s, w, 0.0)
-        cos_t = cos(size(x.theta))
+        v_ad = op.where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
+        w_ad = op.where(abs(w) > gn.w_deadband_rad_s, w, 0.0)
+        cos_t = op.cos(size(x.theta))
         if self.footnote3:
             a_n = self.a_sub
-            self.a_sub = clamp(a_n + gn.gamma1 * g * g * v_ad * dt, 0.0, fmax)
+            self.a_sub = op.clamp(a_n + gn.gamma1 * g * g * v_ad * dt, 0.0, fmax)
         else:
-            g_eff = g * cos(size(x.phi))
+            g_eff = g * op.cos(size(x.phi))
             a_hat = self.a_hat
             a_n = a_hat * g_eff
             # (3.11) with g cos(phi): da_hat/dt = gamma1 g cos(phi) v, projected
-            self.a_hat = clamp(a_hat + gn.gamma1 * g_eff * v_ad * dt, 0.0, fmax / g)
+            self.a_hat = op.clamp(a_hat + gn.gamma1 * g_eff * v_ad * dt, 0.0, fmax / g)
         b_hat = self.b_hat
-        f_dv = clamp(a_n + gn.k1 * v, 0.0, fmax)  # (3.9)
-        f_dw = clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
-        b_hat = self.b_hat = clamp(b_hat + gn.gamma2 * w_ad * cos_t * dt, 0.0, fmax)  # (3.16)
+        f_dv = op.clamp(a_n + gn.k1 * v, 0.0, fmax)  # (3.9)
+        f_dw = op.clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
+        b_hat = self.b_hat = op.clamp(b_hat + gn.gamma2 * w_ad * cos_t * dt, 0.0, fmax)  # (3.16)
         f_d = op.maximum(f_dv, f_dw)  # (3.18)
         return LawOutput(self.inner(size(x.force), f_d), f_d, f_dv, f_dw, a_n, b_hat)
 

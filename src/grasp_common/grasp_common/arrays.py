@@ -23,8 +23,11 @@ bool, NumPy scalars) the scalar path.
 
 from __future__ import annotations
 
+import ast
 import functools
+import inspect
 import math
+import textwrap
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -409,3 +412,136 @@ DUAL_OPS = Ops(
 def ops(n: int | None) -> Ops:
     """Return the operation set of a core of size ``n``: :data:`FLOAT_OPS` for None, else dual."""
     return FLOAT_OPS if n is None else DUAL_OPS
+
+
+# ---------------------------------------------------------------------- float specialisation
+# A core's per-step method calls ``op.where(...)``, ``op.clamp(...)``, ... A call costs more
+# than the operation on floats, so a scalar core (n None) runs its method compiled once from
+# the same source with those calls written out as Python expressions: the numbers of
+# FLOAT_OPS, evaluated in the same order, minus the calls (see float_methods).
+
+_TEMP = "_op_t"
+_SCOPES = (ast.Lambda, ast.ListComp, ast.SetComp, ast.DictComp, ast.GeneratorExp)
+
+
+def _name(id_: str) -> ast.Name:
+    return ast.Name(id_, ast.Load())
+
+
+class _InlineFloatOps(ast.NodeTransformer):
+    """Write ``op.NAME(...)`` calls as the expressions of :data:`FLOAT_OPS`."""
+
+    def __init__(self) -> None:
+        self._count = 0  # temporaries
+        self.inlined = 0  # calls written out
+
+    def _bind(self, value: ast.expr) -> tuple[ast.expr, ast.expr]:
+        """Return (the first use, a later use) of ``value``, evaluated once."""
+        if isinstance(value, ast.Name | ast.Constant):
+            return value, value
+        self._count += 1
+        name = f"{_TEMP}{self._count}"
+        return ast.NamedExpr(ast.Name(name, ast.Store()), value), _name(name)
+
+    def visit(self, node: ast.AST) -> ast.AST:
+        if isinstance(node, _SCOPES):
+            return node  # a new scope (a walrus would bind there): left as it is
+        return super().visit(node)
+
+    def visit_Call(self, node: ast.Call) -> ast.AST:
+        self.generic_visit(node)
+        f, args = node.func, node.args
+        if not (
+            isinstance(f, ast.Attribute)
+            and isinstance(f.value, ast.Name)
+            and f.value.id == "op"
+            and not node.keywords
+            and not any(isinstance(a, ast.Starred) for a in args)
+        ):
+            return node
+        name, k = f.attr, len(args)
+        if name == "where" and k == 3:  # a if cond else b
+            new: ast.expr = ast.IfExp(args[0], args[1], args[2])
+        elif name in ("maximum", "minimum") and k == 2:  # a if (a >= b or a != a) else b
+            a_first, a = self._bind(args[0])
+            b_first, b = self._bind(args[1])
+            cmp = ast.GtE() if name == "maximum" else ast.LtE()
+            test = ast.BoolOp(
+                ast.Or(),
+                [ast.Compare(a_first, [cmp], [b_first]), ast.Compare(a, [ast.NotEq()], [a])],
+            )
+            new = ast.IfExp(test, a, b)
+        elif name == "clamp" and k == 3:  # lo if x < lo else (hi if x > hi else x)
+            x_first, x = self._bind(args[0])
+            lo_first, lo = self._bind(args[1])
+            hi_first, hi = self._bind(args[2])
+            above = ast.IfExp(ast.Compare(x, [ast.Gt()], [hi_first]), hi, x)
+            new = ast.IfExp(ast.Compare(x_first, [ast.Lt()], [lo_first]), lo, above)
+        elif name == "not_" and k == 1:
+            new = ast.UnaryOp(ast.Not(), args[0])
+        elif name == "isnan" and k == 1:  # x != x
+            x_first, x = self._bind(args[0])
+            new = ast.Compare(x_first, [ast.NotEq()], [x])
+        elif name in ("any_", "all_") and k == 1:  # bool(x)
+            new = ast.IfExp(args[0], ast.Constant(True), ast.Constant(False))
+        elif name == "copy" and k == 1:
+            new = args[0]
+        else:
+            return node
+        self.inlined += 1
+        return ast.copy_location(new, node)
+
+
+@functools.cache
+def _float_version(function: Callable) -> Callable | None:
+    """Compile ``function`` with its ``op.NAME(...)`` calls inlined; None if it cannot be."""
+    code = function.__code__
+    if code.co_freevars or _TEMP in " ".join(code.co_varnames):
+        return None  # a closure (zero-argument super) or our temporaries' names: keep it
+    try:
+        source = textwrap.dedent(inspect.getsource(function))
+    except (OSError, TypeError):
+        return None
+    tree = ast.parse(source)
+    (fdef,) = tree.body
+    if not isinstance(fdef, ast.FunctionDef):
+        return None
+    fdef.decorator_list = []
+    fdef.returns = None  # annotations are not needed (and may name what is not importable)
+    for a in (*fdef.args.posonlyargs, *fdef.args.args, *fdef.args.kwonlyargs):
+        a.annotation = None
+    for a in (fdef.args.vararg, fdef.args.kwarg):
+        if a is not None:
+            a.annotation = None
+    inliner = _InlineFloatOps()
+    tree = ast.fix_missing_locations(inliner.visit(tree))
+    if not inliner.inlined:
+        return None  # nothing to inline
+    ast.increment_lineno(tree, code.co_firstlineno - 1)  # tracebacks show the real lines
+    namespace: dict[str, Any] = {}
+    exec(compile(tree, code.co_filename, "exec"), function.__globals__, namespace)
+    fast = namespace[function.__name__]
+    fast.__defaults__, fast.__kwdefaults__ = function.__defaults__, function.__kwdefaults__
+    fast.__doc__, fast.__qualname__ = function.__doc__, function.__qualname__
+    return fast
+
+
+def float_methods(obj: Any, n: int | None, *names: str) -> None:
+    """In scalar mode (``n`` None) give ``obj`` the float versions of its methods ``names``.
+
+    Each method is compiled once from its own source with its ``op.NAME(...)`` calls (``op``
+    a local holding :data:`FLOAT_OPS`, here ``obj._op``) written out as the expressions of
+    FLOAT_OPS: ``op.where(c, a, b)`` becomes ``a if c else b``, ``op.maximum(a, b)`` ``a if
+    (a >= b or a != a) else b`` with ``a`` and ``b`` evaluated once, likewise ``minimum``,
+    ``clamp``, ``not_``, ``isnan``, ``any_``, ``all_`` and ``copy``; other operations stay
+    calls. The numbers are those of the method as written (only the branch a condition
+    picks is evaluated: the operands are side-effect-free arithmetic). Array mode, and a
+    method whose source cannot be read, keep the method as it is.
+    """
+    if n is not None:
+        return
+    cls = type(obj)
+    for name in names:
+        fast = _float_version(getattr(cls, name))
+        if fast is not None:
+            setattr(obj, name, fast.__get__(obj, cls))

@@ -58,6 +58,7 @@ from grasp_common.arrays import (
     cos,
     falses,
     finite_or,
+    float_methods,
     full,
     isfinite,
     isnan,
@@ -305,6 +306,7 @@ class GripperPlant:
         self.reset()
         # Scalar mode: the one output object that step() updates in place.
         self._reused = self.output() if self.scalar else None
+        float_methods(self, n, "step")  # its operations written out on floats
 
     @property
     def mouse_x(self) -> np.ndarray:
@@ -435,7 +437,6 @@ class GripperPlant:
         """
         s, gp, lp, dt = self.state, self.gripper, self.lift, self.dt
         op = self._op
-        where, maximum, not_ = op.where, op.maximum, op.not_
         width, kappa, mass, g_eff = self.width, self.kappa, self.mass, self.g_eff
         vmax = gp.max_speed_m_s
         travel = gp.travel_m
@@ -446,25 +447,25 @@ class GripperPlant:
         gap = s.gap - fv * dt
         at_end = (gap <= 0.0) | (gap >= travel)
         gap = op.clamp(gap, 0.0, travel)
-        fv = where(at_end, 0.0, fv)
+        fv = op.where(at_end, 0.0, fv)
         squeeze = width - gap
-        f = kappa * maximum(squeeze, 0.0)  # (3.6)
+        f = kappa * op.maximum(squeeze, 0.0)  # (3.6)
         acquiring = (f > 0.0) & (squeeze <= gp.acquisition_m)
-        s.creep += where(acquiring, gp.creep_ratio * abs(fv) * dt, 0.0)
+        s.creep += op.where(acquiring, gp.creep_ratio * abs(fv) * dt, 0.0)
         # Lift profile.
         lifting = s.lifting
-        lift_v = where(lifting, lp.speed_m_s, 0.0)
+        lift_v = op.where(lifting, lp.speed_m_s, 0.0)
         s.lift_height += lift_v * dt
         done = lifting & (s.lift_height >= s.lift_target)
-        s.lift_height = where(done, s.lift_target, s.lift_height)
-        s.lifting = lifting & not_(done)
+        s.lift_height = op.where(done, s.lift_target, s.lift_height)
+        s.lifting = lifting & op.not_(done)
         arm_v = lift_v
         if self._transporting:  # the transport profile adds to the load and the height
             acc_arm, vel_arm = self.transport.motion(s.t - op.finite_or(s.transport_t0, s.t + 1.0))
             s.arm_accel = acc_arm  # (the lift's own height is not changed by it)
             arm_v = lift_v + vel_arm
             g_eff = (self.g + acc_arm) * self.cos_phi
-            if not op.any_(op.isfinite(s.transport_t0) & not_(self.transport_done())):
+            if not op.any_(op.isfinite(s.transport_t0) & op.not_(self.transport_done())):
                 self._transporting = False
                 s.arm_accel = full(self.n, 0.0)
 
@@ -475,40 +476,40 @@ class GripperPlant:
         # resting fingers start to slide past static friction, sliding ones take the
         # object along once kinetic friction carries it.
         carry_s = self.mu_s * f >= weight
-        carry = where(v > 0.0, friction >= weight, carry_s)
+        carry = op.where(v > 0.0, friction >= weight, carry_s)
         on_base = s.on_base
         leave = on_base & (lift_v > 0) & carry
-        slide = on_base & not_(carry)
-        on_base = on_base & not_(leave)
+        slide = on_base & op.not_(carry)
+        on_base = on_base & op.not_(leave)
         s.lifted_off |= leave
-        free = not_(on_base)
+        free = op.not_(on_base)
         # Translational slip (3.4) with Coulomb stick (static), v >= 0.
         stuck = (v <= 0.0) & carry_s
         acc = g_eff - friction / mass
-        v_free = where(stuck, 0.0, maximum(v + acc * dt, 0.0))
-        v = where(free, v_free, where(slide, lift_v, 0.0))
+        v_free = op.where(stuck, 0.0, op.maximum(v + acc * dt, 0.0))
+        v = op.where(free, v_free, op.where(slide, lift_v, 0.0))
         s.slip += v * dt
         # Object height: rises with the fingers, falls by its slip; back on the base at 0.
-        object_height = where(free, s.object_height + (arm_v - v) * dt, 0.0)
+        object_height = op.where(free, s.object_height + (arm_v - v) * dt, 0.0)
         if lp.mode is _ARM:
             land = free & (object_height <= 0.0) & s.lifted_off
             if op.any_(land):
                 on_base = on_base | land
-                object_height = where(land, 0.0, object_height)
+                object_height = op.where(land, 0.0, object_height)
         # Rotational slip (3.5) with Coulomb stick, w >= 0; the base blocks rotation.
         theta = s.theta
         torque = weight * self.r * op.cos(theta)
         rot_friction = self.beta * f  # kinetic
         rstuck = (s.w <= 0.0) & (self.beta_s * f >= torque)
         alpha = (torque - rot_friction) / self.inertia
-        w_free = where(rstuck, 0.0, maximum(s.w + alpha * dt, 0.0))
-        w = where(on_base, 0.0, w_free)
+        w_free = op.where(rstuck, 0.0, op.maximum(s.w + alpha * dt, 0.0))
+        w = op.where(on_base, 0.0, w_free)
         theta = op.minimum(theta + w * dt, _HALF_PI)
-        w = where(theta >= _HALF_PI, 0.0, w)
+        w = op.where(theta >= _HALF_PI, 0.0, w)
         # Bookkeeping.
         s.gap, s.finger_velocity, s.v, s.w, s.theta = gap, fv, v, w, theta
         s.object_height, s.on_base = object_height, on_base
-        s.peak_force = maximum(s.peak_force, f)
+        s.peak_force = op.maximum(s.peak_force, f)
         s.crushed |= f > self.crush
         if lp.mode is _REMOVE_BASE:
             s.lost |= (s.slip > gp.pad_length_m) & free

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_common.arrays import Noise, Value, full, ops
+from grasp_common.arrays import Noise, Value, float_methods, full, ops
 from grasp_common.constants import MOUSE_RATE_HZ
 
 DPI = 4000
@@ -129,6 +129,7 @@ class MousePair:
         self._origin1 = full(self.n, 0.0)
         self._origin2 = full(self.n, 0.0)
         self.reset()
+        float_methods(self, self.n, "measure_pair")  # its operations written out on floats
 
     def reset(self) -> None:
         """Forget all motion: counts return to zero and tracking restarts at the next sample."""

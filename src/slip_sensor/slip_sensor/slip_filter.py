@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import signal
 
-from grasp_common.arrays import Value, all_, falses, full, not_, ops, where
+from grasp_common.arrays import Value, all_, falses, float_methods, full, not_, ops, where
 from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 
 from .mouse_model import _size
@@ -233,6 +233,7 @@ class SlipFilter:
         # (b0, b1, b2, a1, a2) per section as Python floats (fast on floats and arrays).
         self._coef = [tuple(float(c) for c in (s[0], s[1], s[2], s[4], s[5])) for s in self.sos]
         self.reset()
+        float_methods(self, self.n, "update_pair")  # its operations written out on floats
 
     # ----------------------------------------------------------------- state
     def reset(self, objects: ArrayLike | None = None) -> None:
@@ -418,10 +419,11 @@ class SlipFilter:
             dt = float(dt)
             if not (math.isfinite(dt) and dt > 0):
                 raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        op = self._op
         if not self._all_init:
             # The first sample of an object starts its smoother there: output 0, no spike.
-            self._y1 = self._op.where(self._init, self._y1, y1)
-            self._y2 = self._op.where(self._init, self._y2, y2)
+            self._y1 = op.where(self._init, self._y1, y1)
+            self._y2 = op.where(self._init, self._y2, y2)
             self._init = not_(falses(self.n))
             self._all_init = True
         # Smoother y_k = y_{k-1} + alpha (x_k - y_{k-1}), then the backward difference.
@@ -439,8 +441,7 @@ class SlipFilter:
         angle = self._angle + w * dt
         self._distance = distance
         self._angle = angle
-        copy = self._op.copy
-        return SlipEstimate(v1, v2, v, w, copy(distance), copy(angle))
+        return SlipEstimate(v1, v2, v, w, op.copy(distance), op.copy(angle))
 
     def update(self, positions_m: ArrayLike, dt: float | None = None) -> SlipEstimate:
         """Filter one sample given as one array (see :meth:`update_pair`).
