@@ -207,8 +207,9 @@ class SampleLoop:
     ) -> tuple[Value, ControlOutput | None]:
         """Process one slip sample stamped ``t_ns`` (integer ns) in ``mode``.
 
-        ``x`` is the sample (its theta is ignored: integrated here), with the force's age at the
-        sample, s.
+        ``x`` is the sample, with the force's age at the sample, s. Its theta is integrated here:
+        ``x.theta`` is set to the slip angle the controller steps with (``x`` is updated in
+        place, a sample object per call).
         """
         ctrl = self.ctrl
         n = ctrl.n
@@ -220,6 +221,6 @@ class SampleLoop:
         op = self._op
         self.theta = op.where(entering, 0.0, self.theta)
         ctrl.set_mode(mode, x.force)
-        self.theta = self.theta + x.w * dt
-        out = ctrl.step(LawInput(x.force, x.v, x.w, self.theta, x.phi), dt)
+        x.theta = self.theta = self.theta + x.w * dt
+        out = ctrl.step(x, dt)
         return (out.v_g if n is None else op.where(fresh, out.v_g, 0.0)), out

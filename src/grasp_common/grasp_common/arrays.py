@@ -428,12 +428,19 @@ def _name(id_: str) -> ast.Name:
     return ast.Name(id_, ast.Load())
 
 
+def _finite(x: ast.expr) -> ast.expr:
+    """``-inf < x < inf``: math.isfinite of a real number, without the call."""
+    inf = ast.Constant(math.inf)
+    return ast.Compare(ast.UnaryOp(ast.USub(), inf), [ast.Lt(), ast.Lt()], [x, inf])
+
+
 class _InlineFloatOps(ast.NodeTransformer):
     """Write ``op.NAME(...)`` calls as the expressions of :data:`FLOAT_OPS`."""
 
-    def __init__(self) -> None:
+    def __init__(self, builtins: bool) -> None:
         self._count = 0  # temporaries
         self.inlined = 0  # calls written out
+        self._builtins = builtins  # float and round are the builtins where the code runs
 
     def _bind(self, value: ast.expr) -> tuple[ast.expr, ast.expr]:
         """Return (the first use, a later use) of ``value``, evaluated once."""
@@ -477,6 +484,13 @@ class _InlineFloatOps(ast.NodeTransformer):
             hi_first, hi = self._bind(args[2])
             above = ast.IfExp(ast.Compare(x, [ast.Gt()], [hi_first]), hi, x)
             new = ast.IfExp(ast.Compare(x_first, [ast.Lt()], [lo_first]), lo, above)
+        elif name == "finite_or" and k == 2:  # x if -inf < x < inf else fallback
+            x_first, x = self._bind(args[0])
+            new = ast.IfExp(_finite(x_first), x, args[1])
+        elif name == "isfinite" and k == 1:
+            new = _finite(args[0])
+        elif name == "rint" and k == 1 and self._builtins:  # float(round(x))
+            new = ast.Call(_name("float"), [ast.Call(_name("round"), [args[0]], [])], [])
         elif name == "not_" and k == 1:
             new = ast.UnaryOp(ast.Not(), args[0])
         elif name == "isnan" and k == 1:  # x != x
@@ -513,7 +527,7 @@ def _float_version(function: Callable) -> Callable | None:
     for a in (fdef.args.vararg, fdef.args.kwarg):
         if a is not None:
             a.annotation = None
-    inliner = _InlineFloatOps()
+    inliner = _InlineFloatOps(builtins=not {"float", "round"} & set(function.__globals__))
     tree = ast.fix_missing_locations(inliner.visit(tree))
     if not inliner.inlined:
         return None  # nothing to inline
@@ -533,7 +547,8 @@ def float_methods(obj: Any, n: int | None, *names: str) -> None:
     a local holding :data:`FLOAT_OPS`, here ``obj._op``) written out as the expressions of
     FLOAT_OPS: ``op.where(c, a, b)`` becomes ``a if c else b``, ``op.maximum(a, b)`` ``a if
     (a >= b or a != a) else b`` with ``a`` and ``b`` evaluated once, likewise ``minimum``,
-    ``clamp``, ``not_``, ``isnan``, ``any_``, ``all_`` and ``copy``; other operations stay
+    ``clamp``, ``not_``, ``isnan``, ``isfinite`` (``-inf < x < inf``), ``finite_or``,
+    ``rint`` (``float(round(x))``), ``any_``, ``all_`` and ``copy``; other operations stay
     calls. The numbers are those of the method as written (only the branch a condition
     picks is evaluated: the operands are side-effect-free arithmetic). Array mode, and a
     method whose source cannot be read, keep the method as it is.
@@ -545,3 +560,11 @@ def float_methods(obj: Any, n: int | None, *names: str) -> None:
         fast = _float_version(getattr(cls, name))
         if fast is not None:
             setattr(obj, name, fast.__get__(obj, cls))
+
+
+def float_function(function: Callable) -> Callable:
+    """Return ``function`` compiled as :func:`float_methods` does; for ``op`` = FLOAT_OPS only.
+
+    ``function`` itself when it has nothing to write out or its source cannot be read.
+    """
+    return _float_version(function) or function

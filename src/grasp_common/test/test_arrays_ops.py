@@ -82,8 +82,10 @@ class _Core:
         mn = op.minimum(a, f("nb", b))
         cl = op.clamp(f("cx", a + b), f("cl", lo), f("ch", hi))
         nested = op.clamp(op.maximum(a, op.where(op.not_(c), b, a)), lo, hi)
-        flags = (op.not_(c), op.isnan(f("in", a - b)), op.any_(c), op.all_(a > b))
-        return w, mx, mn, cl, nested, op.copy(a), flags, op.finite_or(a, b), op.cos(0.0)
+        flags = (op.not_(c), op.isnan(f("in", a - b)), op.any_(c), op.all_(a > b), op.isfinite(a))
+        if op.isfinite(a):
+            flags += (op.rint(a * 0.5),)
+        return w, mx, mn, cl, nested, op.copy(a), flags, op.finite_or(f("fa", a), b), op.cos(0.0)
 
 
 def test_float_methods_installs_a_compiled_method_in_scalar_mode_only():

@@ -35,3 +35,9 @@ def test_scalar_cores_run_their_float_versions_and_array_cores_the_methods(core)
     for name in names:
         assert name in vars(scalar), f"{core}.{name} has no float version"
         assert name not in vars(array)
+
+
+def test_driver_limits_on_floats_run_the_float_version():
+    from gripper_sim import driver_core
+
+    assert driver_core._limit_floats is not driver_core._limit

@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp_common.arrays import DUAL_OPS, FLOAT_OPS, Value
+from grasp_common.arrays import DUAL_OPS, FLOAT_OPS, Ops, Value, float_function
 from grasp_common.constants import FSR_FULL_SCALE_N
 
 
@@ -123,8 +123,16 @@ def limit_command(v_cmd: Value, force_n: Value, gap_m: Value, limits: DriverLimi
     the closed end of the travel. Opening is zero at the open end. A non-finite
     command is zero; a non-finite force allows no closing.
     """
+    if type(v_cmd) is float and type(force_n) is float and type(gap_m) is float:
+        return _limit_floats(FLOAT_OPS, v_cmd, force_n, gap_m, limits)  # (the common case)
     v, f, gap = _value(v_cmd), _value(force_n), _value(gap_m)  # floats or arrays
-    op = FLOAT_OPS if type(v) is float and type(f) is float and type(gap) is float else DUAL_OPS
+    if type(v) is float and type(f) is float and type(gap) is float:
+        return _limit_floats(FLOAT_OPS, v, f, gap, limits)
+    return _limit(DUAL_OPS, v, f, gap, limits)
+
+
+def _limit(op: Ops, v: Value, f: Value, gap: Value, limits: DriverLimits) -> Value:
+    """:func:`limit_command` on floats or arrays with the operations ``op``."""
     vmax, f_max = limits.max_speed_m_s, limits.max_force_n
     v = op.clamp(op.finite_or(v, 0.0), -vmax, vmax)
     f = op.finite_or(f, f_max)  # unknown force: no closing
@@ -132,6 +140,9 @@ def limit_command(v_cmd: Value, force_n: Value, gap_m: Value, limits: DriverLimi
     closing = op.where(gap <= limits.min_gap_m, 0.0, op.maximum(v, 0.0) * headroom)
     opening = op.where(gap >= limits.max_gap_m, 0.0, op.minimum(v, 0.0))
     return closing + opening
+
+
+_limit_floats = float_function(_limit)  # its operations written out on floats
 
 
 @dataclass
