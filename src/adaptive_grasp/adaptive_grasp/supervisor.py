@@ -64,16 +64,14 @@ import numpy as np
 
 from grasp_common.arrays import (
     Value,
-    any_,
     as_size,
     copy,
     falses,
-    finite_or,
+    float_methods,
     full,
-    isfinite,
     isnan,
-    maximum,
     not_,
+    ops,
     take,
     where,
 )
@@ -392,6 +390,8 @@ class Supervisor:
         self._active = _ACTIVE_OF if n is None else _ACTIVE
         self._mode_code = _MODE_CODE_OF if n is None else MODE_CODES
         self.history: list[Transition] = []
+        self._op = ops(n)  # the element-wise operations for floats or for arrays
+        float_methods(self, n, "update")  # its operations written out on floats
 
     # -------------------------------------------------------------- views
     @property
@@ -448,12 +448,12 @@ class Supervisor:
     # -------------------------------------------------------------- machine
     def update(self, t: float, x: Inputs) -> Output:
         """Advance every machine to time ``t`` with the latest inputs."""
-        c, n = self.config, self.n
+        c, n, op = self.config, self.n, self._op
         f, fd = as_size(x.force, n), as_size(x.f_d, n)
         v, w = as_size(x.v, n), as_size(x.w, n)
         v1, v2 = as_size(x.v1, n), as_size(x.v2, n)
-        v1 = where(isnan(v1), v, v1)
-        v2 = where(isnan(v2), v, v2)
+        v1 = op.where(op.isnan(v1), v, v1)
+        v2 = op.where(op.isnan(v2), v, v2)
         dist, ang = as_size(x.slip_distance, n), as_size(x.slip_angle, n)
         f_age, s_age = as_size(x.force_age, n), as_size(x.slip_age, n)
         c_age = as_size(x.controller_age, n)
@@ -471,11 +471,11 @@ class Supervisor:
         # active state, while its input (the slip stream) flows.
         active = self._active[st]
         watched = active & (st != _TIMEOUT)
-        controller_lost = active & not_(c_age <= c.stale_s) & (s_age <= 0.5 * c.stale_s)
+        controller_lost = active & op.not_(c_age <= c.stale_s) & (s_age <= 0.5 * c.stale_s)
         # Initial grasp: bilateral contact.
         # The FSR confirms one finger, the mice (any motion seen while closing) the other.
         slip_seen = self.slip_seen = self.slip_seen | (
-            closing & (maximum(abs(v1), abs(v2)) >= c.contact_slip_m_s)
+            closing & (op.maximum(abs(v1), abs(v2)) >= c.contact_slip_m_s)
         )
         # Timeout after the lift (before the lift lift_t is NaN and the test false).
         since_lift = t - self.lift_t
@@ -490,10 +490,12 @@ class Supervisor:
         avg_fe = self.avg_fe = self.avg_fe + k * (_nan_to_num(abs(f - fd), 1e3) - self.avg_fe)
         avg_f = self.avg_f = self.avg_f + k * (_nan_to_num(f, 0.0) - self.avg_f)
         still = (avg_v <= c.settle_slip_m_s) & (avg_w <= c.settle_rad_s)
-        tracked = avg_fe <= c.settle_force_frac * maximum(fd, 1e-6)
-        calm_now = where(regrasp, still & tracked, still)
+        tracked = avg_fe <= c.settle_force_frac * op.maximum(fd, 1e-6)
+        calm_now = op.where(regrasp, still & tracked, still)
         # calm_since: when the calm began (NaN while not calm).
-        calm_since = self.calm_since = where(calm_now, finite_or(self.calm_since, t), math.nan)
+        calm_since = self.calm_since = op.where(
+            calm_now, op.finite_or(self.calm_since, t), math.nan
+        )
         calm = calm_now & (t - calm_since >= c.settle_s)
         slipping = (v > c.slip_detect_m_s) | (w > c.slip_detect_rad_s)
         over = (dist - self.ref_distance > c.slip_limit_m) | (
@@ -502,13 +504,13 @@ class Supervisor:
         # Force flatness: dF/dt of the averaged force over consecutive windows of
         # flat_window_s (the windows restart at every transition).
         flat_ref_t = self.flat_ref_t
-        due = not_(t - flat_ref_t < c.flat_window_s)
-        ok = due & isfinite(flat_ref_t)
-        flat_rate = self.flat_rate = where(
-            ok, (avg_f - self.flat_ref_f) / maximum(t - flat_ref_t, 1e-9), self.flat_rate
+        due = op.not_(t - flat_ref_t < c.flat_window_s)
+        ok = due & op.isfinite(flat_ref_t)
+        flat_rate = self.flat_rate = op.where(
+            ok, (avg_f - self.flat_ref_f) / op.maximum(t - flat_ref_t, 1e-9), self.flat_rate
         )
-        self.flat_ref_t = where(due, t, flat_ref_t)
-        self.flat_ref_f = where(due, avg_f, self.flat_ref_f)
+        self.flat_ref_t = op.where(due, t, flat_ref_t)
+        self.flat_ref_f = op.where(due, avg_f, self.flat_ref_f)
         flat = abs(flat_rate) <= c.flat_rate_n_s
         stopped_now = (abs(v) <= c.settle_slip_m_s) & (abs(w) <= c.settle_rad_s)
         in_state = t - self.entered
@@ -516,24 +518,24 @@ class Supervisor:
         after_lift = working | hold
         lift_window = after_lift & (since_lift < c.lift_duration_s)
         at_lift_speed = abs(v - c.lift_speed_m_s) <= c.lift_match_frac * c.lift_speed_m_s
-        self.lift_slide_s = self.lift_slide_s + where(lift_window & at_lift_speed, step, 0.0)
+        self.lift_slide_s = self.lift_slide_s + op.where(lift_window & at_lift_speed, step, 0.0)
         armed = c.lift_speed_m_s > 0.0
         not_lifted = (
             armed
             & after_lift
-            & not_(since_lift < c.lift_duration_s)
+            & op.not_(since_lift < c.lift_duration_s)
             & (self.lift_slide_s >= c.not_lifted_frac * c.lift_duration_s)
         )
         slip_since_lift = dist - self.lift_ref_distance
         rise = c.lift_speed_m_s * _clip(since_lift, 0.0, c.lift_duration_s)
         height = rise - slip_since_lift
-        self.max_height = where(after_lift, maximum(self.max_height, height), self.max_height)
+        self.max_height = op.where(after_lift, op.maximum(self.max_height, height), self.max_height)
         # Back on the base: only before the first HOLD (after it the arm may carry the
         # object anywhere, e.g. a transport the supervisor is not told of).
         back_on_base = (
             armed
             & working
-            & isnan(self.hold_t)
+            & op.isnan(self.hold_t)
             & (self.max_height >= 2.0 * c.drop_height_m)
             & (height <= c.drop_height_m)
         )
@@ -547,10 +549,14 @@ class Supervisor:
             (
                 (release & (st != _IDLE), _RELEASING, R_RELEASE),
                 (start & idle, _CLOSING, R_START),
-                (watched & not_(f_age <= c.stale_s), _FAULT, R_FORCE_STALE),
-                (watched & not_(s_age <= c.stale_s), _FAULT, R_SLIP_STALE),
+                (watched & op.not_(f_age <= c.stale_s), _FAULT, R_FORCE_STALE),
+                (watched & op.not_(s_age <= c.stale_s), _FAULT, R_SLIP_STALE),
                 (controller_lost, _FAULT, R_CONTROLLER_LOST),
-                (watched & not_(isfinite(f) & isfinite(v) & isfinite(w)), _FAULT, R_NONFINITE),
+                (
+                    watched & op.not_(op.isfinite(f) & op.isfinite(v) & op.isfinite(w)),
+                    _FAULT,
+                    R_NONFINITE,
+                ),
                 (closing & (f > self.contact_force) & slip_seen, _LIFTING, R_CONTACT),
                 ((working | hold) & lift_failed, _FAULT, R_LIFT_FAILED),
                 (out_of_pads, _DROPPED, R_OUT_OF_PADS),
@@ -582,7 +588,7 @@ class Supervisor:
         )
         changed = target >= 0
         transitions: list[Transition] = []
-        if any_(changed):
+        if op.any_(changed):
             transitions = self._apply(
                 t, changed, target, reason, f, v, w, dist, ang, f_age, s_age, c_age
             )

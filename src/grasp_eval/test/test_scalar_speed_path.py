@@ -10,6 +10,7 @@ import pytest
 
 from adaptive_grasp.controller import GraspController, SampleLoop
 from adaptive_grasp.laws import SwitchedAdaptiveLaw
+from adaptive_grasp.supervisor import Supervisor
 from gripper_sim.objects import CATALOG
 from gripper_sim.plant import GripperPlant
 from slip_sensor.mouse_model import MousePair
@@ -25,10 +26,13 @@ def _cores(n):
         "loop": (SampleLoop(ctrl, 0.05), ("step",)),
         "mice": (MousePair(n=n, seed=0), ("measure_pair",)),
         "filter": (SlipFilter(n=n), ("update_pair",)),
+        "supervisor": (Supervisor(n=n), ("update",)),
     }
 
 
-@pytest.mark.parametrize("core", ["plant", "law", "controller", "loop", "mice", "filter"])
+@pytest.mark.parametrize(
+    "core", ["plant", "law", "controller", "loop", "mice", "filter", "supervisor"]
+)
 def test_scalar_cores_run_their_float_versions_and_array_cores_the_methods(core):
     scalar, names = _cores(None)[core]
     array, _ = _cores(3)[core]
