@@ -422,6 +422,7 @@ def ops(n: int | None) -> Ops:
 
 _TEMP = "_op_t"
 _SCOPES = (ast.Lambda, ast.ListComp, ast.SetComp, ast.DictComp, ast.GeneratorExp)
+_LOGIC = {ast.BitAnd: ast.And, ast.BitOr: ast.Or}
 
 
 def _name(id_: str) -> ast.Name:
@@ -439,7 +440,7 @@ class _InlineFloatOps(ast.NodeTransformer):
 
     def __init__(self, builtins: bool) -> None:
         self._count = 0  # temporaries
-        self.inlined = 0  # calls written out
+        self.inlined = 0  # op.NAME(...) calls written out (& and | follow only with them)
         self._builtins = builtins  # float and round are the builtins where the code runs
 
     def _bind(self, value: ast.expr) -> tuple[ast.expr, ast.expr]:
@@ -454,6 +455,31 @@ class _InlineFloatOps(ast.NodeTransformer):
         if isinstance(node, _SCOPES):
             return node  # a new scope (a walrus would bind there): left as it is
         return super().visit(node)
+
+    def visit_BinOp(self, node: ast.BinOp) -> ast.AST:
+        """Write ``a & b``, ``a | b`` (on bools: this module's rule) as ``a and b``, ``a or b``."""
+        self.generic_visit(node)
+        logic = _LOGIC.get(type(node.op))
+        if logic is None:
+            return node
+        return ast.copy_location(ast.BoolOp(logic(), [node.left, node.right]), node)
+
+    def visit_AugAssign(self, node: ast.AugAssign) -> ast.AST:
+        """Write ``x |= b`` as ``x = x or b`` (``x`` a name or an attribute of a name)."""
+        self.generic_visit(node)
+        logic, target = _LOGIC.get(type(node.op)), node.target
+        simple = isinstance(target, ast.Name) or (
+            isinstance(target, ast.Attribute) and isinstance(target.value, ast.Name)
+        )
+        if logic is None or not simple:
+            return node
+        load = (
+            ast.Name(target.id, ast.Load())
+            if isinstance(target, ast.Name)
+            else (ast.Attribute(ast.Name(target.value.id, ast.Load()), target.attr, ast.Load()))
+        )
+        value = ast.BoolOp(logic(), [load, node.value])
+        return ast.copy_location(ast.Assign([target], value), node)
 
     def visit_Call(self, node: ast.Call) -> ast.AST:
         self.generic_visit(node)
@@ -549,9 +575,12 @@ def float_methods(obj: Any, n: int | None, *names: str) -> None:
     (a >= b or a != a) else b`` with ``a`` and ``b`` evaluated once, likewise ``minimum``,
     ``clamp``, ``not_``, ``isnan``, ``isfinite`` (``-inf < x < inf``), ``finite_or``,
     ``rint`` (``float(round(x))``), ``any_``, ``all_`` and ``copy``; other operations stay
-    calls. The numbers are those of the method as written (only the branch a condition
-    picks is evaluated: the operands are side-effect-free arithmetic). Array mode, and a
-    method whose source cannot be read, keep the method as it is.
+    calls. ``&`` and ``|`` (on bools, the rule of this module) become ``and`` and ``or``,
+    ``x |= b`` ``x = x or b``. The numbers are those of the method as written (only the
+    branch a condition or a logical operator picks is evaluated: the operands are
+    side-effect-free arithmetic and comparisons). Array mode, a method without an
+    ``op.NAME(...)`` call to write out and one whose source cannot be read keep the
+    method as it is.
     """
     if n is not None:
         return

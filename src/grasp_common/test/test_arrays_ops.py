@@ -85,6 +85,9 @@ class _Core:
         flags = (op.not_(c), op.isnan(f("in", a - b)), op.any_(c), op.all_(a > b), op.isfinite(a))
         if op.isfinite(a):
             flags += (op.rint(a * 0.5),)
+        logic = (a > b) & c | (a != a) & op.not_(c)
+        logic |= f("lg", b) > 0.0
+        flags += (logic,)
         return w, mx, mn, cl, nested, op.copy(a), flags, op.finite_or(f("fa", a), b), op.cos(0.0)
 
 
@@ -110,11 +113,13 @@ def test_a_float_method_equals_the_method_as_written_and_evaluates_operands_once
         )
         for g, e in zip(flat_got, flat_expected, strict=True):
             assert same(g, e), (c, a, b, lo, hi, got, expected)
-        # every operand once, in the same order; only where's untaken branch is skipped
+        # every operand once, in the same order; what where, clamp and | do not need, never
         expected_calls = [t for t in slow.calls if not (t == "wa" and not c)]
         clamp_hi_used = not (a + b < lo)  # hi is only read when x is not below lo
         if not clamp_hi_used:
             expected_calls.remove("ch")
+        if (a > b and c) or (a != a and not c):  # logic |= ... reads nothing more
+            expected_calls.remove("lg")
         assert fast.calls == expected_calls, (c, a, b, lo, hi)
 
 
@@ -130,7 +135,7 @@ def test_a_float_method_raises_at_the_lines_of_its_source():
 def test_methods_without_inlined_operations_or_source_stay_as_they_are():
     class Plain:
         def step(self, x):
-            return x + 1
+            return (x & 1) | 2  # no op.NAME call: & and | stay bitwise
 
     namespace: dict = {}
     exec(
@@ -141,3 +146,4 @@ def test_methods_without_inlined_operations_or_source_stay_as_they_are():
     float_methods(plain, None, "step")
     float_methods(no_source, None, "step")
     assert "step" not in vars(plain) and "step" not in vars(no_source)
+    assert plain.step(5) == 3
