@@ -25,9 +25,8 @@ from __future__ import annotations
 
 import ast
 import functools
-import inspect
+import linecache
 import math
-import textwrap
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -423,10 +422,39 @@ def ops(n: int | None) -> Ops:
 _TEMP = "_op_t"
 _SCOPES = (ast.Lambda, ast.ListComp, ast.SetComp, ast.DictComp, ast.GeneratorExp)
 _LOGIC = {ast.BitAnd: ast.And, ast.BitOr: ast.Or}
+_LEAVES = (
+    ast.Name,
+    ast.Constant,
+    ast.expr_context,
+    ast.operator,
+    ast.cmpop,
+    ast.unaryop,
+    ast.boolop,
+    ast.arg,
+    ast.alias,
+)
 
 
 def _name(id_: str) -> ast.Name:
     return ast.Name(id_, ast.Load())
+
+
+def _located(new: ast.AST, old: ast.AST) -> ast.AST:
+    """Give the nodes of ``new`` that have no position the position of ``old``.
+
+    The nodes taken over from ``old`` keep theirs (no walk into them).
+    """
+    where = {k: getattr(old, k) for k in ("lineno", "col_offset", "end_lineno", "end_col_offset")}
+    todo = [new]
+    while todo:
+        node = todo.pop()
+        if getattr(node, "lineno", None) is not None:
+            continue  # a node of the source, or already placed
+        if "lineno" in node._attributes:
+            for k, v in where.items():
+                setattr(node, k, v)
+        todo.extend(ast.iter_child_nodes(node))
+    return new
 
 
 def _finite(x: ast.expr) -> ast.expr:
@@ -454,7 +482,23 @@ class _InlineFloatOps(ast.NodeTransformer):
     def visit(self, node: ast.AST) -> ast.AST:
         if isinstance(node, _SCOPES):
             return node  # a new scope (a walrus would bind there): left as it is
-        return super().visit(node)
+        visitor = self._visitors.get(type(node))
+        return self.generic_visit(node) if visitor is None else visitor(self, node)
+
+    def generic_visit(self, node: ast.AST) -> ast.AST:
+        """Visit the children that can hold a call or an operator (names, constants: not)."""
+        for field in node._fields:
+            old = getattr(node, field, None)
+            if isinstance(old, list):
+                old[:] = [
+                    self.visit(item)
+                    if isinstance(item, ast.AST) and not isinstance(item, _LEAVES)
+                    else item
+                    for item in old
+                ]
+            elif isinstance(old, ast.AST) and not isinstance(old, _LEAVES):
+                setattr(node, field, self.visit(old))
+        return node
 
     def visit_BinOp(self, node: ast.BinOp) -> ast.AST:
         """Write ``a & b``, ``a | b`` (on bools: this module's rule) as ``a and b``, ``a or b``."""
@@ -462,7 +506,7 @@ class _InlineFloatOps(ast.NodeTransformer):
         logic = _LOGIC.get(type(node.op))
         if logic is None:
             return node
-        return ast.copy_location(ast.BoolOp(logic(), [node.left, node.right]), node)
+        return _located(ast.BoolOp(logic(), [node.left, node.right]), node)
 
     def visit_AugAssign(self, node: ast.AugAssign) -> ast.AST:
         """Write ``x |= b`` as ``x = x or b`` (``x`` a name or an attribute of a name)."""
@@ -479,7 +523,7 @@ class _InlineFloatOps(ast.NodeTransformer):
             else (ast.Attribute(ast.Name(target.value.id, ast.Load()), target.attr, ast.Load()))
         )
         value = ast.BoolOp(logic(), [load, node.value])
-        return ast.copy_location(ast.Assign([target], value), node)
+        return _located(ast.Assign([target], value), node)
 
     def visit_Call(self, node: ast.Call) -> ast.AST:
         self.generic_visit(node)
@@ -529,7 +573,52 @@ class _InlineFloatOps(ast.NodeTransformer):
         else:
             return node
         self.inlined += 1
-        return ast.copy_location(new, node)
+        return _located(new, node)
+
+
+def _function_node(function: Callable) -> ast.FunctionDef | None:
+    """Parse the source of ``function`` at its own line numbers; None if it cannot be read.
+
+    The file's lines (linecache) from the function's first line to the next code line
+    indented no deeper (a closing bracket's line excepted) are parsed, after blank lines
+    that keep the line numbers of the file and, for a method, an ``if 1:`` line that keeps
+    its columns. A function not found there whole (its last line of code beyond the
+    parsed ``def``) is refused.
+    """
+    code = function.__code__
+    lines = linecache.getlines(code.co_filename)
+    first = code.co_firstlineno  # 1-based, the first decorator's line if any
+    if not 1 < first <= len(lines):
+        return None
+    head = lines[first - 1]
+    indent = len(head) - len(head.lstrip())
+    end = len(lines)
+    for i in range(first, len(lines)):
+        text = lines[i]
+        stripped = text.lstrip()
+        if stripped and stripped[0] not in "#)]}" and len(text) - len(stripped) <= indent:
+            end = i
+            break
+    source = "".join(lines[first - 1 : end])
+    source = "\n" * (first - 2) + ("if 1:\n" + source if indent else "\n" + source)
+    try:
+        tree = ast.parse(source)
+    except SyntaxError:
+        return None
+    fdef = tree.body[0].body[0] if indent else tree.body[0]
+    last = max((line for _, _, line in code.co_lines() if line is not None), default=first)
+    if not (isinstance(fdef, ast.FunctionDef) and fdef.name == code.co_name):
+        return None
+    if (fdef.end_lineno or 0) < last:
+        return None
+    return fdef
+
+
+_InlineFloatOps._visitors = {
+    ast.Call: _InlineFloatOps.visit_Call,
+    ast.BinOp: _InlineFloatOps.visit_BinOp,
+    ast.AugAssign: _InlineFloatOps.visit_AugAssign,
+}
 
 
 @functools.cache
@@ -538,13 +627,8 @@ def _float_version(function: Callable) -> Callable | None:
     code = function.__code__
     if code.co_freevars or _TEMP in " ".join(code.co_varnames):
         return None  # a closure (zero-argument super) or our temporaries' names: keep it
-    try:
-        source = textwrap.dedent(inspect.getsource(function))
-    except (OSError, TypeError):
-        return None
-    tree = ast.parse(source)
-    (fdef,) = tree.body
-    if not isinstance(fdef, ast.FunctionDef):
+    fdef = _function_node(function)
+    if fdef is None:
         return None
     fdef.decorator_list = []
     fdef.returns = None  # annotations are not needed (and may name what is not importable)
@@ -554,12 +638,12 @@ def _float_version(function: Callable) -> Callable | None:
         if a is not None:
             a.annotation = None
     inliner = _InlineFloatOps(builtins=not {"float", "round"} & set(function.__globals__))
-    tree = ast.fix_missing_locations(inliner.visit(tree))
+    fdef = inliner.visit(fdef)
     if not inliner.inlined:
         return None  # nothing to inline
-    ast.increment_lineno(tree, code.co_firstlineno - 1)  # tracebacks show the real lines
+    module = ast.Module([fdef], [])
     namespace: dict[str, Any] = {}
-    exec(compile(tree, code.co_filename, "exec"), function.__globals__, namespace)
+    exec(compile(module, code.co_filename, "exec"), function.__globals__, namespace)
     fast = namespace[function.__name__]
     fast.__defaults__, fast.__kwdefaults__ = function.__defaults__, function.__kwdefaults__
     fast.__doc__, fast.__qualname__ = function.__doc__, function.__qualname__
