@@ -218,7 +218,8 @@ class Noise:
     (``n = None``) draws from child 0. So a scalar run sees exactly the numbers of element
     0 of an array run with the same seed, and an object's numbers do not depend on which
     other objects share the batch. Draws come from blocks of ``block`` values per stream
-    and kind, so a draw costs a list index in scalar mode.
+    and kind: ``normal()`` and ``uniform()`` return the next draw of each object (a float,
+    or an (n,) array), in scalar mode at the cost of a list iterator's step.
 
     ``seed`` None means fresh entropy. ``first`` offsets the children (object ``i`` of a
     batch uses child ``first + i``), so a batch can continue another's numbering.
@@ -232,9 +233,12 @@ class Noise:
         self._rngs = [np.random.default_rng(c) for c in children]
         self.n = n
         self.block = int(block)
-        # One endless stream per kind; a block is drawn when the stream needs it.
-        self._next_normal = self._stream("normal").__next__
-        self._next_uniform = self._stream("uniform").__next__
+        # One endless stream per kind; a block is drawn when the stream needs it. A draw
+        # is the stream's own __next__ (no Python call in between).
+        self.normal: Callable[[], Value] = self._stream("normal").__next__
+        """One standard-normal draw per object (a float, or an (n,) array)."""
+        self.uniform: Callable[[], Value] = self._stream("uniform").__next__
+        """One draw in [0, 1) per object (a float, or an (n,) array)."""
 
     def _stream(self, kind: str) -> Iterator[Value]:
         b = self.block
@@ -251,14 +255,6 @@ class Noise:
         if kind == "uniform":
             return rng.random(size)
         raise ValueError(f"unknown draw kind {kind!r}")
-
-    def normal(self) -> Value:
-        """One standard-normal draw per object (a float, or an (n,) array)."""
-        return self._next_normal()
-
-    def uniform(self) -> Value:
-        """One draw in [0, 1) per object (a float, or an (n,) array)."""
-        return self._next_uniform()
 
 
 # ---------------------------------------------------------------------- operation sets

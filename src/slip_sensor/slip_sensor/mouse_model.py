@@ -30,7 +30,6 @@ on Python floats (a node polling one pair at 1 kHz), with ``n`` an int on arrays
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,15 +171,15 @@ class MousePair:
         ValueError
             On a non-finite displacement or a wrong shape; the state is unchanged.
         """
+        op = self._op
         if self.n is None:
             y1 = float(y1)
             y2 = float(y2)
-            if not (math.isfinite(y1) and math.isfinite(y2)):
+            if not (op.isfinite(y1) and op.isfinite(y2)):
                 raise ValueError("surface displacements must be finite")
             contact = bool(in_contact)
         else:
             y1, y2, contact = self._arrays(y1, y2, in_contact)
-        op = self._op
         if not self._started:
             self._origin1 = op.copy(y1)
             self._origin2 = op.copy(y2)

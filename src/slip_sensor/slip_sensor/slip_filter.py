@@ -405,10 +405,11 @@ class SlipFilter:
         ValueError
             On a wrong shape, a non-finite sample or a bad ``dt``; the state is unchanged.
         """
+        op = self._op
         if self.n is None:
             y1 = float(y1)
             y2 = float(y2)
-            if not (math.isfinite(y1) and math.isfinite(y2)):
+            if not (op.isfinite(y1) and op.isfinite(y2)):
                 raise ValueError("positions must be finite")
         else:
             y1 = self._vector(y1)
@@ -419,7 +420,6 @@ class SlipFilter:
             dt = float(dt)
             if not (math.isfinite(dt) and dt > 0):
                 raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        op = self._op
         if not self._all_init:
             # The first sample of an object starts its smoother there: output 0, no spike.
             self._y1 = op.where(self._init, self._y1, y1)
