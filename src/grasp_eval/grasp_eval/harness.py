@@ -258,6 +258,7 @@ def simulate(
     measure_pair, update_pair = mice.measure_pair, filt.update_pair
     loop_step, plant_step, driver = loop.step, plant.step, cfg.driver
     maximum, any_ = op.maximum, op.any_
+    x = LawInput(f_meas, 0.0, 0.0, 0.0, phi)  # the controller's sample, updated every step
     for k in range(steps):
         t = k * dt
         if realistic:
@@ -307,7 +308,8 @@ def simulate(
                     plant.start_transport(due)
             onset = (so.state == onset_code) & isnan(slip_at_onset)
             slip_at_onset = where(onset, plant.state.slip, slip_at_onset)
-        v_g, co = loop_step(k * 1_000_000, so.mode, LawInput(f_meas, v, w, 0.0, phi), f_age)
+        x.force, x.v, x.w = f_meas, v, w  # (the cores keep no input: one sample object)
+        v_g, co = loop_step(k * 1_000_000, so.mode, x, f_age)
         effort = maximum(f_meas, out.force)  # the gripper's own effort reading
         v_cmd = limit_command(v_g, effort, out.gap, driver)
         if buf is not None:  # in the order of SERIES_SIGNALS
