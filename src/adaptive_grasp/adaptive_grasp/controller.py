@@ -104,7 +104,7 @@ class GraspController:
         }
         by_code = [float(speeds.get(m, 0.0)) for m in Mode]
         self._mode_speed = tuple(by_code) if n is None else np.array(by_code)  # by mode code
-        float_methods(self, n, "step", "set_mode")  # their operations written out on floats
+        float_methods(self, n, "step")  # its operations written out on floats
 
     def set_mode(self, modes: Value, force: Value) -> None:
         """Apply new mode codes; entering a force-holding mode freezes the force to hold."""

@@ -22,7 +22,7 @@ def _cores(n):
     return {
         "plant": (GripperPlant([CATALOG["box3"]] * (n or 1), scalar=n is None), ("step",)),
         "law": (SwitchedAdaptiveLaw(n), ("step", "inner")),
-        "controller": (ctrl, ("step", "set_mode")),
+        "controller": (ctrl, ("step",)),
         "loop": (SampleLoop(ctrl, 0.05), ("step",)),
         "mice": (MousePair(n=n, seed=0), ("measure_pair",)),
         "filter": (SlipFilter(n=n), ("update_pair",)),
