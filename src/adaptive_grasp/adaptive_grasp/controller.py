@@ -20,7 +20,16 @@ import numpy as np
 
 from adaptive_grasp.laws import LawConfig, LawInput, LawOutput, make_law
 from adaptive_grasp.supervisor import Mode
-from grasp_common.arrays import Value, as_size, falses, float_methods, full, ops, sizer
+from grasp_common.arrays import (
+    Value,
+    as_size,
+    compiled_for_floats,
+    falses,
+    float_methods,
+    full,
+    ops,
+    sizer,
+)
 
 _M = {m: i for i, m in enumerate(Mode)}
 _STOP = _M[Mode.STOP]
@@ -136,6 +145,7 @@ class GraspController:
         """Whether a hold force is still being searched for (RelaxLaw's relaxation)."""
         return self.law.relaxing & (self.mode == _HOLD_FORCE)
 
+    @compiled_for_floats
     def step(self, x: LawInput, dt: float) -> ControlOutput:
         """One control tick: the command for every object in its current mode."""
         mode, last, op, size, law = self.mode, self.last, self._op, self._size, self.law
@@ -202,6 +212,7 @@ class SampleLoop:
         dt = NOMINAL_DT_S if last is None else (t_ns - last) * 1e-9
         return dt if 0.0 < dt <= MAX_DT_S else NOMINAL_DT_S
 
+    @compiled_for_floats
     def step(
         self, t_ns: int, mode: Value, x: LawInput, force_age_s: Value
     ) -> tuple[Value, ControlOutput | None]:

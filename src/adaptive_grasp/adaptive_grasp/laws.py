@@ -44,6 +44,7 @@ from grasp_common.arrays import (
     any_,
     as_size,
     clamp,
+    compiled_for_floats,
     copy,
     cos,
     falses,
@@ -170,6 +171,7 @@ class ForceLaw:
         """Whether an object's hold force is still being searched for (never, by default)."""
         return falses(self.n)
 
+    @compiled_for_floats
     def inner(self, force: Value, f_d: Value) -> Value:
         """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
         vmax, op = self._max_speed, self._op
@@ -234,6 +236,7 @@ class SwitchedAdaptiveLaw(ForceLaw):
             "b_hat": full(n, gn.b_hat0),
         }
 
+    @compiled_for_floats
     def step(self, x: LawInput, dt: Value) -> LawOutput:
         """Run one tick of (3.27): F_d = max(F_d^v, F_d^w) (3.9), (3.14), (3.18).
 

@@ -65,6 +65,7 @@ import numpy as np
 from grasp_common.arrays import (
     Value,
     as_size,
+    compiled_for_floats,
     copy,
     falses,
     float_methods,
@@ -446,6 +447,7 @@ class Supervisor:
         return True
 
     # -------------------------------------------------------------- machine
+    @compiled_for_floats
     def update(self, t: float, x: Inputs) -> Output:
         """Advance every machine to time ``t`` with the latest inputs."""
         c, n, op = self.config, self.n, self._op

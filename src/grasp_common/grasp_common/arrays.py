@@ -588,8 +588,11 @@ def _function_node(function: Callable) -> ast.FunctionDef | None:
         return None
     head = lines[first - 1]
     indent = len(head) - len(head.lstrip())
+    body = first  # the index of the line after the "def" line (decorators come first)
+    while body < len(lines) and lines[body - 1].lstrip().startswith("@"):
+        body += 1
     end = len(lines)
-    for i in range(first, len(lines)):
+    for i in range(body, len(lines)):
         text = lines[i]
         stripped = text.lstrip()
         if stripped and stripped[0] not in "#)]}" and len(text) - len(stripped) <= indent:
@@ -677,3 +680,14 @@ def float_function(function: Callable) -> Callable:
     ``function`` itself when it has nothing to write out or its source cannot be read.
     """
     return _float_version(function) or function
+
+
+def compiled_for_floats(function: Callable) -> Callable:
+    """Compile the float version of a method when its module is imported (a decorator).
+
+    The method itself is returned unchanged; :func:`float_methods` then finds its float
+    version compiled (a few milliseconds for a core, once per process, at import rather
+    than at a core's first construction).
+    """
+    _float_version(function)
+    return function

@@ -147,3 +147,25 @@ def test_methods_without_inlined_operations_or_source_stay_as_they_are():
     float_methods(no_source, None, "step")
     assert "step" not in vars(plain) and "step" not in vars(no_source)
     assert plain.step(5) == 3
+
+
+class _Decorated:
+    def __init__(self) -> None:
+        self._op = FLOAT_OPS
+        float_methods(self, None, "step")
+
+    @arrays.compiled_for_floats
+    def step(
+        self,
+        x,  # a signature over several lines, a closing bracket at the def's indentation
+    ):
+        op = self._op
+        return op.where(x > 0.0, x, op.maximum(-x, 0.5))
+
+
+def test_a_decorated_method_is_compiled_at_its_definition_and_bound_as_its_float_version():
+    assert arrays._float_version.cache_info().currsize > 0
+    core = _Decorated()
+    assert "step" in vars(core)
+    for x in (2.0, -3.0, -0.25, 0.0, NAN):
+        assert same(core.step(x), _Decorated.step(core, x))

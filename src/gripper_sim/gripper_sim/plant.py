@@ -54,6 +54,7 @@ from grasp_common.arrays import (
     Value,
     any_,
     as_size,
+    compiled_for_floats,
     copy,
     cos,
     falses,
@@ -428,6 +429,7 @@ class GripperPlant:
         return _per_object(self.objects, "f_gt_n", self.n)
 
     # ------------------------------------------------------------------ dynamics
+    @compiled_for_floats
     def step(self, v_cmd: Value) -> PlantOutput:
         """Advance by ``dt`` with closing-velocity commands ``v_cmd`` (m/s).
 

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_common.arrays import Noise, Value, float_methods, full, ops
+from grasp_common.arrays import Noise, Value, compiled_for_floats, float_methods, full, ops
 from grasp_common.constants import MOUSE_RATE_HZ
 
 DPI = 4000
@@ -149,6 +149,7 @@ class MousePair:
         """Cumulative sum of the spurious counts injected so far, shaped as :meth:`counts`."""
         return _pair_array(self._glitches1, self._glitches2)
 
+    @compiled_for_floats
     def measure_pair(self, y1: Value, y2: Value, in_contact: Value) -> tuple[Value, Value]:
         """Poll both sensors of every object once.
 

@@ -45,7 +45,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import signal
 
-from grasp_common.arrays import Value, all_, falses, float_methods, full, not_, ops, where
+from grasp_common.arrays import (
+    Value,
+    all_,
+    compiled_for_floats,
+    falses,
+    float_methods,
+    full,
+    not_,
+    ops,
+    where,
+)
 from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 
 from .mouse_model import _size
@@ -383,6 +393,7 @@ class SlipFilter:
         return y
 
     # ----------------------------------------------------------------- filtering
+    @compiled_for_floats
     def update_pair(self, y1: Value, y2: Value, dt: float | None = None) -> SlipEstimate:
         """Filter one sample of both sensors' cumulative positions.
 
