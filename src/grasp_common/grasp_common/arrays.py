@@ -19,6 +19,16 @@ Rules for a dual-mode core:
 
 Any argument that is an ``np.ndarray`` selects the NumPy path; everything else (float, int,
 bool, NumPy scalars) the scalar path.
+
+A core stepped every millisecond takes its operation set once instead (``self._op =
+ops(n)``; :data:`FLOAT_OPS` for one object, these functions for arrays) and calls
+``op.where(...)``, ``op.clamp(...)``, ... in its per-step method. On floats that method
+runs as its float version (:func:`compiled_for_floats`, :func:`float_methods`): compiled
+once from the same source with those calls written out as Python expressions and ``&``,
+``|`` as ``and``, ``or``, the same numbers without the calls. Rules for such a method:
+``op`` is a local bound to the core's set, ``&`` and ``|`` act on bools, and the operands
+of ``op.where``, ``&`` and ``|`` have no side effects (only the taken branch is evaluated
+on floats).
 """
 
 from __future__ import annotations
