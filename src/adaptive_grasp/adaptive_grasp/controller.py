@@ -228,10 +228,12 @@ class SampleLoop:
         fresh = force_age_s <= self.fsr_timeout_s
         if n is None and not fresh:
             return 0.0, None
-        entering = (_as_codes(mode, n) == _CLOSE) & (ctrl.mode != _CLOSE)
+        codes = _as_codes(mode, n)
+        entering = (codes == _CLOSE) & (ctrl.mode != _CLOSE)
         op = self._op
         self.theta = op.where(entering, 0.0, self.theta)
-        ctrl.set_mode(mode, x.force)
+        if op.any_(codes != ctrl.mode):  # (set_mode does nothing on the same modes)
+            ctrl.set_mode(codes, x.force)
         x.theta = self.theta = self.theta + x.w * dt
         out = ctrl.step(x, dt)
         return (out.v_g if n is None else op.where(fresh, out.v_g, 0.0)), out
