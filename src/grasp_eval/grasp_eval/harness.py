@@ -326,7 +326,7 @@ def simulate(
                 v_cmd,
                 so.state,
             )
-            rows.append(row if scalar else tuple(x[pick] for x in row))
+            rows.append(row if scalar else tuple(a[pick] for a in row))
             if len(rows) == RECORD_BLOCK:
                 rows_from = _flush(buf, rows, rows_from)
         out = plant_step(v_cmd)
