@@ -265,10 +265,7 @@ def _sigint_run(
             if not state.wait_until(lambda m: m[-1].data in ("lifting", "regrasp"), 5):
                 print(f"grasp not in lift or regrasp at the SIGINT ({mode}): {_states(events)}")
         proc.send_signal(signal.SIGINT)
-        code = proc.wait(20)
-        if code is not None:  # the next run starts once this graph has left the domain
-            wait_for(lambda: not set(nodes) & set(client.node.get_node_names()), 10)
-        return code, proc.text()
+        return proc.wait(20), proc.text()
     finally:
         proc.stop()
         client.node.destroy_subscription(sub)
@@ -279,8 +276,12 @@ def _sigint_run(
 def test_sigint_stops_the_graph_cleanly_every_time(domain_id: int) -> None:
     failures = []
     t0 = time.monotonic()
-    with RosClient(domain_id) as client:
-        for i, (mode, grasp, nodes) in enumerate(SIGINT_RUNS):
+    for i, (mode, grasp, nodes) in enumerate(SIGINT_RUNS):
+        # A client of its own per run: it knows only the graph that is up. A long-lived one
+        # may keep the names of an exited graph whose removal announcement it missed (UDP, a
+        # loaded machine) until their lease ends: beside a busy loop, once, every run's
+        # seven names for more than 30 s.
+        with RosClient(domain_id) as client:
             code, text = _sigint_run(client, mode, grasp, nodes)
             stopped = [line for line in text.splitlines() if "] stopped (" in line]
             bad = [line for line in text.splitlines() if any(b in line for b in BAD_OUTPUT)]
@@ -304,6 +305,40 @@ def test_sigint_stops_the_graph_cleanly_every_time(domain_id: int) -> None:
     elapsed = time.monotonic() - t0
     assert not failures, "\n".join(failures)
     print(f"{len(SIGINT_RUNS)} SIGINTs in {elapsed:.0f} s")
+
+
+# Seconds from the start of the runner to its SIGINT: while the interpreters import
+# (rclpy, numpy, scipy, rosbags), while rclpy starts and the nodes are built, and once the
+# first of them spin; on a loaded machine each comes later.
+STARTUP_SIGINT_DELAYS_S = (0.1, 0.4, 0.8, 1.5, 3.0)
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize("mode", ["processes", "composed"])
+def test_sigint_while_the_graph_starts_stops_it_cleanly(domain_id: int, mode: str) -> None:
+    """A stop at any moment of the start-up: exit 0, every node exits 0, no traceback."""
+    failures = []
+    cmd = [GRAPH_CLI, "sim_grasp", *(["--composed"] if mode == "composed" else [])]
+    for delay in STARTUP_SIGINT_DELAYS_S:
+        proc = start_process(cmd, ros_env(domain_id, ENV), name="grasp_graph")
+        try:
+            time.sleep(delay)
+            proc.send_signal(signal.SIGINT)
+            code = proc.wait(30)
+            text = proc.text()
+        finally:
+            proc.stop()
+        lines = text.splitlines()
+        stopped = [line for line in lines if "] stopped (" in line]
+        bad = [line for line in lines if any(b in line for b in BAD_OUTPUT)]
+        # the runner itself may still have been importing: then it started nothing
+        runner_only = not stopped and lines[-1:] == ["grasp_graph: stopped while starting"]
+        clean = stopped and all(
+            part.endswith("code 0") for part in stopped[-1].split("(", 1)[1].rstrip(")").split(", ")
+        )
+        if code != 0 or bad or not (clean or runner_only):
+            failures.append(f"SIGINT after {delay} s: exit {code}\n" + "\n".join(lines[-40:]))
+    assert not failures, "\n\n".join(failures)
 
 
 # --------------------------------------------------------------------------- shared memory

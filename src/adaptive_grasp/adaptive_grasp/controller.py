@@ -130,13 +130,19 @@ class GraspController:
         # minimal force, ForceLaw.hold_force). A noise spike of F_d is not frozen in.
         estimate = op.maximum(self.law.hold_force(self.last, self.theta), f)
         self.held_force = op.where(hold, op.where(adapted, estimate, f), self.held_force)
-        # A law that searches for its hold force (RelaxLaw) starts from the held one.
-        self.law.start_hold(hold & adapted, self.held_force, self.theta)
-        fresh = changed & (modes == _ADAPTIVE) & op.not_(adapted)
+        # A law that searches for its hold force (RelaxLaw) starts from the held one, after
+        # its own regrasp or the initial grasp; a fallback's force is held as it is.
+        searched = hold & ((self.mode == _ADAPTIVE) | (self.mode == _CLOSE))
+        self.law.start_hold(searched, self.held_force, self.theta)
+        regrasp = changed & (modes == _ADAPTIVE)
+        fresh = regrasp & op.not_(adapted)
         if op.any_(fresh):
             self.law.reset(force=f, mask=fresh)
             adapted = adapted | fresh
+        self.law.start_regrasp(regrasp, f, self.theta)
         restart = changed & (modes == _CLOSE)
+        if op.any_(restart):  # a new grasp: the law starts afresh
+            self.law.reset(force=f, mask=restart)
         self.adapted = adapted & op.not_(restart)
         self.mode = op.copy(modes)
 
@@ -151,6 +157,7 @@ class GraspController:
         mode, last, op, size, law = self.mode, self.last, self._op, self._size, self.law
         adaptive = mode == _ADAPTIVE
         self.theta = size(x.theta)
+        law.observe(x, dt)
         out = law.step(x, op.where(adaptive, dt, 0.0))
         force = size(x.force)
         hold = mode == _HOLD_FORCE
@@ -235,5 +242,6 @@ class SampleLoop:
         if op.any_(codes != ctrl.mode):  # (set_mode does nothing on the same modes)
             ctrl.set_mode(codes, x.force)
         x.theta = self.theta = self.theta + x.w * dt
+        x.force_age = force_age_s
         out = ctrl.step(x, dt)
         return (out.v_g if n is None else op.where(fresh, out.v_g, 0.0)), out

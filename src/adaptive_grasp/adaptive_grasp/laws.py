@@ -75,6 +75,7 @@ class LawInput:
     w: Value  # rotational slip velocity, rad/s
     theta: Value = 0.0  # integrated slip angle, rad
     phi: Value = 0.0  # gripper roll, rad
+    force_age: Value = 0.0  # age of the force sample at this tick, s
 
 
 @dataclass
@@ -153,10 +154,20 @@ class ForceLaw:
         return out.f_d
 
     def start_hold(self, mask: Value, force: Value, theta: Value) -> None:
-        """Let the objects in ``mask`` enter HOLD after an adaptive regrasp.
+        """Let the objects in ``mask`` enter a force-holding mode (HOLD, TIMEOUT).
 
         They hold ``force`` at slip angle ``theta``. The thesis' laws hold it as it is (nothing to
         do).
+        """
+
+    def observe(self, x: LawInput, dt: float) -> None:
+        """See every tick's measurements, whatever the mode (the thesis' laws: nothing)."""
+
+    def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
+        """Let the objects in ``mask`` enter an adaptive regrasp at the measured ``force``.
+
+        Called on every entry into ADAPTIVE, after :meth:`reset` on a fresh one. The thesis'
+        laws keep their estimates (nothing to do).
         """
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
@@ -272,7 +283,40 @@ class SwitchedAdaptiveLaw(ForceLaw):
 
 
 # Phases of RelaxLaw (floats so that they live in the same arrays as the estimates).
-ADAPT, RELAX, KEEP = 0.0, 1.0, 2.0
+ADAPT, RELAX, KEEP, CATCH = 0.0, 1.0, 2.0, 3.0
+
+
+_SLIP_SUMS = (
+    *(k + part for k in ("v", "w", "vs", "ws") for part in ("_sum", "_span", "_top")),
+    "f_small",
+)
+
+
+def _whole_slip_mean(
+    speed: Value,
+    limit: float,
+    total: Value,
+    span: Value,
+    top: Value,
+    force: Value,
+    dt: float,
+    min_s: float,
+    top_ratio: float,
+) -> tuple[Value, Value, Value, Value]:
+    """Advance a slip's force integral by one tick; the slip is ``speed > limit``.
+
+    Returns the new integral, duration and top speed, and the mean force where a slip of at
+    least ``min_s`` that reached ``top_ratio`` times ``limit`` has just ended (0 elsewhere).
+    """
+    slipping = speed > limit
+    ended = not_(slipping) & (span >= min_s) & (top >= top_ratio * limit)
+    mean = where(ended, total / maximum(span, 1e-9), 0.0)
+    return (
+        where(slipping, total + force * dt, 0.0),
+        where(slipping, span + dt, 0.0),
+        where(slipping, maximum(top, speed), 0.0),
+        mean,
+    )
 
 
 @dataclass(frozen=True)
@@ -298,7 +342,7 @@ class RelaxGains:
     rot_rate_per_s: float = 12.0
     w_ref_rad_s: float = 0.06
     safety_margin: float = 0.012
-    relax_rate_per_s: float = 0.07
+    relax_rate_per_s: float = 2.5
     slip_step_m: float = 5e-6
     angle_step_rad: float = 2.8e-4
     min_force_n: float = 0.3
@@ -309,7 +353,14 @@ class RelaxGains:
     peak_v_m_s: float = 1e-3
     peak_w_rad_s: float = 0.06
     accel_ratio: float = 0.5
-    hold_damping: float = 1.0
+    hold_damping: float = 0.3
+    catch_rate_per_s: float = 14.0
+    catch_window_s: float = 0.03
+    peak_lag_s: float = 0.012
+    mean_min_s: float = 0.02
+    mean_v_m_s: float = 1e-3
+    mean_w_rad_s: float = 0.06
+    mean_top_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -344,17 +395,25 @@ class RelaxLaw(ForceLaw):
       within the supervisor's angle limit no object needing more than b_hat(0) + gamma2
       sin(0.6 rad) = 11.5 N could be held). F_d = max(F_d^v, F_d^w) (3.18), inner loop
       v_g = -k3 (F_a - F_d).
-    * Relaxation (the first HOLD after a regrasp): the hold force F_h starts at the
-      supervisor's held force and falls by ``relax_rate_per_s`` of itself per second until
-      micro-slip (``slip_step_m`` of integrated v, or ``angle_step_rad`` of theta); then
-      F_h = F_h (1 + safety_margin): the slip force plus the margin. The estimates are
-      lowered with it (a_hat g cos(phi) <= F_h, b_hat cos(theta) <= F_h), so a regrasp
-      from this hold starts from the relaxed force.
-    * Hold (KEEP): a micro-slip that goes on (it accelerates) raises F_h by the margin
-      again (slip during hold: transport); faster slip is the supervisor's (HOLD ->
-      REGRASP). While relaxing and holding, the damping terms of (3.9) and (3.14) act on
-      top (F_h + k1 v + k2 w for v, w > 0, times ``hold_damping``): slip raises the force
-      at once, before it has moved a micro-slip step.
+    * Search (RELAX, the first HOLD of a grasp): the hold force F_h starts at the held
+      force and falls by ``relax_rate_per_s`` of itself per second until micro-slip
+      (``slip_step_m`` of integrated v, or ``angle_step_rad`` of theta): where static
+      friction lets go, at or below the kinetic minimum (mu_s >= mu_k).
+    * Catch (CATCH): F_h ramps up by ``catch_rate_per_s`` of itself per second while the
+      object slides. The mean force over the whole slip is the kinetic minimum
+      (:meth:`_slip_means`, from (3.4) and (3.5) integrated over it; over a micro-slip that
+      stays below the slip thresholds, the same with thresholds a third as high); without a
+      whole slip the force at the peak slip velocity, where kinetic friction balances the
+      load (the samples' value ``peak_lag_s`` before the filtered peak, :meth:`observe`). At rest
+      again F_h is that minimum, never below the break force, times (1 + safety_margin)
+      (KEEP). A supervisor's regrasp out of the
+      search ramps the same way and its hold is taken the same way. The estimates follow
+      F_h down (a_hat g cos(phi) <= F_h, b_hat cos(theta) <= F_h).
+    * Hold (KEEP): a micro-slip that goes on (it accelerates) raises F_h by the margin;
+      faster slip is the supervisor's (HOLD -> REGRASP), and that regrasp is the full law
+      (transport); the search after it stops at the minimum found, one margin higher.
+      While searching and holding, ``hold_damping`` times the damping terms of (3.9) and
+      (3.14) act on top (k1 v + k2 w for v, w > 0): slip raises the force at once.
     """
 
     name = "relax"
@@ -386,8 +445,28 @@ class RelaxLaw(ForceLaw):
             "v_peak": full(n, 0.0),  # the regrasp's peak slip velocities and the force
             "w_peak": full(n, 0.0),  # measured at them: there the acceleration is zero,
             "f_low": full(n, 0.0),  # so the force is the minimal one (a lower estimate)
+            "v_sum": full(n, 0.0),  # integral of the force over the slip so far, N s
+            "v_span": full(n, 0.0),  # ... and its duration, s (translational slip)
+            "w_sum": full(n, 0.0),
+            "w_span": full(n, 0.0),  # (rotational slip)
+            "v_top": full(n, 0.0),  # the slips' top speeds so far
+            "w_top": full(n, 0.0),
+            **{k + part: full(n, 0.0) for k in ("vs", "ws") for part in ("_sum", "_span", "_top")},
+            "f_small": full(n, 0.0),  # the estimate of a micro-slip below those (0: none)
+            "f_mean": full(n, 0.0),  # the slip's estimate of the minimum (0: none)
+            "f_break": full(n, 0.0),  # where static friction let go in the search, N
+            "clock": full(n, 0.0),  # s, for the force samples' times
+            "s_last": full(n, 0.0),  # the last two force samples and their times
+            "s_prev": full(n, 0.0),
+            "t_last": full(n, 0.0),
+            "t_prev": full(n, -1.0),
+            "age": full(n, math.inf),  # the last tick's force age
+            "f_lagged": full(n, 0.0),  # the force peak_lag_s ago, from the samples
             "f_slip": full(n, 0.0),  # the slip force the relaxation found (0: none yet)
             "lowering": falses(n),  # the relaxation has begun to lower the force
+            "f_c": full(n, 0.0),  # the force of a regrasp out of the relaxation (a ramp)
+            "searched": falses(n),  # this regrasp came out of the relaxation
+            "gentle": falses(n),  # ... and ramps (the first search of the grasp)
         }
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:
@@ -416,9 +495,23 @@ class RelaxLaw(ForceLaw):
         running = dt > 0
         new_v = running & (v > self.v_peak) & (v > gn.peak_v_m_s)
         new_w = running & (w > self.w_peak) & (w > gn.peak_w_rad_s)
-        self.v_peak = where(new_v, v, self.v_peak)
-        self.w_peak = where(new_w, w, self.w_peak)
-        self.f_low = where(new_v | new_w, force, self.f_low)
+        self._note_peaks(new_v, new_w, v, w)
+        # A regrasp out of the relaxation (static friction let go at a force close to the
+        # minimum): the force ramps up by catch_rate_per_s of itself per second while the
+        # slip goes on, so the force at the peak slip velocity is measured while it changes
+        # slowly.
+        gentle = self.gentle
+        if any_(gentle):
+            slipping = running & ((v > gn.peak_v_m_s) | (w > gn.peak_w_rad_s))
+            f_c = self.f_c = where(
+                gentle & slipping, self.cap(self.f_c * (1.0 + gn.catch_rate_per_s * dt)), self.f_c
+            )
+            f_d = where(gentle, f_c, f_d)
+            f_dv = where(gentle, f_c, f_dv)
+            f_dw = where(gentle, f_c, f_dw)
+            self.a_hat = where(gentle, f_c / g_eff, self.a_hat)
+            b_hat = self.b_hat = where(gentle, f_c / maximum(cos_t, 1e-3), b_hat)
+            a_n = where(gentle, f_c, a_n)
         return LawOutput(self.inner(force, f_d), f_d, f_dv, f_dw, a_n, b_hat)
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
@@ -431,15 +524,28 @@ class RelaxLaw(ForceLaw):
         if not any_(mask):
             return
         f = as_size(force, n)
-        # After a regrasp out of the relaxation: the slip force it found plus the margin,
-        # one margin more on every such regrasp.
-        found = mask & self.relaxed & (self.f_slip > 0)
+        # After a regrasp out of the relaxation: the force at that regrasp's peak slip
+        # velocity plus the margin. There kinetic friction balanced the load, so it is the
+        # minimal force of the sliding object; the relaxation's own slip force is where
+        # static friction let go, which is lower when mu_s > mu_k and would slip again.
+        found = mask & self.gentle & ((self.f_low > 0) | (self.f_mean > 0) | (self.f_small > 0))
+        searched = mask & self.searched
+        self.gentle = self.gentle & not_(mask)
+        self.searched = self.searched & not_(mask)
+        kinetic = self._kinetic_hold(f)
+        # A slip out of a kept hold: the minimum found was too low for what came since (a
+        # creep, a transport); the search that follows stops one margin higher each time.
+        again = mask & self.relaxed & not_(searched) & (self.f_slip > 0)
         self.f_slip = where(
-            found, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)), self.f_slip
+            again, self.cap(self.f_slip * (1.0 + self.gains.safety_margin)), self.f_slip
         )
-        f = where(found, minimum(f, self.f_slip), f)
+        self.f_slip = where(found, kinetic, self.f_slip)
+        f = where(found, minimum(f, kinetic), f)
         self.f_h = where(mask, f, self.f_h)
-        self.phase = where(mask, where(self.relaxed, KEEP, RELAX), self.phase)
+        # After the relaxation's own regrasp the search is over: keep the hold. After any
+        # other (the first grasp, a slip out of a kept hold: transport) search again, not
+        # below the minimum found before.
+        self.phase = where(mask, where(searched, KEEP, RELAX), self.phase)
         self.relaxed = self.relaxed | mask
         self.moved = where(mask, 0.0, self.moved)
         self.theta_ref = where(mask, as_size(theta, n), self.theta_ref)
@@ -447,6 +553,110 @@ class RelaxLaw(ForceLaw):
         self.window = where(mask, 0.0, self.window)
         self.interval = where(mask, 0.0, self.interval)
         self.lowering = self.lowering & not_(mask)
+
+    def _forget_peaks(self, mask: Value) -> None:
+        """Start the peak slip velocities and the force at them afresh where ``mask``."""
+        for name in ("v_peak", "w_peak", "f_low", "f_mean", *_SLIP_SUMS):
+            setattr(self, name, where(mask, 0.0, getattr(self, name)))
+
+    def _note_peaks(self, new_v: Value, new_w: Value, v: Value, w: Value) -> None:
+        """Note new peak slip velocities and the force at the true peak (``f_lagged``)."""
+        self.v_peak = where(new_v, v, self.v_peak)
+        self.w_peak = where(new_w, w, self.w_peak)
+        self.f_low = where(new_v | new_w, self.f_lagged, self.f_low)
+
+    def _kinetic_hold(self, without_peak: Value) -> Value:
+        """Return the hold from the force at the peak: the minimum plus the margin.
+
+        Never below the break force (mu_s >= mu_k); ``without_peak`` where none was noted.
+        """
+        at_peak = where(
+            self.f_mean > 0.0,
+            self.f_mean,
+            where(
+                self.f_small > 0.0,
+                self.f_small,
+                where(self.f_low > 0.0, self.f_low, without_peak),
+            ),
+        )
+        return self.cap(maximum(at_peak, self.f_break) * (1.0 + self.gains.safety_margin))
+
+    def observe(self, x: LawInput, dt: float) -> None:
+        """Track the force samples: ``f_lagged`` is the force ``peak_lag_s`` ago.
+
+        The force sensor's samples come every 16 ms; between them the value read is older
+        than the slip velocity. The filtered slip velocity peaks ``peak_lag_s`` after the
+        true one, so the force at the true peak is the last sample moved along the line
+        through the last two samples to that instant.
+        """
+        n = self.n
+        clock = self.clock = self.clock + dt
+        age = as_size(x.force_age, n)
+        new = age < self.age + 0.5 * dt  # a fresh sample (its age went down)
+        self.age = age
+        f = as_size(x.force, n)
+        self.s_prev = where(new, self.s_last, self.s_prev)
+        self.t_prev = where(new, self.t_last, self.t_prev)
+        self.s_last = where(new, f, self.s_last)
+        self.t_last = where(new, clock - age, self.t_last)
+        span = self.t_last - self.t_prev
+        known = (self.t_prev >= 0.0) & (span > 1e-4)
+        rate = where(known, (self.s_last - self.s_prev) / maximum(span, 1e-4), 0.0)
+        f_lagged = self.f_lagged = self.s_last + rate * (
+            clock - self.gains.peak_lag_s - self.t_last
+        )
+        # The slip means are read only after a catch or a regrasp out of the search, and both
+        # start them afresh (_forget_peaks): elsewhere they are not kept (1 kHz path).
+        if any_(self.gentle | (self.phase == CATCH)):
+            self._slip_means(as_size(x.v, n), as_size(x.w, n), f_lagged, dt)
+
+    def _slip_means(self, v: Value, w: Value, f_lagged: Value, dt: float) -> None:
+        """Estimate the minimum from each whole slip, translational and rotational.
+
+        From the slip velocity's rise past a threshold to its fall below it, (3.4)
+        integrated gives 0 = g cos(phi) T - (mu / m) int F dt: the mean force over the slip
+        is m g cos(phi) / mu, the kinetic minimum; (3.5) gives the same for rotation. The
+        force is taken ``peak_lag_s`` back, as the filtered velocity lags the true one.
+        """
+        gn = self.gains
+        top = (gn.mean_min_s, gn.mean_top_ratio)
+        self.v_sum, self.v_span, self.v_top, v_mean = _whole_slip_mean(
+            v, gn.mean_v_m_s, self.v_sum, self.v_span, self.v_top, f_lagged, dt, *top
+        )
+        self.w_sum, self.w_span, self.w_top, w_mean = _whole_slip_mean(
+            w, gn.mean_w_rad_s, self.w_sum, self.w_span, self.w_top, f_lagged, dt, *top
+        )
+        self.f_mean = maximum(self.f_mean, maximum(v_mean, w_mean))
+        # The same over a micro-slip that stays below those thresholds (past a third of
+        # them, and half of them at its top: not the sensors' noise).
+        small = (gn.mean_min_s, 1.5)
+        self.vs_sum, self.vs_span, self.vs_top, v_mean = _whole_slip_mean(
+            v, gn.mean_v_m_s / 3, self.vs_sum, self.vs_span, self.vs_top, f_lagged, dt, *small
+        )
+        self.ws_sum, self.ws_span, self.ws_top, w_mean = _whole_slip_mean(
+            w, gn.mean_w_rad_s / 3, self.ws_sum, self.ws_span, self.ws_top, f_lagged, dt, *small
+        )
+        self.f_small = maximum(self.f_small, maximum(v_mean, w_mean))
+
+    def start_regrasp(self, mask: Value, force: Value, theta: Value) -> None:
+        """Start a regrasp at the measured ``force``: it is a lower bound of the minimum.
+
+        The force failed to hold, so the estimates start no lower (a_hat g >= F,
+        b_hat cos(theta) >= F) and the slip-velocity peaks are taken afresh.
+        """
+        n = self.n
+        if not any_(mask):
+            return
+        f = as_size(force, n)
+        self.a_hat = where(mask, maximum(self.a_hat, f / self.g), self.a_hat)
+        c = maximum(cos(as_size(theta, n)), 1e-3)
+        self.b_hat = where(mask, maximum(self.b_hat, f / c), self.b_hat)
+        self._forget_peaks(mask)
+        self.f_c = where(mask, f, self.f_c)
+        # A regrasp out of the search (RELAX, CATCH) ramps to measure the minimum; out of a
+        # kept hold (transport, a knock) the full law reacts.
+        self.searched = where(mask, self.relaxed & self.relaxing, self.searched)
+        self.gentle = where(mask, self.searched & (self.f_slip <= 0.0), self.gentle)
 
     def hold_target(self, x: LawInput, hold: Value, dt: float, held: Value) -> Value:
         """Return the relaxing, then kept hold force where ``hold``, ``held`` elsewhere.
@@ -475,7 +685,10 @@ class RelaxLaw(ForceLaw):
         # (Without a lower estimate, f_low = 0, only slowly.)
         floor_fast = where(self.f_low > 0.0, self.f_low * (1.0 + gn.low_margin), math.inf)
         rate = gn.relax_rate_per_s * f_h + gn.fast_rate_per_s * maximum(f_h - floor_fast, 0.0)
-        lowered = maximum(f_h - rate * dt, gn.min_force_n)
+        # Not below the minimum an earlier search found (plus its margin): after a slip out
+        # of a kept hold the search only takes back what that regrasp added.
+        floor = maximum(self.f_slip, gn.min_force_n)
+        lowered = maximum(f_h - rate * dt, floor)
         # A micro-slip step that comes sooner after the previous one than accel_ratio of
         # the interval before it: the slip accelerates, the force is too low. A lone step
         # after rest (the hold force dipping by its noise) and a decelerating creep (the
@@ -483,12 +696,30 @@ class RelaxLaw(ForceLaw):
         since = self.rest + dt
         accelerating = slipped & (since < gn.accel_ratio * self.interval)
         self.interval = where(slipped, since, self.interval)
-        bump = found | (active & (phase == KEEP) & accelerating)
-        self.f_slip = where(found, f_h, self.f_slip)
-        f_h = where(bump, self.cap(f_h * (1.0 + gn.safety_margin)), where(lower, lowered, f_h))
-        # The relaxation ends at the first micro-slip while lowering (or at the floor).
-        at_floor = lower & (lowered <= gn.min_force_n)
-        self.phase = where(found | at_floor, KEEP, phase)
+        bump = active & (phase == KEEP) & accelerating
+        # The first micro-slip while lowering is where static friction let go. The object
+        # then slides (kinetic friction is lower when mu_s > mu_k): CATCH raises the force
+        # by catch_rate_per_s of itself per second while the slip goes on and notes the
+        # force at the peak slip velocity, where kinetic friction balances the load: the
+        # minimal force of the sliding object. Once at rest for rest_s the hold is that
+        # force plus the margin.
+        catching = active & (phase == CATCH)
+        v, w = as_size(x.v, n), as_size(x.w, n)
+        self._forget_peaks(found)  # found (RELAX) and catching (CATCH) exclude each other
+        self._note_peaks(catching & (v > self.v_peak), catching & (w > self.w_peak), v, w)
+        ramp = catching & (rest < gn.catch_window_s)
+        caught = catching & not_(ramp) & (rest >= gn.rest_s)
+        f_h = where(
+            bump | ramp,
+            self.cap(f_h * (1.0 + where(bump, gn.safety_margin, gn.catch_rate_per_s * dt))),
+            where(lower, lowered, f_h),
+        )
+        self.f_break = where(found, f_h, self.f_break)
+        f_h = where(caught, self._kinetic_hold(f_h), f_h)
+        self.f_slip = where(caught, f_h, self.f_slip)
+        # The relaxation ends at the catch after the first micro-slip (or at the floor).
+        at_floor = lower & (lowered <= floor)
+        self.phase = where(found, CATCH, where(caught | at_floor, KEEP, phase))
         self.lowering = (self.lowering | lower) & not_(found | at_floor)
         self.rest = rest
         self.f_h = f_h
@@ -512,7 +743,7 @@ class RelaxLaw(ForceLaw):
     @property
     def relaxing(self) -> Value:
         """Whether an object's hold force is still being lowered towards micro-slip."""
-        return self.phase == RELAX
+        return (self.phase == RELAX) | (self.phase == CATCH)
 
 
 @dataclass(frozen=True)

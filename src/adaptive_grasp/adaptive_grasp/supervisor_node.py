@@ -14,13 +14,20 @@ the watch costs no extra subscription and no 1 kHz stream (``gripper/command``) 
 than 50 ms ahead of the node clock, they are dropped and counted by reason and never
 reach the flowchart (``/diagnostics`` is WARN while samples are dropped). At a slip
 sample the ages of the force and controller streams are judged by stamps, against that
-sample's stamp (every stream is stamped when its data was taken, on one clock): a
+sample's stamp, and by arrival (every stream is stamped when its data was taken, on one clock): a
 backlog that a stalled or starved process delivers late, slip samples ahead of the force
 samples queued behind them, is not a stale stream; a stream that stops while slip samples
 go on is, within ``stale_s`` of data time. When slip samples stop, the timer steps the
-flowchart with every age measured on the node clock since the newest valid arrival, so a
+flowchart with every age measured since the newest valid arrival, so a
 stream that stops, or that carries only invalid samples, drives an active grasp to FAULT
-within ``stale_s`` plus one timer period. Publishes
+within ``stale_s`` plus one timer period (two when this process itself did not run for
+``stale_s / 2`` before it: the first timer run after such a gap, in which it may not yet
+have taken the samples that waited, is held back and counted as ``self_stalls``). Arrival
+ages and the flowchart's time are on the
+steady clock (simulated time under ``use_sim_time``); at a slip sample a stream is stale
+only when it is by stamp and by arrival, so a step of the system clock (an NTP correction,
+:mod:`grasp_common.clock_step`), which moves every stamp after it, is not a stale stream.
+Publishes
 ``grasp/state`` (std_msgs/String, reliable + transient local) on every change and
 ``grasp/event`` ("from -> to: reason", latched with the contract's history of the last
 :data:`grasp_common.contract.EVENT_HISTORY`); every transition is logged. The state writer keeps
@@ -52,8 +59,14 @@ from grasp_common.constants import FSR_FULL_SCALE_N
 from grasp_common.hops import StampedReader, stamped_subscription
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import SERVICE, STATE_PUBLISHER, create_publisher, for_topic, reader_for
-from grasp_common.runtime import Health, LatestSample, every, node_main
+from grasp_common.runtime import FastClock, Health, LatestSample, every, node_main
 from grasp_common.sample_checks import FSR_FORCE, SLIP_V, SLIP_W, SampleGate, merge_reports
+
+REANNOUNCE_GAP_S = 0.05
+"""A gap in the controller's answers (``grasp/desired_force_slow``, every 10 ms) longer than
+this: the state is published again. Below the controller's shortest ``stall_timeout``
+(0.06 s), whatever ``stale_s`` is: a controller that saw itself stall commands 0 until it
+hears the state, so a stall this node did not answer would stop the grasp for good."""
 
 _DEFAULTS = SupervisorConfig()
 _DESCRIPTIONS = {
@@ -78,6 +91,7 @@ _DESCRIPTIONS = {
     "drop_height_m": ("carried twice this high, then back within it -> dropped", "m"),
     "pad_length_m": ("slip since the lift beyond this -> dropped (out of the pads)", "m"),
     "timeout_s": ("grasp not settled this long after the lift -> timeout (10 s)", "s"),
+    "contact_timeout_s": ("no bilateral contact this long after the closing began -> timeout", "s"),
     "slip_limit_m": ("slip beyond this -> the next fallback regrasp", "m"),
     "angle_limit_rad": ("rotation beyond this -> the next fallback regrasp", "rad"),
     "flat_rate_n_s": ("|dF/dt| of the averaged force below this counts as force-flat", "N/s"),
@@ -180,7 +194,13 @@ class GraspSupervisorNode(Node):
             StampedReader(self, t.type, t.name, reader_for(t))
             for t in (contract.SLIP_DISTANCE, contract.DESIRED_FORCE_SLOW)
         )
+        # Ages by arrival and the flowchart's time are on the steady clock, stamps on the
+        # node clock (which an NTP correction may step).
+        self.clock = FastClock(self)
         self._stepped_ns: int | None = None
+        self._timer_ns: int | None = None  # steady clock of the last timer run
+        self._held_back = False
+        self.self_stalls = 0  # timer runs held back after this process did not run
         stamped_subscription(
             self,
             contract.FSR_FORCE.type,
@@ -192,10 +212,10 @@ class GraspSupervisorNode(Node):
         self.create_service(Trigger, contract.GRASP_START, self._on_start, qos_profile=SERVICE)
         self.create_service(Trigger, contract.GRASP_RELEASE, self._on_release, qos_profile=SERVICE)
         self.force = math.nan
-        self._force_ns: int | None = None  # node clock of the newest valid arrival
+        self._force_ns: int | None = None  # steady clock of the newest valid arrival
         self._force_stamp_ns: int | None = None  # and its stamp
         self._answer_stamp_ns: int | None = None  # stamp of the newest controller output
-        self._answer_ns: int | None = None  # node clock of the last controller output taken
+        self._answer_ns: int | None = None  # steady clock of the last controller output taken
         self._fsr_gate = SampleGate(FSR_FORCE)
         self._slip_gate = SampleGate(SLIP_V, SLIP_W)
         self.v = self.w = 0.0
@@ -221,25 +241,34 @@ class GraspSupervisorNode(Node):
         self.sup.config = config_from_params(values)
 
     def _on_fsr(self, stamp_ns: int, wrench: tuple[float, ...]) -> None:
-        gate = self._fsr_gate
-        now_ns = self.get_clock().now().nanoseconds
-        if gate.check(stamp_ns, now_ns, wrench[2]) is None:
+        if self._fsr_gate.check(stamp_ns, self.clock.now_ns(), wrench[2]) is None:
             self.force = wrench[2]
-            self._force_ns = now_ns
+            self._force_ns = self.clock.steady_ns()
             self._force_stamp_ns = stamp_ns
 
     def _on_slip(self, stamp_ns: int, twist: tuple[float, ...]) -> None:
-        gate = self._slip_gate
         v, w = twist[1], twist[5]
-        now_ns = self.get_clock().now().nanoseconds
-        if gate.check2(stamp_ns, now_ns, v, w) is not None:
+        if self._slip_gate.check2(stamp_ns, self.clock.now_ns(), v, w) is not None:
             return  # the timer steps the flowchart if valid samples stop
         self.v, self.w = v, w
-        self._slip_ns = now_ns
+        self._slip_ns = self.clock.steady_ns()
         self._tick(stamp_ns)
 
     def _on_timer(self) -> None:
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self.clock.steady_ns()
+        last_ns, self._timer_ns = self._timer_ns, now_ns
+        if (
+            last_ns is not None
+            and (now_ns - last_ns) * 1e-9 > 0.5 * self.sup.config.stale_s
+            and not self._held_back
+        ):
+            # This process did not run for a while (paused, starved), maybe right after
+            # taking the newest samples: the samples that waited meanwhile are taken before
+            # any age by arrival is judged (once; the next period judges whatever came).
+            self._held_back = True
+            self.self_stalls += 1
+            return
+        self._held_back = False
         if self._stepped_ns is None or (now_ns - self._stepped_ns) * 1e-9 > STREAM_LATE_S:
             self._tick()
 
@@ -252,7 +281,7 @@ class GraspSupervisorNode(Node):
             self.f_d = fd[1][2]
             self._answer_stamp_ns = fd[0]
             last_ns, self._answer_ns = self._answer_ns, now_ns
-            if last_ns is not None and (now_ns - last_ns) * 1e-9 > self.sup.config.stale_s:
+            if last_ns is not None and (now_ns - last_ns) * 1e-9 > REANNOUNCE_GAP_S:
                 self._reannounce((now_ns - last_ns) * 1e-9)
 
     def _reannounce(self, silent_s: float) -> None:
@@ -274,7 +303,7 @@ class GraspSupervisorNode(Node):
 
     # ------------------------------------------------------------------ services
     def _on_start(self, _req, resp):
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self.clock.steady_ns()
         self._read_streams(now_ns)
         limit = self.sup.config.stale_s
         for name, ns in (
@@ -306,7 +335,7 @@ class GraspSupervisorNode(Node):
             self._lift_failed(f"lift service '{name}' is not available")
             return
         future = self._lift_future = self._lift.call_async(Trigger.Request())
-        self._lift_sent_ns = self.get_clock().now().nanoseconds
+        self._lift_sent_ns = self.clock.steady_ns()
         future.add_done_callback(self._lift_done)
 
     def _lift_done(self, future) -> None:
@@ -339,10 +368,12 @@ class GraspSupervisorNode(Node):
     def _tick(self, slip_stamp_ns: int | None = None) -> None:
         """Step the flowchart at a slip sample or from the timer.
 
-        At a slip sample stamped ``slip_stamp_ns`` the force and controller ages are by stamps; from
-        the timer every age is by arrival.
+        At a slip sample stamped ``slip_stamp_ns`` the force and controller streams are stale
+        only when they are by stamp and by arrival: a backlog delivered late is fresh by
+        stamp, and a step of the system clock moves stamps, not arrivals. From the timer every
+        age is by arrival.
         """
-        now_ns = self._stepped_ns = self.get_clock().now().nanoseconds
+        now_ns = self._stepped_ns = self.clock.steady_ns()
         self._read_streams(now_ns)
         self._check_lift_answer(now_ns)
         t = now_ns * 1e-9
@@ -356,8 +387,8 @@ class GraspSupervisorNode(Node):
         if slip_stamp_ns is None:
             force_age, controller_age = age(self._force_ns), age(self._answer_ns)
         else:
-            force_age = data_age(self._force_stamp_ns)
-            controller_age = data_age(self._answer_stamp_ns)
+            force_age = min(data_age(self._force_stamp_ns), age(self._force_ns))
+            controller_age = min(data_age(self._answer_stamp_ns), age(self._answer_ns))
         out = self.sup.update(
             t,
             Inputs(
@@ -377,14 +408,14 @@ class GraspSupervisorNode(Node):
             self.get_logger().info(text)
             self._event(text)
         if out.transitions:
-            self.transition_ns = now_ns
+            self.transition_ns = self.clock.now_ns()
             self._publish_state(self.sup.state)
         if out.request_lift:
             self._request_lift()
 
     def _age_s(self, ns: int | None) -> float:
-        """Seconds since node-clock time ``ns`` (inf for None)."""
-        return math.inf if ns is None else (self.get_clock().now().nanoseconds - ns) * 1e-9
+        """Seconds since steady-clock time ``ns`` (inf for None)."""
+        return math.inf if ns is None else (self.clock.steady_ns() - ns) * 1e-9
 
     def _publish_state(self, state: State) -> None:
         self._pub_state.publish(String(data=state.value))
@@ -401,6 +432,7 @@ class GraspSupervisorNode(Node):
             "transitions": len(self.sup.history),
             "lift_calls": self.lift_calls,
             "lift_failures": self.lift_failures,
+            "self_stalls": self.self_stalls,
             "force_n": self.force,
             "v_m_s": self.v,
             "w_rad_s": self.w,

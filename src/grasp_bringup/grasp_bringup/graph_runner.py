@@ -83,6 +83,7 @@ from grasp_bringup.processes import (
     stop_all,
 )
 from grasp_bringup.shm import clean_stale, fastdds_files
+from grasp_common.entry import releases_stop_signals
 
 PROG = "grasp_graph"
 COMPOSED = "composed"
@@ -142,11 +143,24 @@ def composed_command(graph: Graph) -> list[str]:
 def build_processes(graph: Graph, composed: bool = False) -> list[ProcessSpec]:
     """Return the processes that run ``graph`` (raises GraphError if an executable is missing)."""
     if composed:
-        return [ProcessSpec(COMPOSED, composed_command(graph), required=True)]
-    return [
-        ProcessSpec(n.name, node_command(n, graph.namespace), required=n.required)
-        for n in graph.nodes
-    ]
+        return [
+            ProcessSpec(COMPOSED, composed_command(graph), required=True, holds_stop_signals=True)
+        ]
+    return [node_process(n, graph.namespace) for n in graph.nodes]
+
+
+def node_process(node: NodeSpec, namespace: str = "") -> ProcessSpec:
+    """Return the process spec that runs ``node`` on its own.
+
+    Its stop signals are held while it starts when its executable is a
+    :func:`grasp_common.entry.lazy_main`.
+    """
+    return ProcessSpec(
+        node.name,
+        node_command(node, namespace),
+        required=node.required,
+        holds_stop_signals=releases_stop_signals(node.executable),
+    )
 
 
 RECORDER_READY_TIMEOUT_S = 30.0
@@ -273,8 +287,7 @@ def foxglove_process(
         ``port`` is outside 0..65535, ``nice`` outside 0..19, or the ``foxglove_bridge``
         executable is not installed.
     """
-    node = foxglove_node(port, host, nice=nice, name=name)
-    return ProcessSpec(name, node_command(node, namespace), required=False)
+    return node_process(foxglove_node(port, host, nice=nice, name=name), namespace)
 
 
 # --------------------------------------------------------------------------- running

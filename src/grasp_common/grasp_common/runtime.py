@@ -36,6 +36,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from grasp_common.entry import forget_unhandled_interrupt
 from grasp_common.params import ParameterError, check_params_file, params_files
 
 
@@ -376,7 +377,7 @@ def run_nodes(
         print(f"{prog}: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        forget_unhandled_interrupt()  # the stop is handled: exit with the code, not SIGINT
     finally:
         stop.spinning()  # a signal during the clean-up only sets the flag
         for node in nodes:
@@ -433,6 +434,17 @@ class FastClock:
         if self.sim_time:
             return self._clock.now().nanoseconds
         return time.time_ns()
+
+    def steady_ns(self) -> int:
+        """Return the time to measure timeouts on, ns: the steady clock, or simulated time.
+
+        A step of the system clock (:mod:`grasp_common.clock_step`) moves ``now_ns()`` and
+        every stamp, not the time between two arrivals on this clock. Only differences of
+        its values mean anything.
+        """
+        if self.sim_time:
+            return self._clock.now().nanoseconds
+        return time.monotonic_ns()
 
 
 class Health:

@@ -16,7 +16,8 @@ figures 3.6-3.15; ``settling_supervisor_s`` is the supervisor's own figure, from
 detection of the slip (REGRASP) to its HOLD.
 
 Transport (``RunConfig.transport``): ``transport_delay_s`` after an object's first HOLD,
-once the lift is over, the arm moves it (:class:`gripper_sim.plant.TransportParams`: up
+once the lift is over and its hold force is settled (a relaxing law's search over: the
+grasp is done), the arm moves it (:class:`gripper_sim.plant.TransportParams`: up
 and back down, peak 0.5 g by default) while the supervisor and the controller go on as
 before (slip in hold starts a regrasp); the run is longer by the delay, the move and 1 s.
 Each object then reports ``transport_slip_mm`` (translational slip from the transport's
@@ -299,6 +300,7 @@ def simulate(
                     (so.state == hold_code)
                     & (t - sup.hold_t >= cfg.transport_delay_s)
                     & not_(plant.state.lifting)
+                    & not_(ctrl.relaxing)
                     & isnan(plant.state.transport_t0)
                 )
                 if any_(due):
@@ -372,6 +374,7 @@ def simulate(
         first_motion,
         last_motion,
         k_end * dt,
+        getattr(ctrl.law, "relaxed", False),  # the law searched its hold force (RelaxLaw)
     )
     if transport is not None:
         _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
@@ -450,6 +453,7 @@ def _metrics(
     first_motion: Value,
     last_motion: Value,
     t_end: float,
+    relaxed: Value,
 ) -> list[dict]:
     """Per-object metrics at the end of a run (``t_end``, s); see the module docstring."""
     s = plant.state
@@ -486,6 +490,7 @@ def _metrics(
                 "f_gt_final": f_gt_final,
                 "pct_f_dev_final": pct_f_dev(float(_at(f_true, i)), f_gt_final),
                 "regrasped": bool(math.isfinite(onset)),
+                "relaxed": bool(_at(relaxed, i)),
                 "settling_s": settling_time(start, stop, still_moving),
                 "settling_supervisor_s": float(hold - onset)
                 if math.isfinite(onset + hold)

@@ -121,9 +121,12 @@ def test_held_open_loop_on_box1_past_a_small_slip_limit():
     assert BOX1.f_gt_n < m["f_a"] < 8.0
 
 
-# Novel objects of seed 0 (indices 62, 85, 22 of random_objects(100, 0)) that the
-# switched law turns past the 0.6 rad angle limit with the default settings.
-NOVEL = random_objects(100, 0)
+# Novel objects of seed 0 (indices 62, 85, 22 of random_objects(100, 0)) on a stand (no
+# base edge to tip about, as in the thesis' experiments): they leave it at their
+# translational force and the switched law turns them past the 0.6 rad angle limit with
+# the default settings. (On their own bases they tip while the arm lifts, slowly enough for
+# the law to follow: test_plant.py.)
+NOVEL = [replace(o, base_half_length_m=None) for o in random_objects(100, 0)]
 
 
 @pytest.mark.parametrize("index,stiffness", [(62, 7837.0), (85, 1608.0)])
@@ -137,6 +140,26 @@ def test_held_open_loop_with_the_default_settings_rigid_and_compliant(index, sti
     # below the 25 N squeeze
     assert m["f_gt_final"] / obj.static_ratio <= m["f_a"] < 24.0
     assert not m["crushed"] and not m["supervisor_disagrees"]
+
+
+@pytest.mark.parametrize("index", [62, 85])
+def test_on_its_own_base_the_object_tips_and_only_a_law_that_follows_it_lifts_it(index):
+    """The same objects on their own bases: carried but not held against rotation, they tip
+    about the base edge while the arm lifts, at the arm's rate. The relaxing law follows
+    the rotation and lifts them, within 2 % of the final pose's minimum; the switched
+    law's estimate grows with the angle turned (3.16), so they stay tipped on their edge,
+    never lifted off, and the supervisor, seeing the rotation stop, declares a hold."""
+    obj = random_objects(100, 0)[index]
+    assert obj.base_edge_m is not None and obj.f_rotational_n > 15.0
+    relax = ControllerConfig(law=LawConfig(name="relax"))
+    m, res = one(obj, controller=relax, duration_s=10.0)
+    assert m["outcome"] == m["supervisor_outcome"] == "held_adaptively" and m["lifted_off"]
+    assert abs(m["pct_f_dev_final"]) < 2.0 and m["slip_angle_rad"] < 0.6
+    assert "open_loop_regrasp" not in visited(res)
+    m, res = one(obj, duration_s=10.0)
+    assert m["outcome"] == "not_lifted" and not m["lifted_off"] and m["on_base"]
+    assert m["supervisor_outcome"] == "held_adaptively" and m["supervisor_disagrees"]
+    assert 0.2 < m["slip_angle_rad"] < 0.6
 
 
 def test_held_hardware_limit_when_the_open_loop_regrasp_fails():
