@@ -32,6 +32,7 @@ The supervisor is told the plant's lift (:func:`supervisor_for_lift`): its
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -230,10 +231,12 @@ def simulate(
     transport_theta0 = full(n, math.nan)
     transport_on_base0 = full(n, 0.0)
     rec = list(record)
-    # The recorded signals: one row per step (a tuple of floats, or of arrays of the
-    # recorded objects), moved into ``buf`` (steps, signal, object) every RECORD_BLOCK steps.
+    # The recorded signals: one row per step (one object: its floats packed as doubles;
+    # else a tuple of arrays of the recorded objects), moved into ``buf`` (steps, signal,
+    # object) every RECORD_BLOCK steps.
     buf = np.zeros((steps, len(SERIES_SIGNALS), len(rec))) if rec else None
-    rows: list[tuple] = []
+    rows: list = []
+    pack_row = struct.Struct(f"={len(SERIES_SIGNALS)}d").pack
     rows_from = 0  # the step of rows[0]
     pick = None if scalar else np.asarray(rec, dtype=np.intp)
     sup.start_all()
@@ -328,7 +331,7 @@ def simulate(
                 v_cmd,
                 so.state,
             )
-            rows.append(row if scalar else tuple(a[pick] for a in row))
+            rows.append(pack_row(*row) if scalar else tuple(a[pick] for a in row))
             if len(rows) == RECORD_BLOCK:
                 rows_from = _flush(buf, rows, rows_from)
         out = plant_step(v_cmd)
@@ -381,11 +384,18 @@ def simulate(
     return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)
 
 
-def _flush(buf: np.ndarray, rows: list[tuple], first: int) -> int:
-    """Move the recorded ``rows`` (from step ``first``) into ``buf``; return the next step."""
+def _flush(buf: np.ndarray, rows: list, first: int) -> int:
+    """Move the recorded ``rows`` (from step ``first``) into ``buf``; return the next step.
+
+    A row is a packed row of doubles (one object) or a tuple of arrays.
+    """
     end = first + len(rows)
     if rows:
-        buf[first:end] = np.asarray(rows, dtype=float).reshape(len(rows), *buf.shape[1:])
+        if isinstance(rows[0], bytes):
+            block = np.frombuffer(b"".join(rows), dtype=float)
+        else:
+            block = np.asarray(rows, dtype=float)
+        buf[first:end] = block.reshape(len(rows), *buf.shape[1:])
         rows.clear()
     return end
 
