@@ -121,12 +121,21 @@ class RunConfig:
     transport: TransportParams | None = None  # move the held objects (None: no transport)
     transport_delay_s: float = 0.5  # after the first HOLD
     fsr_timeout_s: float = 0.05  # a force older at a slip sample commands 0 (the node's)
+    # The steps (within their periods) at which the FSR is sampled and the supervisor
+    # updates after the click at step 0 (which the supervisor always sees): a live grasp
+    # meets them at any phase. scripts/phase_spread.py measures what the phase changes.
+    fsr_phase_steps: int = 0
+    supervisor_phase_steps: int = 0
 
     def __post_init__(self) -> None:
         if not (0 < self.duration_s <= 600):
             raise ValueError("duration_s must be in (0, 600] s")
         if not (0 <= self.transport_delay_s <= 60):
             raise ValueError("transport_delay_s must be in [0, 60] s")
+        if not 0 <= self.fsr_phase_steps < FSR_PERIOD_STEPS:
+            raise ValueError(f"fsr_phase_steps must be in [0, {FSR_PERIOD_STEPS})")
+        if not 0 <= self.supervisor_phase_steps < SUPERVISOR_PERIOD_STEPS:
+            raise ValueError(f"supervisor_phase_steps must be in [0, {SUPERVISOR_PERIOD_STEPS})")
         if abs(self.dt - 1e-3) > 1e-12:
             raise ValueError("the harness runs at the sensors' 1 kHz step (dt = 1e-3 s)")
 
@@ -259,6 +268,7 @@ def simulate(
     k_end = steps
     op = ops(n)
     realistic, stop_when_settled = sc.realistic, cfg.stop_when_settled
+    fsr_phase, sup_phase = cfg.fsr_phase_steps, cfg.supervisor_phase_steps
     measure_pair, update_pair = mice.measure_pair, filt.update_pair
     loop_step, plant_step, driver = loop.step, plant.step, cfg.driver
     maximum, any_ = op.maximum, op.any_
@@ -270,7 +280,7 @@ def simulate(
             est = update_pair(p1, p2)
             v, w, v1, v2 = est.v, est.w, est.v1, est.v2
             dist, ang = est.distance, est.angle
-            if k % FSR_PERIOD_STEPS == 0:
+            if k % FSR_PERIOD_STEPS == fsr_phase:
                 f_meas = fsr.measure(out.force).force_n
                 f_age = full(n, 0.0)
             else:
@@ -281,7 +291,7 @@ def simulate(
             v, w = slip_velocities(v1, v2, separation)
             dist, ang = copy(plant.state.slip), copy(plant.state.theta)
             f_meas = out.force
-        if k % SUPERVISOR_PERIOD_STEPS == 0:
+        if k % SUPERVISOR_PERIOD_STEPS == sup_phase or k == 0:
             so = sup.update(
                 t,
                 Inputs(

@@ -265,3 +265,20 @@ def test_one_object_alone_equals_the_same_object_in_a_batch():
         alone.series.true_force, batch.series.true_force, rtol=1e-9, atol=1e-12
     )
     assert alone.transitions[0] == batch.transitions[0]
+
+
+def test_the_sampling_phases_move_the_fsr_samples_and_refuse_out_of_range_values():
+    """``fsr_phase_steps`` moves the FSR's 16 ms samples by that many steps (the measured
+    force changes only at those steps); out-of-range phases are refused."""
+    cfg = scenarios.ch3_config(duration_s=3.0)
+    for phase in (0, 5):
+        run = simulate(
+            [CATALOG["box1"]], RunConfig(**{**vars(cfg), "fsr_phase_steps": phase}), record=[0]
+        )
+        force = run.series.force[:, 0]
+        changed = np.flatnonzero(np.diff(force)) + 1
+        assert len(changed) > 5, "the force never changed"
+        assert set(changed % 16) == {phase}, (phase, sorted(set(changed % 16)))
+    for bad in ({"fsr_phase_steps": 16}, {"fsr_phase_steps": -1}, {"supervisor_phase_steps": 10}):
+        with pytest.raises(ValueError, match="phase_steps"):
+            RunConfig(**bad)
