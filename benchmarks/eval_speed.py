@@ -1,7 +1,8 @@
 """Speed and memory of the evaluation harness (prints its figures; not a test).
 
 * one detailed object (realistic sensors, every signal recorded): simulated seconds per
-  wall second;
+  wall second, the median of ``--repeat`` runs (the first one included) with the slowest
+  and the fastest;
 * ``--monte-carlo 1000`` with 10 s of simulated time per object at the 1 kHz step, one
   controller (the switched law) vectorised over the objects: wall time;
 * the peak resident memory of this process after the Monte Carlo run.
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import resource
+import statistics
 import time
 from dataclasses import replace
 
@@ -26,15 +28,21 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--objects", type=int, default=1000)
     p.add_argument("--duration", type=float, default=10.0)
+    p.add_argument("--repeat", type=int, default=7, help="runs of the detailed object")
     args = p.parse_args()
 
     cfg = replace(ch3_config(duration_s=args.duration), stop_when_settled=False)
-    t0 = time.perf_counter()
-    simulate([CATALOG["box3"]], cfg, record=[0])
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(max(1, args.repeat)):
+        t0 = time.perf_counter()
+        simulate([CATALOG["box3"]], cfg, record=[0])
+        walls.append(time.perf_counter() - t0)
+    wall = statistics.median(walls)
     print(
-        f"one detailed object: {args.duration:g} s simulated in {wall:.2f} s wall "
-        f"= {args.duration / wall:.1f}x real time (target >= 100x)"
+        f"one detailed object: {args.duration:g} s simulated in {wall:.3f} s wall (median of "
+        f"{len(walls)}) = {args.duration / wall:.1f}x real time (slowest "
+        f"{args.duration / max(walls):.1f}x, fastest {args.duration / min(walls):.1f}x; "
+        f"target >= 100x)"
     )
 
     objects = random_objects(args.objects, seed=0)
