@@ -20,7 +20,16 @@ import numpy as np
 
 from adaptive_grasp.laws import LawConfig, LawInput, LawOutput, make_law
 from adaptive_grasp.supervisor import Mode
-from grasp_common.arrays import Value, any_, as_size, copy, falses, full, maximum, not_, where
+from grasp_common.arrays import (
+    Value,
+    as_size,
+    compiled_for_floats,
+    falses,
+    float_methods,
+    full,
+    ops,
+    sizer,
+)
 
 _M = {m: i for i, m in enumerate(Mode)}
 _STOP = _M[Mode.STOP]
@@ -87,6 +96,8 @@ class GraspController:
     def __init__(self, config: ControllerConfig | None = None, n: int | None = 1) -> None:
         self.config = config or ControllerConfig()
         self.n = n
+        self._op = ops(n)  # the element-wise operations for floats or for arrays
+        self._size = sizer(n)  # as_size(., n)
         self.law = make_law(self.config.law, n)
         self.mode = _as_codes(_STOP, n)
         self.held_force = full(n, 0.0)
@@ -102,13 +113,14 @@ class GraspController:
         }
         by_code = [float(speeds.get(m, 0.0)) for m in Mode]
         self._mode_speed = tuple(by_code) if n is None else np.array(by_code)  # by mode code
+        float_methods(self, n, "step")  # its operations written out on floats
 
     def set_mode(self, modes: Value, force: Value) -> None:
         """Apply new mode codes; entering a force-holding mode freezes the force to hold."""
-        n = self.n
+        n, op = self.n, self._op
         modes = _as_codes(modes, n)
         changed = modes != self.mode
-        if not any_(changed):
+        if not op.any_(changed):
             return
         f = as_size(force, n)
         adapted = self.adapted
@@ -116,53 +128,58 @@ class GraspController:
         # Hold the measured force, which has just been seen to immobilise the object, and once
         # the law has run at least what it asks for at rest (its adapted estimate of the
         # minimal force, ForceLaw.hold_force). A noise spike of F_d is not frozen in.
-        estimate = maximum(self.law.hold_force(self.last, self.theta), f)
-        self.held_force = where(hold, where(adapted, estimate, f), self.held_force)
+        estimate = op.maximum(self.law.hold_force(self.last, self.theta), f)
+        self.held_force = op.where(hold, op.where(adapted, estimate, f), self.held_force)
         # A law that searches for its hold force (RelaxLaw) starts from the held one, after
         # its own regrasp or the initial grasp; a fallback's force is held as it is.
         searched = hold & ((self.mode == _ADAPTIVE) | (self.mode == _CLOSE))
         self.law.start_hold(searched, self.held_force, self.theta)
         regrasp = changed & (modes == _ADAPTIVE)
-        fresh = regrasp & not_(adapted)
-        if any_(fresh):
+        fresh = regrasp & op.not_(adapted)
+        if op.any_(fresh):
             self.law.reset(force=f, mask=fresh)
             adapted = adapted | fresh
         self.law.start_regrasp(regrasp, f, self.theta)
         restart = changed & (modes == _CLOSE)
-        if any_(restart):  # a new grasp: the law starts afresh
+        if op.any_(restart):  # a new grasp: the law starts afresh
             self.law.reset(force=f, mask=restart)
-        self.adapted = adapted & not_(restart)
-        self.mode = copy(modes)
+        self.adapted = adapted & op.not_(restart)
+        self.mode = op.copy(modes)
 
     @property
     def relaxing(self) -> Value:
         """Whether a hold force is still being searched for (RelaxLaw's relaxation)."""
         return self.law.relaxing & (self.mode == _HOLD_FORCE)
 
+    @compiled_for_floats
     def step(self, x: LawInput, dt: float) -> ControlOutput:
         """One control tick: the command for every object in its current mode."""
-        n, mode, last = self.n, self.mode, self.last
+        mode, last, op, size, law = self.mode, self.last, self._op, self._size, self.law
         adaptive = mode == _ADAPTIVE
-        self.theta = as_size(x.theta, n)
-        self.law.observe(x, dt)
-        out = self.law.step(x, where(adaptive, dt, 0.0))
-        force = as_size(x.force, n)
+        self.theta = size(x.theta)
+        law.observe(x, dt)
+        out = law.step(x, op.where(adaptive, dt, 0.0))
+        force = size(x.force)
         hold = mode == _HOLD_FORCE
         hw = mode == _HARDWARE_LIMIT
-        if any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
-            self.held_force = self.law.hold_target(x, hold, dt, self.held_force)
+        if op.any_(hold):  # the thesis' laws hold the frozen force; RelaxLaw lowers it
+            self.held_force = law.hold_target(x, hold, dt, self.held_force)
         # The force each mode asks for (the measured one where a mode sets a speed instead).
-        f_d = where(
-            adaptive, out.f_d, where(hold, self.held_force, where(hw, self._hardware_force, force))
+        f_d = op.where(
+            adaptive,
+            out.f_d,
+            op.where(hold, self.held_force, op.where(hw, self._hardware_force, force)),
         )
-        v_g = where(
-            adaptive, out.v_g, where(hold | hw, self.law.inner(force, f_d), self._mode_speed[mode])
+        v_g = op.where(
+            adaptive, out.v_g, op.where(hold | hw, law.inner(force, f_d), self._mode_speed[mode])
         )
         # Outside ADAPTIVE the law's demands stay at their last values (shown frozen).
-        f_dv = where(adaptive, out.f_dv, last.f_dv)
-        f_dw = where(adaptive, out.f_dw, last.f_dw)
+        f_dv = op.where(adaptive, out.f_dv, last.f_dv)
+        f_dw = op.where(adaptive, out.f_dw, last.f_dw)
         a_hat_g, b_hat = out.a_hat_g, out.b_hat
-        self.last = LawOutput(v_g, where(adaptive, out.f_d, last.f_d), f_dv, f_dw, a_hat_g, b_hat)
+        self.last = LawOutput(
+            v_g, op.where(adaptive, out.f_d, last.f_d), f_dv, f_dw, a_hat_g, b_hat
+        )
         return ControlOutput(v_g, f_d, f_dv, f_dw, a_hat_g, b_hat)
 
 
@@ -192,6 +209,8 @@ class SampleLoop:
         self.ctrl = ctrl
         self.fsr_timeout_s = fsr_timeout_s
         self.theta: Value = as_size(0.0, ctrl.n)
+        self._op = ops(ctrl.n)
+        float_methods(self, ctrl.n, "step")
         self._last_t_ns: int | None = None
 
     def dt(self, t_ns: int) -> float:
@@ -200,25 +219,29 @@ class SampleLoop:
         dt = NOMINAL_DT_S if last is None else (t_ns - last) * 1e-9
         return dt if 0.0 < dt <= MAX_DT_S else NOMINAL_DT_S
 
+    @compiled_for_floats
     def step(
         self, t_ns: int, mode: Value, x: LawInput, force_age_s: Value
     ) -> tuple[Value, ControlOutput | None]:
         """Process one slip sample stamped ``t_ns`` (integer ns) in ``mode``.
 
-        ``x`` is the sample (its theta is ignored: integrated here), with the force's age at the
-        sample, s.
+        ``x`` is the sample, with the force's age at the sample, s. Its theta is integrated here:
+        ``x.theta`` is set to the slip angle the controller steps with (``x`` is updated in
+        place, a sample object per call).
         """
-        ctrl, n = self.ctrl, self.ctrl.n
+        ctrl = self.ctrl
+        n = ctrl.n
         dt = self.dt(t_ns)
         fresh = force_age_s <= self.fsr_timeout_s
         if n is None and not fresh:
             return 0.0, None
-        entering = (_as_codes(mode, n) == _CLOSE) & (ctrl.mode != _CLOSE)
-        self.theta = where(entering, 0.0, self.theta)
-        ctrl.set_mode(mode, x.force)
-        self.theta = self.theta + x.w * dt
-        x = LawInput(
-            force=x.force, v=x.v, w=x.w, theta=self.theta, phi=x.phi, force_age=force_age_s
-        )
+        codes = _as_codes(mode, n)
+        entering = (codes == _CLOSE) & (ctrl.mode != _CLOSE)
+        op = self._op
+        self.theta = op.where(entering, 0.0, self.theta)
+        if op.any_(codes != ctrl.mode):  # (set_mode does nothing on the same modes)
+            ctrl.set_mode(codes, x.force)
+        x.theta = self.theta = self.theta + x.w * dt
+        x.force_age = force_age_s
         out = ctrl.step(x, dt)
-        return (out.v_g if n is None else where(fresh, out.v_g, 0.0)), out
+        return (out.v_g if n is None else op.where(fresh, out.v_g, 0.0)), out

@@ -44,14 +44,18 @@ from grasp_common.arrays import (
     any_,
     as_size,
     clamp,
+    compiled_for_floats,
     copy,
     cos,
     falses,
+    float_methods,
     full,
     isnan,
     maximum,
     minimum,
     not_,
+    ops,
+    sizer,
     where,
 )
 from grasp_common.constants import FSR_FULL_SCALE_N, G
@@ -116,11 +120,14 @@ class ForceLaw:
         if not inner_gain_cm > 0:
             raise ValueError("the inner-loop gain must be > 0")
         self.n = n
+        self._op = ops(n)  # the element-wise operations for floats or for arrays
+        self._size = sizer(n)  # as_size(., n)
         self.limits = limits or Limits()
         self.k_inner = inner_gain_cm * CM  # (m/s)/N
         self._max_force = float(self.limits.max_force_n)
         self._max_speed = float(self.limits.max_speed_m_s)
         self.reset()
+        float_methods(self, n, "step", "inner")  # their operations written out on floats
 
     def reset(self, force: Value | None = None, mask: Value | None = None) -> None:
         """Reset the estimates of the objects in ``mask``.
@@ -175,14 +182,15 @@ class ForceLaw:
         """Whether an object's hold force is still being searched for (never, by default)."""
         return falses(self.n)
 
+    @compiled_for_floats
     def inner(self, force: Value, f_d: Value) -> Value:
         """Inner loop v_g = -k (F_a - F_d), capped at the speed limit."""
-        vmax = self._max_speed
-        return clamp(-self.k_inner * (force - f_d), -vmax, vmax)
+        vmax, op = self._max_speed, self._op
+        return op.clamp(-self.k_inner * (force - f_d), -vmax, vmax)
 
     def cap(self, f: Value) -> Value:
         """Clamp a force demand to [0, max_force_n]."""
-        return clamp(f, 0.0, self._max_force)
+        return self._op.clamp(f, 0.0, self._max_force)
 
     def step(self, x: LawInput, dt: Value) -> LawOutput:  # pragma: no cover
         """One control tick. ``dt`` may be an array: 0 freezes an object's estimates."""
@@ -239,31 +247,32 @@ class SwitchedAdaptiveLaw(ForceLaw):
             "b_hat": full(n, gn.b_hat0),
         }
 
+    @compiled_for_floats
     def step(self, x: LawInput, dt: Value) -> LawOutput:
         """Run one tick of (3.27): F_d = max(F_d^v, F_d^w) (3.9), (3.14), (3.18).
 
         The estimates are updated by (3.11), (3.16).
         """
-        gn, n, g, fmax = self.gains, self.n, self.g, self._max_force
-        v, w = as_size(x.v, n), as_size(x.w, n)
-        v_ad = where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
-        w_ad = where(abs(w) > gn.w_deadband_rad_s, w, 0.0)
-        cos_t = cos(as_size(x.theta, n))
+        gn, g, fmax, op, size = self.gains, self.g, self._max_force, self._op, self._size
+        v, w = size(x.v), size(x.w)
+        v_ad = op.where(abs(v) > gn.slip_deadband_m_s, v, 0.0)
+        w_ad = op.where(abs(w) > gn.w_deadband_rad_s, w, 0.0)
+        cos_t = op.cos(size(x.theta))
         if self.footnote3:
             a_n = self.a_sub
-            self.a_sub = clamp(a_n + gn.gamma1 * g * g * v_ad * dt, 0.0, fmax)
+            self.a_sub = op.clamp(a_n + gn.gamma1 * g * g * v_ad * dt, 0.0, fmax)
         else:
-            g_eff = g * cos(as_size(x.phi, n))
+            g_eff = g * op.cos(size(x.phi))
             a_hat = self.a_hat
             a_n = a_hat * g_eff
             # (3.11) with g cos(phi): da_hat/dt = gamma1 g cos(phi) v, projected
-            self.a_hat = clamp(a_hat + gn.gamma1 * g_eff * v_ad * dt, 0.0, fmax / g)
+            self.a_hat = op.clamp(a_hat + gn.gamma1 * g_eff * v_ad * dt, 0.0, fmax / g)
         b_hat = self.b_hat
-        f_dv = clamp(a_n + gn.k1 * v, 0.0, fmax)  # (3.9)
-        f_dw = clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
-        b_hat = self.b_hat = clamp(b_hat + gn.gamma2 * w_ad * cos_t * dt, 0.0, fmax)  # (3.16)
-        f_d = maximum(f_dv, f_dw)  # (3.18)
-        return LawOutput(self.inner(as_size(x.force, n), f_d), f_d, f_dv, f_dw, a_n, b_hat)
+        f_dv = op.clamp(a_n + gn.k1 * v, 0.0, fmax)  # (3.9)
+        f_dw = op.clamp(b_hat * cos_t + gn.k2 * w, 0.0, fmax)  # (3.14)
+        b_hat = self.b_hat = op.clamp(b_hat + gn.gamma2 * w_ad * cos_t * dt, 0.0, fmax)  # (3.16)
+        f_d = op.maximum(f_dv, f_dw)  # (3.18)
+        return LawOutput(self.inner(size(x.force), f_d), f_d, f_dv, f_dw, a_n, b_hat)
 
     def hold_force(self, out: LawOutput, theta: Value) -> Value:
         """Return (3.27) at rest (v = w = 0): max(a_hat g cos(phi), b_hat cos(theta)).

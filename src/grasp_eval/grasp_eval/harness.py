@@ -32,6 +32,7 @@ The supervisor is told the plant's lift (:func:`supervisor_for_lift`): its
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -49,8 +50,8 @@ from grasp_common.arrays import (
     is_array,
     isfinite,
     isnan,
-    maximum,
     not_,
+    ops,
     values,
     where,
 )
@@ -75,6 +76,20 @@ from slip_sensor.slip_filter import SlipFilter, SlipFilterParams, slip_velocitie
 
 FSR_PERIOD_STEPS = 16  # 62.5 Hz at a 1 kHz step
 SUPERVISOR_PERIOD_STEPS = 10  # the supervisor runs at 100 Hz, as its node's timer does
+RECORD_BLOCK = 1000  # recorded rows are moved into the series' array every so many steps
+SERIES_SIGNALS = (
+    "force",
+    "true_force",
+    "f_d",
+    "f_dv",
+    "f_dw",
+    "v",
+    "w",
+    "true_v",
+    "true_w",
+    "v_g",
+    "state",
+)  # the recorded fields of :class:`Series`, in the order of a recorded row
 
 
 @dataclass(frozen=True)
@@ -106,12 +121,21 @@ class RunConfig:
     transport: TransportParams | None = None  # move the held objects (None: no transport)
     transport_delay_s: float = 0.5  # after the first HOLD
     fsr_timeout_s: float = 0.05  # a force older at a slip sample commands 0 (the node's)
+    # The steps (within their periods) at which the FSR is sampled and the supervisor
+    # updates after the click at step 0 (which the supervisor always sees): a live grasp
+    # meets them at any phase. scripts/phase_spread.py measures what the phase changes.
+    fsr_phase_steps: int = 0
+    supervisor_phase_steps: int = 0
 
     def __post_init__(self) -> None:
         if not (0 < self.duration_s <= 600):
             raise ValueError("duration_s must be in (0, 600] s")
         if not (0 <= self.transport_delay_s <= 60):
             raise ValueError("transport_delay_s must be in [0, 60] s")
+        if not 0 <= self.fsr_phase_steps < FSR_PERIOD_STEPS:
+            raise ValueError(f"fsr_phase_steps must be in [0, {FSR_PERIOD_STEPS})")
+        if not 0 <= self.supervisor_phase_steps < SUPERVISOR_PERIOD_STEPS:
+            raise ValueError(f"supervisor_phase_steps must be in [0, {SUPERVISOR_PERIOD_STEPS})")
         if abs(self.dt - 1e-3) > 1e-12:
             raise ValueError("the harness runs at the sensors' 1 kHz step (dt = 1e-3 s)")
 
@@ -216,26 +240,14 @@ def simulate(
     transport_theta0 = full(n, math.nan)
     transport_on_base0 = full(n, 0.0)
     rec = list(record)
-    buf = (
-        {
-            k: np.zeros((steps, len(rec)))
-            for k in (
-                "force",
-                "true_force",
-                "f_d",
-                "f_dv",
-                "f_dw",
-                "v",
-                "w",
-                "true_v",
-                "true_w",
-                "v_g",
-                "state",
-            )
-        }
-        if rec
-        else None
-    )
+    # The recorded signals: one row per step (one object: its floats packed as doubles;
+    # else a tuple of arrays of the recorded objects), moved into ``buf`` (steps, signal,
+    # object) every RECORD_BLOCK steps.
+    buf = np.zeros((steps, len(SERIES_SIGNALS), len(rec))) if rec else None
+    rows: list = []
+    pack_row = struct.Struct(f"={len(SERIES_SIGNALS)}d").pack
+    rows_from = 0  # the step of rows[0]
+    pick = None if scalar else np.asarray(rec, dtype=np.intp)
     sup.start_all()
     out = plant.output()
     prev1, prev2 = out.surface1, out.surface2
@@ -254,14 +266,21 @@ def simulate(
     first_motion = full(n, math.nan)
     last_motion = full(n, math.nan)
     k_end = steps
+    op = ops(n)
+    realistic, stop_when_settled = sc.realistic, cfg.stop_when_settled
+    fsr_phase, sup_phase = cfg.fsr_phase_steps, cfg.supervisor_phase_steps
+    measure_pair, update_pair = mice.measure_pair, filt.update_pair
+    loop_step, plant_step, driver = loop.step, plant.step, cfg.driver
+    maximum, any_ = op.maximum, op.any_
+    x = LawInput(f_meas, 0.0, 0.0, 0.0, phi)  # the controller's sample, updated every step
     for k in range(steps):
         t = k * dt
-        if sc.realistic:
-            p1, p2 = mice.measure_pair(out.surface1, out.surface2, out.in_contact)
-            est = filt.update_pair(p1, p2)
+        if realistic:
+            p1, p2 = measure_pair(out.surface1, out.surface2, out.in_contact)
+            est = update_pair(p1, p2)
             v, w, v1, v2 = est.v, est.w, est.v1, est.v2
             dist, ang = est.distance, est.angle
-            if k % FSR_PERIOD_STEPS == 0:
+            if k % FSR_PERIOD_STEPS == fsr_phase:
                 f_meas = fsr.measure(out.force).force_n
                 f_age = full(n, 0.0)
             else:
@@ -272,7 +291,7 @@ def simulate(
             v, w = slip_velocities(v1, v2, separation)
             dist, ang = copy(plant.state.slip), copy(plant.state.theta)
             f_meas = out.force
-        if k % SUPERVISOR_PERIOD_STEPS == 0:
+        if k % SUPERVISOR_PERIOD_STEPS == sup_phase or k == 0:
             so = sup.update(
                 t,
                 Inputs(
@@ -304,35 +323,36 @@ def simulate(
                     plant.start_transport(due)
             onset = (so.state == onset_code) & isnan(slip_at_onset)
             slip_at_onset = where(onset, plant.state.slip, slip_at_onset)
-        v_g, co = loop.step(
-            k * 1_000_000, so.mode, LawInput(force=f_meas, v=v, w=w, phi=phi), f_age
-        )
+        x.force, x.v, x.w = f_meas, v, w  # (the cores keep no input: one sample object)
+        v_g, co = loop_step(k * 1_000_000, so.mode, x, f_age)
         effort = maximum(f_meas, out.force)  # the gripper's own effort reading
-        v_cmd = limit_command(v_g, effort, out.gap, cfg.driver)
-        if buf is not None:
-            for key, arr in (
-                ("force", f_meas),
-                ("true_force", out.force),
-                ("f_d", co.f_d),
-                ("f_dv", co.f_dv),
-                ("f_dw", co.f_dw),
-                ("v", v),
-                ("w", w),
-                ("true_v", out.v),
-                ("true_w", out.w),
-                ("v_g", v_cmd),
-                ("state", so.state),
-            ):
-                buf[key][k] = arr if scalar else arr[rec]
-        out = plant.step(v_cmd)
+        v_cmd = limit_command(v_g, effort, out.gap, driver)
+        if buf is not None:  # in the order of SERIES_SIGNALS
+            row = (
+                f_meas,
+                out.force,
+                co.f_d,
+                co.f_dv,
+                co.f_dw,
+                v,
+                w,
+                out.v,
+                out.w,
+                v_cmd,
+                so.state,
+            )
+            rows.append(pack_row(*row) if scalar else tuple(a[pick] for a in row))
+            if len(rows) == RECORD_BLOCK:
+                rows_from = _flush(buf, rows, rows_from)
+        out = plant_step(v_cmd)
         moving = (out.v > motion_v) | (out.w > motion_w)  # the plant keeps v, w >= 0
         if any_(moving):
-            first_motion = where(moving & isnan(first_motion), t, first_motion)
-            last_motion = where(moving, t + dt, last_motion)
+            first_motion = op.where(moving & op.isnan(first_motion), t, first_motion)
+            last_motion = op.where(moving, t + dt, last_motion)
         if progress is not None and k % 500 == 0:
             progress(k / steps)
         if (
-            cfg.stop_when_settled
+            stop_when_settled
             and k % 100 == 0
             and not any_(ctrl.relaxing)
             and _settled(so.state, sup.hold_t, t, settled_codes)
@@ -344,8 +364,11 @@ def simulate(
         progress(1.0)
     series = None
     if buf is not None:
+        _flush(buf, rows, rows_from)
         series = Series(
-            t=np.arange(k_end) * dt, index=rec, **{key: arr[:k_end] for key, arr in buf.items()}
+            t=np.arange(k_end) * dt,
+            index=rec,
+            **{key: buf[:k_end, i] for i, key in enumerate(SERIES_SIGNALS)},
         )
     visited: list[set[State]] = [set() for _ in objects]
     transitions = [[] for _ in objects]
@@ -369,6 +392,22 @@ def simulate(
     if transport is not None:
         _transport_metrics(metrics, plant, transport_theta0, transport_on_base0)
     return RunResult(objects, metrics, transitions, series, cfg, k_end, ctrl)
+
+
+def _flush(buf: np.ndarray, rows: list, first: int) -> int:
+    """Move the recorded ``rows`` (from step ``first``) into ``buf``; return the next step.
+
+    A row is a packed row of doubles (one object) or a tuple of arrays.
+    """
+    end = first + len(rows)
+    if rows:
+        if isinstance(rows[0], bytes):
+            block = np.frombuffer(b"".join(rows), dtype=float)
+        else:
+            block = np.asarray(rows, dtype=float)
+        buf[first:end] = block.reshape(len(rows), *buf.shape[1:])
+        rows.clear()
+    return end
 
 
 def _settled(state, hold_t, t: float, settled_codes: set[int]) -> bool:

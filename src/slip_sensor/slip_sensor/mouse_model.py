@@ -30,13 +30,12 @@ on Python floats (a node polling one pair at 1 kHz), with ``n`` an int on arrays
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_common.arrays import Noise, Value, all_, any_, copy, full, rint, where
+from grasp_common.arrays import Noise, Value, compiled_for_floats, float_methods, full, ops
 from grasp_common.constants import MOUSE_RATE_HZ
 
 DPI = 4000
@@ -115,6 +114,7 @@ class MousePair:
         self, params: MouseParams = MouseParams(), n: int | None = 1, seed: int | None = None
     ):
         self.n = _size(n)
+        self._op = ops(self.n)  # the element-wise operations for floats or for arrays
         self.params = params
         self._noise = Noise(seed, self.n)
         self._meters_per_count = params.meters_per_count
@@ -128,6 +128,7 @@ class MousePair:
         self._origin1 = full(self.n, 0.0)
         self._origin2 = full(self.n, 0.0)
         self.reset()
+        float_methods(self, self.n, "measure_pair")  # its operations written out on floats
 
     def reset(self) -> None:
         """Forget all motion: counts return to zero and tracking restarts at the next sample."""
@@ -148,6 +149,7 @@ class MousePair:
         """Cumulative sum of the spurious counts injected so far, shaped as :meth:`counts`."""
         return _pair_array(self._glitches1, self._glitches2)
 
+    @compiled_for_floats
     def measure_pair(self, y1: Value, y2: Value, in_contact: Value) -> tuple[Value, Value]:
         """Poll both sensors of every object once.
 
@@ -170,31 +172,32 @@ class MousePair:
         ValueError
             On a non-finite displacement or a wrong shape; the state is unchanged.
         """
+        op = self._op
         if self.n is None:
             y1 = float(y1)
             y2 = float(y2)
-            if not (math.isfinite(y1) and math.isfinite(y2)):
+            if not (op.isfinite(y1) and op.isfinite(y2)):
                 raise ValueError("surface displacements must be finite")
             contact = bool(in_contact)
         else:
             y1, y2, contact = self._arrays(y1, y2, in_contact)
         if not self._started:
-            self._origin1 = copy(y1)
-            self._origin2 = copy(y2)
+            self._origin1 = op.copy(y1)
+            self._origin2 = op.copy(y2)
             self._started = True
         base1 = self._base1
         base2 = self._base2
-        if not all_(contact):
+        if not op.all_(contact):
             # Re-anchor: motion up to this sample is not counted, the remainder is dropped.
-            self._origin1 = where(contact, self._origin1, y1)
-            self._origin2 = where(contact, self._origin2, y2)
-            base1 = where(contact, base1, self._counts1)
-            base2 = where(contact, base2, self._counts2)
+            self._origin1 = op.where(contact, self._origin1, y1)
+            self._origin2 = op.where(contact, self._origin2, y2)
+            base1 = op.where(contact, base1, self._counts1)
+            base2 = op.where(contact, base2, self._counts2)
         p = self._glitch_prob
         if p > 0.0:
             u1 = self._noise.uniform()
             u2 = self._noise.uniform()
-            if any_((u1 < p) | (u2 < p)):
+            if op.any_((u1 < p) | (u2 < p)):
                 # +1 count with probability p/2, -1 with probability p/2, only in contact.
                 half = self._half_glitch_prob
                 glitch1 = (1.0 * (u1 < half) - ((u1 >= half) & (u1 < p))) * contact
@@ -203,8 +206,8 @@ class MousePair:
                 base2 = base2 + glitch2
                 self._glitches1 = self._glitches1 + glitch1
                 self._glitches2 = self._glitches2 + glitch2
-        counts1 = rint((y1 - self._origin1) * self._counts_per_m1) + base1
-        counts2 = rint((y2 - self._origin2) * self._counts_per_m2) + base2
+        counts1 = op.rint((y1 - self._origin1) * self._counts_per_m1) + base1
+        counts2 = op.rint((y2 - self._origin2) * self._counts_per_m2) + base2
         self._base1 = base1
         self._base2 = base2
         self._counts1 = counts1

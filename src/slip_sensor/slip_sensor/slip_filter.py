@@ -45,7 +45,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import signal
 
-from grasp_common.arrays import Value, all_, copy, falses, full, not_, where
+from grasp_common.arrays import (
+    Value,
+    all_,
+    compiled_for_floats,
+    falses,
+    float_methods,
+    full,
+    not_,
+    ops,
+    where,
+)
 from grasp_common.constants import MOUSE_RATE_HZ, SENSOR_SEPARATION_M
 
 from .mouse_model import _size
@@ -193,9 +203,12 @@ def _sections_step(
     the ``[z0, z1]`` of each section, replaced in place. The operations are those of
     ``scipy.signal.sosfilt``, in the same order, on floats or on arrays.
     """
-    for (b0, b1, b2, a1, a2), z in zip(coefficients, state, strict=True):
-        y = b0 * x + z[0]
-        z[0] = b1 * x - a1 * y + z[1]
+    # Equal lengths by construction (one state per section); a keyword to zip costs more
+    # than the section itself on floats.
+    for (b0, b1, b2, a1, a2), z in zip(coefficients, state):  # noqa: B905
+        z0, z1 = z
+        y = b0 * x + z0
+        z[0] = b1 * x - a1 * y + z1
         z[1] = b2 * x - a2 * y
         x = y
     return x
@@ -221,6 +234,7 @@ class SlipFilter:
 
     def __init__(self, params: SlipFilterParams = SlipFilterParams(), n: int | None = 1) -> None:
         self.n = _size(n)
+        self._op = ops(self.n)  # the element-wise operations for floats or for arrays
         self.params = params
         self.sos = design_lowpass(params)
         self._dt = 1.0 / params.rate_hz
@@ -229,6 +243,7 @@ class SlipFilter:
         # (b0, b1, b2, a1, a2) per section as Python floats (fast on floats and arrays).
         self._coef = [tuple(float(c) for c in (s[0], s[1], s[2], s[4], s[5])) for s in self.sos]
         self.reset()
+        float_methods(self, self.n, "update_pair")  # its operations written out on floats
 
     # ----------------------------------------------------------------- state
     def reset(self, objects: ArrayLike | None = None) -> None:
@@ -378,6 +393,7 @@ class SlipFilter:
         return y
 
     # ----------------------------------------------------------------- filtering
+    @compiled_for_floats
     def update_pair(self, y1: Value, y2: Value, dt: float | None = None) -> SlipEstimate:
         """Filter one sample of both sensors' cumulative positions.
 
@@ -400,10 +416,11 @@ class SlipFilter:
         ValueError
             On a wrong shape, a non-finite sample or a bad ``dt``; the state is unchanged.
         """
+        op = self._op
         if self.n is None:
             y1 = float(y1)
             y2 = float(y2)
-            if not (math.isfinite(y1) and math.isfinite(y2)):
+            if not (op.isfinite(y1) and op.isfinite(y2)):
                 raise ValueError("positions must be finite")
         else:
             y1 = self._vector(y1)
@@ -416,8 +433,8 @@ class SlipFilter:
                 raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         if not self._all_init:
             # The first sample of an object starts its smoother there: output 0, no spike.
-            self._y1 = where(self._init, self._y1, y1)
-            self._y2 = where(self._init, self._y2, y2)
+            self._y1 = op.where(self._init, self._y1, y1)
+            self._y2 = op.where(self._init, self._y2, y2)
             self._init = not_(falses(self.n))
             self._all_init = True
         # Smoother y_k = y_{k-1} + alpha (x_k - y_{k-1}), then the backward difference.
@@ -435,7 +452,7 @@ class SlipFilter:
         angle = self._angle + w * dt
         self._distance = distance
         self._angle = angle
-        return SlipEstimate(v1, v2, v, w, copy(distance), copy(angle))
+        return SlipEstimate(v1, v2, v, w, op.copy(distance), op.copy(angle))
 
     def update(self, positions_m: ArrayLike, dt: float | None = None) -> SlipEstimate:
         """Filter one sample given as one array (see :meth:`update_pair`).
