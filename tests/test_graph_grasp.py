@@ -16,8 +16,10 @@ after 6 s of hold, holds within 5 % of F_gt.
 
 The two modes are not compared with each other: neither is reproducible from run to run
 to better than a few percentage points of %F_dev, because the click falls at a different
-step of the sensors' noise streams and of the FSR's 16-step sampling each time (measured:
-box1 3.7-7.2 % in lockstep alone).
+step of the sensors' noise streams, of the FSR's 16-step sampling and of the supervisor's
+10 ms timer each time (measured: box1 3.7-7.2 % in lockstep alone; in the deterministic
+harness a 1-15 ms shift of one phase alone moves these objects by 1.4-6.0 points,
+``scripts/phase_spread.py``).
 """
 
 from __future__ import annotations
