@@ -301,8 +301,10 @@ class FoxgloveBridgeNode(Node):
         ),
         ParamSpec(
             "flush_rate_hz",
-            50.0,
-            "rate at which received messages are handed to the server",
+            500.0,
+            "rate at which received messages are handed to the server (smaller "
+            "batches more often: at 50 Hz a client on every channel raised the "
+            "controller's window p99 median to 1.7-2.7 ms)",
             1.0,
             1000.0,
             unit="Hz",
