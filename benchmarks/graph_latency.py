@@ -54,6 +54,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -207,22 +208,25 @@ def _realtime_1khz() -> None:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
 
 
-def probe_child(cpu: int, duration: float, path: str) -> None:
-    """A bare 1 kHz loop pinned to ``cpu``: writes the wall-clock ns and the lateness (ms)
-    of every wake-up later than 0.5 ms to ``path`` (JSON)."""
-    os.sched_setaffinity(0, {cpu})
-    _realtime_1khz()
+def wake_ups(duration: float) -> Iterator[tuple[int, int]]:
+    """Sleep to 1 ms deadlines for ``duration`` s; yield each deadline and how late the
+    thread woke after it (monotonic ns)."""
     t0 = time.monotonic_ns()
-    offset = time.time_ns() - t0  # wall clock = monotonic + offset (the diagnostics' clock)
-    late = []
     for k in range(1, int(duration * 1000) + 1):
         deadline = t0 + k * 1_000_000
         delay = deadline - time.monotonic_ns()
         if delay > 0:
             time.sleep(delay * 1e-9)
-        lag = time.monotonic_ns() - deadline
-        if lag > 500_000:
-            late.append((deadline + offset, lag * 1e-6))
+        yield deadline, time.monotonic_ns() - deadline
+
+
+def probe_child(cpu: int, duration: float, path: str) -> None:
+    """A bare 1 kHz loop pinned to ``cpu``: writes the wall-clock ns and the lateness (ms)
+    of every wake-up later than 0.5 ms to ``path`` (JSON)."""
+    os.sched_setaffinity(0, {cpu})
+    _realtime_1khz()
+    offset = time.time_ns() - time.monotonic_ns()  # wall = monotonic + offset (diagnostics')
+    late = [(t + offset, lag * 1e-6) for t, lag in wake_ups(duration) if lag > 500_000]
     Path(path).write_text(json.dumps(late))
 
 
@@ -263,14 +267,7 @@ def platform_floor(duration: float) -> dict:
     """How late this machine wakes a bare 1 kHz loop (SCHED_FIFO if allowed, 1 us timer
     slack, nothing else to do): the floor under the graph's latency tail."""
     _realtime_1khz()
-    t0 = time.monotonic_ns()
-    late = []
-    for k in range(1, int(duration * 1000) + 1):
-        deadline = t0 + k * 1_000_000
-        delay = deadline - time.monotonic_ns()
-        if delay > 0:
-            time.sleep(delay * 1e-9)
-        late.append((time.monotonic_ns() - deadline) * 1e-6)
+    late = [lag * 1e-6 for _, lag in wake_ups(duration)]
     with contextlib.suppress(PermissionError, OSError):
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     windows = [sorted(late[i : i + 500])[int(0.99 * 500)] for i in range(0, len(late) - 499, 500)]
