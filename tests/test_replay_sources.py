@@ -30,7 +30,10 @@
     (``MAX_SWITCH_SHIFT_NS``: one sample for the regrasp detection, which looks for the
     first change of F_d). Measured: regrasp bit-identical; the held force is frozen from
     the latest 62.5 Hz ``fsr/force`` at the switch to hold, which the two runs may order
-    one sample apart against the mice: 0 or one FSR step (0.08 N seen). Before the
+    one sample apart against the mice: the hold is compared within ``FD_TOL`` or the span
+    of the recorded ``fsr/force`` samples within ``FSR_WINDOW_NS`` of the switch, whichever
+    is larger (seen: 0, one FSR step of 0.08 N, and 0.114 N where consecutive samples
+    differed by 0.16 N: max(estimate 5.34 N, 5.29 N) against max(5.34 N, 5.46 N)). Before the
     regrasp F_d is the measured force itself (closing), which differs by up to one FSR
     step where the force rises fast: not compared.
 
@@ -488,7 +491,10 @@ def test_replay_reproduces_slip_velocity_and_desired_force(
     assert in_regrasp.sum() > 200 and in_hold.sum() > 100, (in_regrasp.sum(), in_hold.sum())
     assert max(abs(close[1] - close[0]), abs(adapt[1] - adapt[0])) <= MAX_SWITCH_SHIFT_NS
     assert diff[in_regrasp].max() <= FD_TOL
-    assert diff[in_hold].max() <= FD_TOL
+    # The held force is max(the law's estimate, the latest fsr/force): each run froze one of
+    # the fsr/force samples around the switch, so they differ by at most their span.
+    hold_tol = max(FD_TOL, fsr_span)
+    assert diff[in_hold].max() <= hold_tol, (diff[in_hold].max(), hold_tol)
 
 
 def switch_stamps(bag_dir: Path) -> list[tuple[int, str]]:
