@@ -113,7 +113,7 @@ def start(mode: str, env: dict):
 def run(mode: str, duration: float, domain: int, probe: bool = False) -> dict:
     env = ros_env(domain, {})
     graphs = start(mode, env)
-    tmp = Path(tempfile.mkdtemp(prefix="graph_latency_"))
+    tmp = Path(tempfile.mkdtemp(prefix="graph_latency_")) if probe else None
     probes: list[tuple[subprocess.Popen, Path]] = []
     diag: dict[str, list[tuple[int, dict]]] = {}
     lock = threading.Lock()
@@ -160,7 +160,8 @@ def run(mode: str, duration: float, domain: int, probe: bool = False) -> dict:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
 
     def rate(node: str, key: str) -> float:
         (ta, a), (tb, b) = got[node][0], got[node][-1]
