@@ -31,7 +31,7 @@ Log times are the reception times on the graph's clock: while the graph publishe
 ``/clock`` sample that had arrived when the message did (what a node on ``use_sim_time``
 reads, see :class:`GraphTime`), else the system clock; a recorder on the graph's clock
 logs the same times, so one layout serves the live graph and its bags. The
-server broadcasts that time too (Foxglove's time capability). The bridge needs no
+server broadcasts that time too (Foxglove's time capability), at most every 20 ms. The bridge needs no
 ``use_sim_time``, so no ``/clock`` callback runs in it at the simulator's rate. A client
 subscribing to a transient-local topic (``grasp/state``) gets the publisher's latched
 history, as a new ROS subscriber would.
@@ -75,6 +75,9 @@ TRIGGER_TYPE = "std_srvs/srv/Trigger"
 LAYOUT = "grasp.json"
 CLOCK_TOPIC = "/clock"
 CLOCK_TIMEOUT_S = 2.0  # without a /clock sample this long, log times are system times
+# The server time goes out at most this often (system time), not at every flush: a client's
+# playback clock needs no more, and each broadcast is a frame to every client.
+TIME_BROADCAST_PERIOD_NS = 20_000_000
 #: /clock samples kept between two flushes: seconds of a starved bridge at 1 kHz, so no
 #: sample that dates a message is lost.
 CLOCK_DEPTH = 10000
@@ -390,6 +393,7 @@ class FoxgloveBridgeNode(Node):
         )
         self._clock_reader: Any = None
         self._graph_time = GraphTime()
+        self._time_sent_ns = 0  # when the server time was last broadcast (system time)
         self._clients_of = _ClientSubscriptions()
         self._fox_context = Context()
         self._ros_services: dict[str, Any] = {}
@@ -586,7 +590,7 @@ class FoxgloveBridgeNode(Node):
         if self._clients_of.changed:
             self._apply_subscriptions()
         if self._clock_reader is None:
-            self.server.broadcast_time(time.time_ns())
+            self._broadcast_time(None)
             for topic in self._active:
                 if topic.subscription is None:
                     batch, topic.pending = topic.pending, []
@@ -623,13 +627,20 @@ class FoxgloveBridgeNode(Node):
                     messages.append((got[0], got[1]["received_timestamp"]))
             taken.append((topic, messages))
         simulated = self._read_clock()
-        self.server.broadcast_time(self._graph_time.latest if simulated else time.time_ns())
+        self._broadcast_time(self._graph_time.latest if simulated else None)
         at = self._graph_time.at if simulated else int
         for topic, messages in taken:
             log = topic.channel.base.log
             for data, arrival in messages:
                 log(data, at(arrival))
             topic.forwarded += len(messages)
+
+    def _broadcast_time(self, graph_ns: int | None) -> None:
+        """Broadcast the graph's time (``None``: the system time) if its period is over."""
+        now = time.time_ns()
+        if now - self._time_sent_ns >= TIME_BROADCAST_PERIOD_NS:
+            self._time_sent_ns = now
+            self.server.broadcast_time(now if graph_ns is None else graph_ns)
 
     # ------------------------------------------------------------------ services
     def _trigger_services(self) -> list[Service]:
