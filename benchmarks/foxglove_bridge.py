@@ -219,14 +219,16 @@ def run(
                 diag.clear()
             procs = {n: process_group_members(pid) or [pid] for n, pid in graph.pids.items()}
             c0 = {n: sum(cpu_seconds(p) for p in ps) for n, ps in procs.items()}
-            threads0 = thread_cpu(graph.pids[COMPOSED]) if composed else {}
+            # by thread: the composed process, or the bridge's own process
+            by_thread = graph.pids.get(COMPOSED if composed else FOXGLOVE)
+            threads0 = thread_cpu(by_thread) if by_thread else {}
             self0 = os.times()
             seen0 = Counter(watcher.counts) if watcher else Counter()
             t0 = time.monotonic()
             time.sleep(duration)
             elapsed = time.monotonic() - t0
             c1 = {n: sum(cpu_seconds(p) for p in ps) for n, ps in procs.items()}
-            threads1 = thread_cpu(graph.pids[COMPOSED]) if composed else {}
+            threads1 = thread_cpu(by_thread) if by_thread else {}
             self1 = os.times()
             seen = (Counter(watcher.counts) if watcher else Counter()) - seen0
             rss = {n: sum(rss_mb(p) for p in ps) for n, ps in procs.items()}
@@ -348,7 +350,7 @@ def main() -> int:
     print(f"  {'graph total':18s} CPU {graph_cpu:6.1f} %")
     if r["threads_cpu_pct"]:
         print(
-            "  composed process by thread: "
+            f"  {'composed' if r['mode'] == 'composed' else 'bridge'} process by thread: "
             + ", ".join(
                 f"{n} {v:.1f} %"
                 for n, v in sorted(r["threads_cpu_pct"].items(), key=lambda kv: -kv[1])

@@ -30,9 +30,9 @@ Log times are the reception times on the graph's clock: while the graph publishe
 ``/clock`` (a lockstep simulator, ``grasp_bag play --clock``) the time of the newest
 ``/clock`` sample that had arrived when the message did (what a node on ``use_sim_time``
 reads, see :class:`GraphTime`), else the system clock; a recorder on the graph's clock
-logs the same times, so one layout serves the live graph and its bags. The
-server broadcasts that time too (Foxglove's time capability), at most every 20 ms. The bridge needs no
-``use_sim_time``, so no ``/clock`` callback runs in it at the simulator's rate. A client
+logs the same times, so one layout serves the live graph and its bags. The server
+broadcasts that time too (Foxglove's time capability), at most every 20 ms. The bridge
+needs no ``use_sim_time``, so no ``/clock`` callback runs in it at the simulator's rate. A client
 subscribing to a transient-local topic (``grasp/state``) gets the publisher's latched
 history, as a new ROS subscriber would.
 
