@@ -13,7 +13,7 @@ setup:
 	@bash scripts/bootstrap.sh
 
 demo: setup
-	@$(VENV)/bin/grasp_demo --object $(OBJECT) --out $(DEMO_OUT) --record $(DEMO_OUT)/bag --record-zstd
+	@$(VENV)/bin/grasp_demo --object $(OBJECT) --out $(DEMO_OUT) --record $(DEMO_OUT)/bag --record-zstd --foxglove
 
 test: setup
 	@bash scripts/run_tests.sh

@@ -24,9 +24,13 @@ from the bag, and the bag's path and a one-line summary are printed. A DIR holdi
 previous bag is replaced. ``--no-release`` stops the graph while it holds, so the bag ends
 in ``hold``.
 
-With ``--foxglove`` the graph runner's Foxglove bridge runs beside the graph (its own
-process, ``ws://127.0.0.1:8765`` or ``--foxglove-port``): the address and the layout to open
-are printed while the run goes on, so the grasp can be watched live in the Foxglove app.
+With ``--foxglove`` (as ``make demo`` runs it) the graph runner's Foxglove bridge runs with
+the graph, on ``ws://127.0.0.1:8765`` or ``--foxglove-port``: composed with the nodes (one more
+node of their process, as ``grasp_graph --composed --foxglove``), or with ``--processes`` a
+process of its own. Once its server is up the address and the layout to open are printed
+while the run goes on, so the grasp can be watched live in the Foxglove app. The bridge is
+not required: one that cannot start (the port is taken) is reported and the demo goes on.
+While no client is connected it forwards nothing.
 
 The per-experiment settings follow the thesis protocol: the controller's roll ``phi`` is the
 object's roll angle (the arm's kinematics would provide it); chapter-3 objects use the
@@ -41,6 +45,7 @@ import argparse
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import threading
@@ -724,11 +729,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from std_srvs.srv import Trigger
 
     from grasp_bringup.graph_runner import (
+        COMPOSED,
         FOXGLOVE,
+        Graph,
         GraphError,
         foxglove_process,
         recorder_process,
         start_graph,
+        with_foxglove,
     )
 
     obj = get_object(args.object)
@@ -741,8 +749,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     domain = int(env["ROS_DOMAIN_ID"]) if env.get("ROS_DOMAIN_ID", "").isdigit() else None
     recorders = []
     bridges = []
+    graph_desc = "sim_grasp"
     try:
-        if args.foxglove:
+        if args.foxglove and args.composed:  # one more node of the composed process
+            graph_desc = with_foxglove(Graph.load(graph_desc), port=args.foxglove_port)
+        elif args.foxglove:
             bridges = [foxglove_process(port=args.foxglove_port)]
         out_dir.mkdir(parents=True, exist_ok=True)
         if args.record is not None:
@@ -766,7 +777,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         graph = start_graph(
-            "sim_grasp",
+            graph_desc,
             composed=args.composed,
             env=env,
             overrides={"sets": sets},
@@ -776,14 +787,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GraphError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
-    if bridges:
-        from grasp_bringup.foxglove_bridge import DEFAULT_PORT, layout_path
-
-        port = DEFAULT_PORT if args.foxglove_port is None else args.foxglove_port
-        print(
-            f"{PROG}: Foxglove: open a connection to ws://127.0.0.1:{port} in the Foxglove "
-            f"app and import the layout {layout_path()}"
-        )
+    if args.foxglove:
+        _say_where_foxglove(graph, COMPOSED if args.composed else FOXGLOVE, args.foxglove_port)
     client = rec = None
     code = 0
     t0 = t_end = 0.0
@@ -794,9 +799,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             graph.alive(p) for p in graph.pids if p != FOXGLOVE
         ):
             raise RuntimeError("the graph did not come up (no grasp/state 'idle' in 30 s)")
-        if bridges and not graph.alive(FOXGLOVE):
-            tail = "\n".join(f"  {line}" for line in graph.output(FOXGLOVE)[-5:])
-            print(f"{PROG}: the Foxglove bridge is not running:\n{tail}", file=sys.stderr)
         time.sleep(PRE_CLICK_S)  # let the streams settle before the click
         t0 = t_end = client.now()
         resp = start_when_ready(lambda: client.call(Trigger, "grasp/start", timeout=10.0))
@@ -838,6 +840,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     if rec is None or code == 130:
         return code
     return _report(args, obj, rec, graph, t0, t_end, lift, law, code)
+
+
+BRIDGE_UP = "Foxglove WebSocket server on"  # the bridge's log line once it listens
+BRIDGE_START_S = 20.0  # the longest wait for it
+# its log line once it listens, or a failure to start (composed: the runner's "did not start")
+BRIDGE_OUTCOME = re.compile(f"{BRIDGE_UP}|did not start|[Ee]rror|cannot")
+
+
+def _say_where_foxglove(graph, output: str, port: int | None) -> None:
+    """Print where to point Foxglove once the bridge (in process ``output``) listens.
+
+    A bridge that did not start (the port is taken) is reported with its last words; the
+    demo goes on without it.
+    """
+    from grasp_bringup.foxglove_bridge import DEFAULT_PORT, layout_path
+
+    line = graph.output_lines[output].wait_for(BRIDGE_OUTCOME, BRIDGE_START_S)
+    if line is not None and BRIDGE_UP in line:
+        port = DEFAULT_PORT if port is None else port
+        print(
+            f"{PROG}: Foxglove: open a connection to ws://127.0.0.1:{port} in the Foxglove "
+            f"app and import the layout {layout_path()}"
+        )
+        return
+    print(
+        f"{PROG}: the Foxglove bridge is not running; the demo goes on without it: "
+        f"{line or f'no word from it in {BRIDGE_START_S:g} s'}",
+        file=sys.stderr,
+    )
 
 
 def _report(
