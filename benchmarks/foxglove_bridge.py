@@ -25,7 +25,8 @@ project's Foxglove layout reads (what the app subscribes to with that layout ope
 writes the figures.
 
 Usage: ``python benchmarks/foxglove_bridge.py [--duration 30] [--mode composed|processes]
-[--bridge composed|process] [--layout-only] [--without-bridge] [--nice N] [--json PATH]``.
+[--bridge composed|process] [--layout-only] [--without-bridge] [--nice N] [--flush-rate-hz HZ]
+[--json PATH]``.
 Uses ROS_DOMAIN_ID (default 115), localhost only, a free TCP port.
 """
 
@@ -180,6 +181,7 @@ def run(
     layout_only: bool = False,
     bridge_composed: bool = True,
     client_nice: int = 0,
+    flush_rate_hz: float | None = None,
 ) -> dict:
     load_before = os.getloadavg()[0]
     port = free_port()
@@ -187,6 +189,10 @@ def run(
     description = Graph.load("sim_grasp").with_overrides(sets=[("gripper_sim", "object", "box1")])
     if bridge_composed:
         description = with_foxglove(description, port=port)
+        if flush_rate_hz is not None:
+            description = description.with_overrides(
+                sets=[(FOXGLOVE, "flush_rate_hz", repr(float(flush_rate_hz)))]
+            )
     extra = [foxglove_process(port=port, nice=nice)] if bridge and not bridge_composed else []
     graph = start_graph(description, composed=composed, env=ros_env(domain), extra_processes=extra)
     bridge_output = COMPOSED if bridge_composed else FOXGLOVE
@@ -245,6 +251,7 @@ def run(
     cpu = {n: 100.0 * (c1[n] - c0[n]) / elapsed for n in c1}
     client_cpu = 100.0 * ((self1.user - self0.user) + (self1.system - self0.system)) / elapsed
     p99s = [float(w["latency_p99_ms"]) for _, w in got["grasp_controller"][1:]]
+    p50s = [float(w["latency_p50_ms"]) for _, w in got["grasp_controller"][1:]]
     threads = {n: 100.0 * (t - threads0.get(n, 0.0)) / elapsed for n, t in threads1.items()}
     return {
         "mode": "composed" if composed else "processes",
@@ -260,6 +267,7 @@ def run(
         "slip_rate_hz": counter_rate(got["slip_filter"], "pairs"),
         "command_rate_hz": cmd_rate,
         "loss_pct": max(0.0, 100.0 * (1.0 - cmd_rate / SIM_RATE_HZ)),
+        "p50_ms": statistics.median(p50s),  # the median of the windows' p50 (graph_latency's)
         "p99_worst_ms": max(p99s),
         "p99_median_ms": statistics.median(p99s),
         "window_p99_ms": p99s,
@@ -298,6 +306,12 @@ def main() -> int:
     )
     ap.add_argument("--json", type=Path, help="write the figures to this file")
     ap.add_argument(
+        "--flush-rate-hz",
+        type=float,
+        default=None,
+        help="the composed bridge's flush_rate_hz (default: the bridge's default)",
+    )
+    ap.add_argument(
         "--client-nice",
         type=int,
         default=0,
@@ -323,6 +337,7 @@ def main() -> int:
         layout_only=args.layout_only,
         bridge_composed=args.bridge == "composed",
         client_nice=args.client_nice,
+        flush_rate_hz=args.flush_rate_hz,
     )
     if not r["bridge"]:
         bridge = "without the Foxglove bridge"
@@ -340,7 +355,8 @@ def main() -> int:
         f"{SIM_RATE_HZ:g} Hz steps"
     )
     print(
-        f"controller p99 per 0.5 s window: median {r['p99_median_ms']:.2f} ms, worst "
+        f"controller latency p50 {r['p50_ms']:.2f} ms; p99 per 0.5 s window: median "
+        f"{r['p99_median_ms']:.2f} ms, worst "
         f"{r['p99_worst_ms']:.2f} ms; the simulator's step lag p99 per window: median "
         f"{r['sim_step_lag_p99_median_ms']:.2f} ms"
     )

@@ -78,6 +78,7 @@ CLOCK_TIMEOUT_S = 2.0  # without a /clock sample this long, log times are system
 # The server time goes out at most this often (system time), not at every flush: a client's
 # playback clock needs no more, and each broadcast is a frame to every client.
 TIME_BROADCAST_PERIOD_NS = 20_000_000
+TOKIO_WORKERS_ENV = "TOKIO_WORKER_THREADS"  # read by the SDK's runtime when the server starts
 #: /clock samples kept between two flushes: seconds of a starved bridge at 1 kHz, so no
 #: sample that dates a message is lost.
 CLOCK_DEPTH = 10000
@@ -395,6 +396,11 @@ class FoxgloveBridgeNode(Node):
         self._graph_time = GraphTime()
         self._time_sent_ns = 0  # when the server time was last broadcast (system time)
         self._clients_of = _ClientSubscriptions()
+        # The SDK's sender on one tokio worker thread (unless the user chose a number): each
+        # message handed over costs 2.2 us instead of 4.6-5.0 us, and the sender 4.3-4.5 %
+        # of a core instead of 6.3-7.0 % at 9.5k messages/s (measured; the service handlers
+        # do not run on it: a handler blocked for 0.5 s left no gap in the data).
+        os.environ.setdefault(TOKIO_WORKERS_ENV, "1")
         self._fox_context = Context()
         self._ros_services: dict[str, Any] = {}
         services = self._trigger_services()
