@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from rosbags.typesys import Stores, get_typestore
 from rosgraph import ros_env, running, start_process
 from test_foxglove_bridge import connected, free_port
 
@@ -30,6 +31,7 @@ from grasp_common import contract
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DEMO = str(Path(sys.executable).parent / "grasp_demo")
 RUN_S = 120.0  # the longest the demo may take here (it takes about 20 s)
 
@@ -63,13 +65,13 @@ def test_make_demo_grasps_records_and_says_where_foxglove_listens(
     assert (out / "grasp_box1.png").stat().st_size > 10_000
     files = sorted(bag.glob("*.mcap"))
     assert len(files) == 1, files
-    states = []
     with files[0].open("rb") as f:
-        reader = make_reader(f)
-        for _, _, message in reader.iter_messages(topics=["/" + contract.GRASP_STATE.name]):
-            # std_msgs/String in CDR: 4 header bytes, a uint32 length, the text and its NUL
-            n = int.from_bytes(message.data[4:8], "little")
-            states.append(message.data[8 : 8 + n - 1].decode())
+        states = [
+            TYPESTORE.deserialize_cdr(message.data, "std_msgs/msg/String").data
+            for _, _, message in make_reader(f).iter_messages(
+                topics=["/" + contract.GRASP_STATE.name]
+            )
+        ]
     assert states[0] == "idle" and "hold" in states and states[-1] == "idle", states
 
 

@@ -733,10 +733,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         FOXGLOVE,
         Graph,
         GraphError,
-        foxglove_process,
         recorder_process,
         start_graph,
-        with_foxglove,
+        with_bridge,
     )
 
     obj = get_object(args.object)
@@ -749,12 +748,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     domain = int(env["ROS_DOMAIN_ID"]) if env.get("ROS_DOMAIN_ID", "").isdigit() else None
     recorders = []
     bridges = []
-    graph_desc = "sim_grasp"
+    graph_desc = Graph.load("sim_grasp")
     try:
-        if args.foxglove and args.composed:  # one more node of the composed process
-            graph_desc = with_foxglove(Graph.load(graph_desc), port=args.foxglove_port)
-        elif args.foxglove:
-            bridges = [foxglove_process(port=args.foxglove_port)]
+        if args.foxglove:
+            graph_desc, bridges = with_bridge(graph_desc, args.composed, args.foxglove_port)
         out_dir.mkdir(parents=True, exist_ok=True)
         if args.record is not None:
             if prepare_bag_dir(args.record):
@@ -844,8 +841,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 BRIDGE_UP = "Foxglove WebSocket server on"  # the bridge's log line once it listens
 BRIDGE_START_S = 20.0  # the longest wait for it
-# its log line once it listens, or a failure to start (composed: the runner's "did not start")
-BRIDGE_OUTCOME = re.compile(f"{BRIDGE_UP}|did not start|[Ee]rror|cannot")
 
 
 def _say_where_foxglove(graph, output: str, port: int | None) -> None:
@@ -855,8 +850,14 @@ def _say_where_foxglove(graph, output: str, port: int | None) -> None:
     demo goes on without it.
     """
     from grasp_bringup.foxglove_bridge import DEFAULT_PORT, layout_path
+    from grasp_bringup.graph_runner import FOXGLOVE
 
-    line = graph.output_lines[output].wait_for(BRIDGE_OUTCOME, BRIDGE_START_S)
+    # Its log line once it listens, or its failure to listen (its own words, or the composed
+    # runner's for a node that did not start); nothing another node might say.
+    outcome = re.compile(
+        f"{BRIDGE_UP}|cannot listen on|'{FOXGLOVE}' \\(not required\\) did not start"
+    )
+    line = graph.output_lines[output].wait_for(outcome, BRIDGE_START_S)
     if line is not None and BRIDGE_UP in line:
         port = DEFAULT_PORT if port is None else port
         print(

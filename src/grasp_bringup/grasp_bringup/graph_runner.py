@@ -108,6 +108,7 @@ __all__ = [
     "main",
     "recorder_process",
     "start_graph",
+    "with_bridge",
     "with_foxglove",
 ]
 
@@ -651,22 +652,30 @@ def extra_processes_from_args(args: argparse.Namespace, graph: Graph) -> list[Pr
     ]
 
 
-def foxglove_from_args(args: argparse.Namespace, graph: Graph) -> list[ProcessSpec]:
-    """Return the ``--foxglove`` bridge as an extra process for :func:`start_graph`.
+def with_bridge(
+    graph: Graph, composed: bool, port: int | None = None
+) -> tuple[Graph, list[ProcessSpec]]:
+    """Return ``graph`` and the extra processes that run the Foxglove bridge with it.
 
-    That is one process per node; with ``--composed`` it is composed with the nodes instead (see
-    :func:`with_foxglove`) and this returns nothing.
+    Composed, the bridge is one more node of the nodes' process (:func:`with_foxglove`) and
+    there is no extra process; one process per node, it is a process of its own
+    (:func:`foxglove_process`, in the graph's namespace). Raises GraphError for a bad port.
+    """
+    if composed:
+        return with_foxglove(graph, port=port), []
+    return graph, [foxglove_process(graph.namespace, port=port)]
+
+
+def foxglove_from_args(args: argparse.Namespace, graph: Graph) -> tuple[Graph, list[ProcessSpec]]:
+    """Return ``graph`` with the ``--foxglove`` bridge (:func:`with_bridge`), if asked for.
 
     Raises GraphError for ``--foxglove-port`` without ``--foxglove`` or a bad port.
     """
     if not args.foxglove:
         if args.foxglove_port is not None:
             raise GraphError("--foxglove-port needs --foxglove")
-        return []
-    if args.composed:
-        foxglove_node(port=args.foxglove_port)  # the same checks
-        return []
-    return [foxglove_process(graph.namespace, port=args.foxglove_port)]
+        return graph, []
+    return with_bridge(graph, args.composed, args.foxglove_port)
 
 
 def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
@@ -798,9 +807,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             _print_list(graph)
             return 0
         recorders = extra_processes_from_args(args, graph)
-        bridges = foxglove_from_args(args, graph)
-        if args.foxglove and args.composed:
-            graph = with_foxglove(graph, port=args.foxglove_port)
+        graph, bridges = foxglove_from_args(args, graph)
         specs = [*recorders, *build_processes(graph, args.composed), *bridges]
     except GraphError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
