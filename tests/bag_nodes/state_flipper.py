@@ -33,7 +33,7 @@ def main() -> None:
     node = None
     try:
         node = GraspSupervisorNode()
-        publisher = node._pub_state
+        publisher = node._pub_state.publisher
         deadline = time.monotonic() + ns.timeout
         while publisher.get_subscription_count() < ns.subscribers:
             if time.monotonic() > deadline:

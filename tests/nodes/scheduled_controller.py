@@ -54,6 +54,6 @@ class ScheduledModeController(GraspControllerNode):
             and t_ns - self.shift_ns >= self.schedule[0][0]
         ):
             stamp, state = self.schedule.pop(0)
-            GraspControllerNode._on_state(self, String(data=state))
+            GraspControllerNode._on_state(self, state)
             self.applied.append((stamp, state))
         super()._on_slip(t_ns, twist)

@@ -45,7 +45,7 @@ from typing import ClassVar
 
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import Float64, String
+from std_msgs.msg import Float64
 
 from adaptive_grasp.controller import ControllerConfig, GraspController, SampleLoop
 from adaptive_grasp.laws import (
@@ -62,6 +62,7 @@ from adaptive_grasp.supervisor import MODE_OF_STATE, Mode, State
 from grasp_common import contract
 from grasp_common.constants import FSR_FULL_SCALE_N as FULL_SCALE_N
 from grasp_common.hops import StampedPublisher, stamped_subscription
+from grasp_common.inprocess import text_subscription
 from grasp_common.params import (
     FRAME_PREFIX,
     ParameterError,
@@ -308,12 +309,9 @@ class GraspControllerNode(Node):
             self._on_fsr,
             self._on_malformed,
         )
-        create_subscription(
-            self,
-            String,
-            contract.GRASP_STATE.name,
-            self._on_state,
-            reader_for(contract.GRASP_STATE),
+        # In-process from a composed supervisor: its mode applies from the next sample on.
+        text_subscription(
+            self, contract.GRASP_STATE.name, reader_for(contract.GRASP_STATE), self._on_state
         )
         if self.params["roll_from_topic"]:
             create_subscription(
@@ -378,12 +376,12 @@ class GraspControllerNode(Node):
         if math.isfinite(msg.data) and abs(msg.data) < math.pi / 2:
             self.phi = msg.data
 
-    def _on_state(self, msg: String) -> None:
+    def _on_state(self, text: str) -> None:
         try:
-            state = State(msg.data)
+            state = State(text)
         except ValueError:
             self.unknown_states += 1
-            self.get_logger().warning(f"unknown grasp state {msg.data!r}; fingers stop")
+            self.get_logger().warning(f"unknown grasp state {text!r}; fingers stop")
             state, mode = None, Mode.STOP
         else:
             mode = MODE_OF_STATE[state]

@@ -205,6 +205,11 @@ class SupervisorConfig:
 
 
 STATES = tuple(State)
+TIME_EPS_S = 1e-6
+"""Durations are compared to within this: the flowchart steps at sample instants 10 ms
+apart, so a duration is often reached exactly, and whether ``t - t0 >= d`` holds must not
+depend on the float rounding of ``t`` (simulated seconds in lockstep and the harness, the
+steady clock's seconds in real time): it then holds in every mode alike."""
 _IDX = {s: i for i, s in enumerate(STATES)}
 _MODE_IDX = {m: i for i, m in enumerate(Mode)}
 MODE_CODES = np.array([_MODE_IDX[MODE_OF_STATE[s]] for s in STATES], dtype=np.int8)
@@ -501,7 +506,7 @@ class Supervisor:
         calm_since = self.calm_since = op.where(
             calm_now, op.finite_or(self.calm_since, t), math.nan
         )
-        calm = calm_now & (t - calm_since >= c.settle_s)
+        calm = calm_now & (t - calm_since >= c.settle_s - TIME_EPS_S)
         slipping = (v > c.slip_detect_m_s) | (w > c.slip_detect_rad_s)
         over = (dist - self.ref_distance > c.slip_limit_m) | (
             ang - self.ref_angle > c.angle_limit_rad
@@ -509,7 +514,7 @@ class Supervisor:
         # Force flatness: dF/dt of the averaged force over consecutive windows of
         # flat_window_s (the windows restart at every transition).
         flat_ref_t = self.flat_ref_t
-        due = op.not_(t - flat_ref_t < c.flat_window_s)
+        due = op.not_(t - flat_ref_t < c.flat_window_s - TIME_EPS_S)
         ok = due & op.isfinite(flat_ref_t)
         flat_rate = self.flat_rate = op.where(
             ok, (avg_f - self.flat_ref_f) / op.maximum(t - flat_ref_t, 1e-9), self.flat_rate
@@ -521,14 +526,15 @@ class Supervisor:
         in_state = t - self.entered
         # Not lifted / dropped (after the lift started; lift_t is NaN before).
         after_lift = working | hold
-        lift_window = after_lift & (since_lift < c.lift_duration_s)
+        lift_over_t = op.not_(since_lift < c.lift_duration_s - TIME_EPS_S)
+        lift_window = after_lift & op.not_(lift_over_t)
         at_lift_speed = abs(v - c.lift_speed_m_s) <= c.lift_match_frac * c.lift_speed_m_s
         self.lift_slide_s = self.lift_slide_s + op.where(lift_window & at_lift_speed, step, 0.0)
         armed = c.lift_speed_m_s > 0.0
         not_lifted = (
             armed
             & after_lift
-            & op.not_(since_lift < c.lift_duration_s)
+            & lift_over_t
             & (self.lift_slide_s >= c.not_lifted_frac * c.lift_duration_s)
         )
         slip_since_lift = dist - self.lift_ref_distance
@@ -545,9 +551,9 @@ class Supervisor:
             & (height <= c.drop_height_m)
         )
         out_of_pads = after_lift & (slip_since_lift > c.pad_length_m)
-        lift_over = in_state >= c.lift_duration_s + c.lift_settle_s
-        released = ((in_state >= c.release_min_s) & (f <= c.release_force_n)) | (
-            in_state >= c.release_max_s
+        lift_over = in_state >= c.lift_duration_s + c.lift_settle_s - TIME_EPS_S
+        released = ((in_state >= c.release_min_s - TIME_EPS_S) & (f <= c.release_force_n)) | (
+            in_state >= c.release_max_s - TIME_EPS_S
         )
         # The transitions of the flowchart in priority order: the first that applies wins.
         target, reason = _first_match(
@@ -563,12 +569,12 @@ class Supervisor:
                     R_NONFINITE,
                 ),
                 (closing & (f > self.contact_force) & slip_seen, _LIFTING, R_CONTACT),
-                (closing & (in_state > c.contact_timeout_s), _TIMEOUT, R_NO_CONTACT),
+                (closing & (in_state > c.contact_timeout_s + TIME_EPS_S), _TIMEOUT, R_NO_CONTACT),
                 ((working | hold) & lift_failed, _FAULT, R_LIFT_FAILED),
                 (out_of_pads, _DROPPED, R_OUT_OF_PADS),
                 (back_on_base, _DROPPED, R_BACK_ON_BASE),
                 (not_lifted, _NOT_LIFTED, R_NOT_LIFTED),
-                (working & (since_lift > c.timeout_s), _TIMEOUT, R_TIMEOUT),
+                (working & (since_lift > c.timeout_s + TIME_EPS_S), _TIMEOUT, R_TIMEOUT),
                 (lifting & slipping, _REGRASP, R_SLIP),
                 (lifting & lift_over & calm, _HOLD, R_LIFTED),
                 (regrasp & over, _OPEN_LOOP, R_LIMIT_ADAPTIVE),
@@ -579,13 +585,17 @@ class Supervisor:
                     R_LIMIT_OPEN,
                 ),
                 (
-                    open_loop & (in_state >= c.open_loop_step_s) & stopped_now,
+                    open_loop & (in_state >= c.open_loop_step_s - TIME_EPS_S) & stopped_now,
                     _OL_CHECK,
                     R_OL_STOPPED,
                 ),
                 (ol_check & slipping, _OPEN_LOOP, R_OL_SLIP),
                 (ol_check & flat & calm, _HOLD, R_FLAT),
-                (ol_check & (in_state >= c.open_loop_check_s), _OPEN_LOOP, R_OL_NOT_FLAT),
+                (
+                    ol_check & (in_state >= c.open_loop_check_s - TIME_EPS_S),
+                    _OPEN_LOOP,
+                    R_OL_NOT_FLAT,
+                ),
                 (hw_regrasp & calm, _HOLD, R_HW_SETTLED),
                 (hold & slipping, _REGRASP, R_SLIP_IN_HOLD),
                 (releasing & released, _IDLE, R_RELEASED),

@@ -55,8 +55,10 @@ from std_srvs.srv import Trigger
 
 from adaptive_grasp.supervisor import Inputs, State, Supervisor, SupervisorConfig
 from grasp_common import contract
+from grasp_common.clock_step import ClockStepWatch
 from grasp_common.constants import FSR_FULL_SCALE_N
 from grasp_common.hops import StampedReader, stamped_subscription
+from grasp_common.inprocess import TextPublisher, call_local
 from grasp_common.params import ParameterError, ParamSpec, declare
 from grasp_common.qos import SERVICE, STATE_PUBLISHER, create_publisher, for_topic, reader_for
 from grasp_common.runtime import FastClock, Health, LatestSample, every, node_main
@@ -162,6 +164,16 @@ class GraspSupervisorNode(Node):
             "rate_hz", 200.0, "supervisor step rate", 10.0, 1000.0, unit="Hz", read_only=True
         ),
         ParamSpec(
+            "start_at_s",
+            0.0,
+            "start a grasp by itself this long after the first slip/velocity_slow sample, "
+            "counted in its samples (0: only on grasp/start)",
+            0.0,
+            600.0,
+            unit="s",
+            read_only=True,
+        ),
+        ParamSpec(
             "lift_service",
             contract.SIM_LIFT,
             "Trigger service that starts the lift",
@@ -175,7 +187,8 @@ class GraspSupervisorNode(Node):
         self.params = declare(self, self.PARAMS, validate=check_params, on_change=self._on_params)
         self.sup = Supervisor(config_from_params(self.params), n=None)
         # Every transition reaches a reader that falls behind (a recorder under load).
-        self._pub_state = create_publisher(self, String, contract.GRASP_STATE.name, STATE_PUBLISHER)
+        # In-process to a composed controller (grasp_common.inprocess), and on DDS.
+        self._pub_state = TextPublisher(self, contract.GRASP_STATE.name, STATE_PUBLISHER)
         # The contract's latched history: a late joiner asking for depth N gets the last N
         # transitions (N <= contract.EVENT_HISTORY).
         self._pub_event = create_publisher(self, String, contract.GRASP_EVENT.name, EVENT_PUBLISHER)
@@ -222,6 +235,9 @@ class GraspSupervisorNode(Node):
         self.distance = self.angle = 0.0
         self.f_d = 0.0
         self._slip_ns: int | None = None
+        self._clock_steps: ClockStepWatch | None = None
+        self._slow_samples = 0  # valid slip/velocity_slow samples so far
+        self._start_pending = self.params["start_at_s"] > 0.0
         self.last_event = ""
         self.lift_calls = 0
         self.lift_failures = 0
@@ -252,7 +268,23 @@ class GraspSupervisorNode(Node):
             return  # the timer steps the flowchart if valid samples stop
         self.v, self.w = v, w
         self._slip_ns = self.clock.steady_ns()
+        if self._start_pending:
+            self._start_on_schedule()
         self._tick(stamp_ns)
+
+    def _start_on_schedule(self) -> None:
+        """``start_at_s``: the click at a fixed sample of the loop, counted in samples.
+
+        The grasp then meets the FSR's sampling, the supervisor's steps and the sensors'
+        noise streams at the same phase in every run (a click by hand falls at any step).
+        """
+        self._slow_samples += 1
+        rate = contract.SLIP_VELOCITY_SLOW.rate_hz
+        if self._slow_samples < round(self.params["start_at_s"] * rate) + 1:
+            return
+        self._start_pending = False
+        ok, text = self._start(self.clock.steady_ns())
+        (self.get_logger().info if ok else self.get_logger().warning)(f"start_at_s: {text}")
 
     def _on_timer(self) -> None:
         now_ns = self.clock.steady_ns()
@@ -303,7 +335,16 @@ class GraspSupervisorNode(Node):
 
     # ------------------------------------------------------------------ services
     def _on_start(self, _req, resp):
-        now_ns = self.clock.steady_ns()
+        ok, text = self._start(self.clock.steady_ns())
+        resp.success, resp.message = ok, text
+        if ok:
+            self.get_logger().info(f"grasp/start: {text}")
+        else:
+            self.get_logger().warning(f"grasp/start: {text}")
+        return resp
+
+    def _start(self, now_ns: int) -> tuple[bool, str]:
+        """Start a grasp if every stream it needs is recent; (started, why)."""
         self._read_streams(now_ns)
         limit = self.sup.config.stale_s
         for name, ns in (
@@ -312,14 +353,9 @@ class GraspSupervisorNode(Node):
             (contract.DESIRED_FORCE_SLOW.name, self._answer_ns),
         ):
             if ns is None or (now_ns - ns) * 1e-9 > limit:
-                resp.success = False
-                resp.message = f"cannot start a grasp: no recent {name} sample"
-                self.get_logger().warning(f"grasp/start: {resp.message}")
-                return resp
+                return False, f"cannot start a grasp: no recent {name} sample"
         ok, text = self.sup.start()
-        resp.success, resp.message = bool(ok), text
-        self.get_logger().info(f"grasp/start: {text}")
-        return resp
+        return bool(ok), text
 
     def _on_release(self, _req, resp):
         ok, text = self.sup.release()
@@ -331,6 +367,10 @@ class GraspSupervisorNode(Node):
         self.lift_calls += 1
         name = self.params["lift_service"]
         self._lift_future = None
+        resp = call_local(self, Trigger, name, Trigger.Request())
+        if resp is not None:  # composed with the simulator: the lift starts at its next step
+            self._lift_answered(resp)
+            return
         if not self._lift.service_is_ready():
             self._lift_failed(f"lift service '{name}' is not available")
             return
@@ -342,7 +382,9 @@ class GraspSupervisorNode(Node):
         if future is not self._lift_future:  # the answer to an earlier grasp's request
             return
         self._lift_future = None
-        resp = future.result()
+        self._lift_answered(future.result())
+
+    def _lift_answered(self, resp) -> None:
         if resp is None or not resp.success:
             self._lift_failed("no answer" if resp is None else resp.message)
         else:
@@ -376,7 +418,10 @@ class GraspSupervisorNode(Node):
         now_ns = self._stepped_ns = self.clock.steady_ns()
         self._read_streams(now_ns)
         self._check_lift_answer(now_ns)
-        t = now_ns * 1e-9
+        # The flowchart's time: at a slip sample, the sample's own instant on the steady
+        # clock (its stamp less the system clock's offset from it), so that its durations
+        # are counted in samples, whatever the delivery's jitter; from the timer, now.
+        t = (now_ns if slip_stamp_ns is None else slip_stamp_ns - self._stamp_offset_ns()) * 1e-9
 
         def age(ns: int | None) -> float:
             return math.inf if ns is None else (now_ns - ns) * 1e-9
@@ -413,12 +458,28 @@ class GraspSupervisorNode(Node):
         if out.request_lift:
             self._request_lift()
 
+    def _stamp_offset_ns(self) -> int:
+        """Return the node clock (the stamps') minus :meth:`FastClock.steady_ns`, ns.
+
+        0 under simulated time; else read once and moved only by a step of the system
+        clock (:class:`grasp_common.clock_step.ClockStepWatch`), so that slewing does not
+        make the flowchart's time jitter.
+        """
+        if self.clock.sim_time:
+            return 0
+        watch = self._clock_steps
+        if watch is None:
+            watch = self._clock_steps = ClockStepWatch()
+        else:
+            watch.check()
+        return watch.offset_ns
+
     def _age_s(self, ns: int | None) -> float:
         """Seconds since steady-clock time ``ns`` (inf for None)."""
         return math.inf if ns is None else (self.clock.steady_ns() - ns) * 1e-9
 
     def _publish_state(self, state: State) -> None:
-        self._pub_state.publish(String(data=state.value))
+        self._pub_state.publish(state.value)
 
     def _event(self, text: str) -> None:
         self.last_event = text

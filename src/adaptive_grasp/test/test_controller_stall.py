@@ -7,7 +7,6 @@ from __future__ import annotations
 import time
 
 import pytest
-from std_msgs.msg import String
 
 from adaptive_grasp.controller_node import GraspControllerNode
 
@@ -28,7 +27,7 @@ def _sample(node: GraspControllerNode, age_s: float = 0.0) -> None:
 
 
 def test_a_silence_holds_the_fingers_until_the_state_comes_again(ctrl) -> None:
-    ctrl._on_state(String(data="regrasp"))
+    ctrl._on_state("regrasp")
     for _ in range(5):
         _sample(ctrl)
         time.sleep(0.001)
@@ -39,7 +38,7 @@ def test_a_silence_holds_the_fingers_until_the_state_comes_again(ctrl) -> None:
     _sample(ctrl)
     assert ctrl.stalled and ctrl.stalls == 1 and ctrl.stalled_commands == 2
     assert ctrl.commands == moving + 2  # commands still go out: 0
-    ctrl._on_state(String(data="regrasp"))  # the supervisor's word
+    ctrl._on_state("regrasp")  # the supervisor's word
     _sample(ctrl)
     assert not ctrl.stalled and ctrl.stalled_commands == 2
 
@@ -48,7 +47,7 @@ def test_old_samples_at_start_up_are_no_stall(ctrl) -> None:
     """A backlog delivered before the first sample was taken is start-up, not a stall: the
     state that came before it stays in force (else the controller would wait for a state
     the supervisor has no reason to send again)."""
-    ctrl._on_state(String(data="regrasp"))
+    ctrl._on_state("regrasp")
     _sample(ctrl, age_s=ctrl.params["stall_timeout"] + 0.05)
     _sample(ctrl)
     assert not ctrl.stalled and ctrl.stalled_commands == 0

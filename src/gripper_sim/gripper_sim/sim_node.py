@@ -11,7 +11,7 @@ correction, so the stamps keep to the node clocks that judge their age; counted 
 ``sim/surface``; ``sim/slip`` every 10th step); the gripper backend state ``sim/gripper/state``
 (Vector3Stamped: x = gap m, y = d(gap)/dt m/s, z = true force N) goes out every
 ``1000 / state_rate_hz`` steps. The finger velocity comes from the gripper driver on
-``sim/gripper/velocity_command`` (linear.x, m/s, positive closes), read once per tick;
+``sim/gripper/velocity_command`` (linear.x, m/s, positive closes), read before every step;
 without a command for ``command_timeout`` the simulated gripper stops by itself.
 
 With ``publish_clock: true`` the stamps are simulated time from 0 and ``/clock`` is
@@ -44,9 +44,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from grasp_common import contract
+from grasp_common import contract, inprocess
 from grasp_common.clock_step import ClockStepWatch
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
+from grasp_common.inprocess import local_service
 from grasp_common.params import (
     FRAME_PREFIX,
     ParameterError,
@@ -150,7 +151,7 @@ class GripperSimNode(Node):
         ),
         ParamSpec(
             "max_catch_up_steps",
-            10,
+            50,
             "most 1 ms steps per timer tick; a longer stall is skipped",
             1,
             1000,
@@ -251,7 +252,8 @@ class GripperSimNode(Node):
             self._command = StampedReader(
                 self, _TWIST, SIM_VELOCITY_COMMAND, reader_for(contract.SIM_VELOCITY_COMMAND)
             )
-        self.create_service(Trigger, contract.SIM_LIFT, self._on_lift, qos_profile=SERVICE)
+        # A composed supervisor calls it directly: the lift starts at the next step.
+        local_service(self, Trigger, contract.SIM_LIFT, self._on_lift, SERVICE)
         self.create_service(Trigger, contract.SIM_RESET, self._on_reset, qos_profile=SERVICE)
         self.v_cmd = 0.0
         self._cmd_ns = -1
@@ -369,6 +371,13 @@ class GripperSimNode(Node):
         due = (now - self._mono0) // DT_NS - self.steps
         if due <= 0:
             return
+        if self.steps == 0 and due > 1:
+            # The simulation starts at its first tick: the time the process took from
+            # building this node to spinning is no stall. Step 1 is due now, on the grid.
+            shift = (due - 1) * DT_NS
+            self._mono0 += shift
+            self._t0_ns += shift
+            due = 1
         watch = self._clock_steps
         if watch is not None and (step_ns := watch.check()):
             self._follow_clock_step(step_ns)
@@ -379,8 +388,10 @@ class GripperSimNode(Node):
             self.skipped_steps += due - limit
             self.steps += due - limit
             due = limit
-        self._read_command(time.monotonic_ns())
         for _ in range(due):
+            # Before every step: composed with the controller, the command computed from
+            # the previous step's sample is there even when steps catch up, as in lockstep.
+            self._read_command(time.monotonic_ns())
             self._step()
 
     def _follow_clock_step(self, step_ns: int) -> None:
@@ -473,6 +484,7 @@ class GripperSimNode(Node):
     def close(self) -> None:
         """Destroy the node's LatestSample readers."""
         LatestSample.close(self)  # no-op in lockstep mode (no helper node)
+        inprocess.close(self)
 
 
 main = node_main(GripperSimNode)

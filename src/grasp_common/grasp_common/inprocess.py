@@ -1,0 +1,123 @@
+"""The supervisor's word between composed nodes: its state and its service calls, in-process.
+
+Between nodes composed in one process the 1 kHz hops are direct calls
+(:mod:`grasp_common.hops`); this module does the same for the two messages of the
+supervisor that change what the loop does, so that they take effect at a fixed step of
+the loop, in real time as in lockstep, instead of whenever DDS delivers them:
+
+* :class:`TextPublisher` publishes a ``std_msgs/String`` on DDS as usual, and first calls
+  every :func:`text_subscription` of the same topic in this process (same rclpy context,
+  same resolved name) with the text, in the publishing thread. The subscriber's DDS reader
+  then skips the DDS copy of each text it already had in-process (in order: the writer is
+  reliable), and delivers every other publisher's message as usual.
+* :func:`local_service` creates a service and lets :func:`call_local` call its callback
+  directly from another node of this process; ``call_local`` returns None when no such
+  service lives in the process (the caller then calls it over DDS).
+
+``grasp/state`` (supervisor -> controller) and the lift request (supervisor -> simulator)
+use them: composed, a transition made at a slip sample changes the controller's mode from
+the next sample on and a lift starts at the simulator's next step, whatever the machine's
+load.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from grasp_common.qos import create_publisher, create_subscription
+
+PENDING_ECHOES = 1000
+"""Texts a subscriber remembers while their DDS copies are on the way (the state writer's
+history, :data:`grasp_common.qos.STATE_PUBLISHER`)."""
+
+_TEXT_RECEIVERS: dict[tuple[int, str], list[weakref.ref[_TextReceiver]]] = {}
+_SERVICES: dict[tuple[int, str], Callable[[Any, Any], Any]] = {}
+
+
+class _TextReceiver:
+    """One :func:`text_subscription`: in-process texts, and DDS copies of them skipped."""
+
+    __slots__ = ("__weakref__", "callback", "echoes", "skipped")
+
+    def __init__(self, callback: Callable[[str], None]) -> None:
+        self.callback = callback
+        self.echoes: deque[str] = deque(maxlen=PENDING_ECHOES)
+        self.skipped = 0
+
+    def local(self, text: str) -> None:
+        self.echoes.append(text)
+        self.callback(text)
+
+    def dds(self, msg: String) -> None:
+        echoes = self.echoes
+        if echoes and echoes[0] == msg.data:
+            echoes.popleft()
+            self.skipped += 1
+            return
+        self.callback(msg.data)
+
+
+class TextPublisher:
+    """A ``std_msgs/String`` publisher that also calls this process's subscribers directly."""
+
+    def __init__(self, node: Node, topic: str, qos: Any) -> None:
+        self.publisher = create_publisher(node, String, topic, qos)
+        key = (id(node.context), self.publisher.topic_name)
+        self._receivers = _TEXT_RECEIVERS.setdefault(key, [])
+
+    def publish(self, text: str) -> None:
+        """Hand ``text`` to the in-process subscribers, then publish it on DDS."""
+        for ref in list(self._receivers):
+            receiver = ref()
+            if receiver is None:
+                self._receivers.remove(ref)
+            else:
+                receiver.local(text)
+        self.publisher.publish(String(data=text))
+
+
+def text_subscription(
+    node: Node, topic: str, qos: Any, callback: Callable[[str], None]
+) -> _TextReceiver:
+    """Subscribe ``callback(text)`` to a ``std_msgs/String`` topic, in-process and over DDS.
+
+    The receiver lives as long as ``node``.
+    """
+    receiver = _TextReceiver(callback)
+    sub = create_subscription(node, String, topic, receiver.dds, qos)
+    node.__dict__.setdefault("_grasp_text_receivers", []).append(receiver)
+    key = (id(node.context), sub.topic_name)
+    _TEXT_RECEIVERS.setdefault(key, []).append(weakref.ref(receiver))
+    return receiver
+
+
+def _service_key(node: Node, name: str) -> tuple[int, str]:
+    return (id(node.context), node.resolve_service_name(name))
+
+
+def local_service(node: Node, srv_type: type, name: str, callback, qos: Any):
+    """Create a service whose ``callback(request, response)`` :func:`call_local` can call."""
+    service = node.create_service(srv_type, name, callback, qos_profile=qos)
+    _SERVICES[_service_key(node, name)] = callback
+    node.__dict__.setdefault("_grasp_local_services", []).append(_service_key(node, name))
+    return service
+
+
+def call_local(node: Node, srv_type: type, name: str, request: Any) -> Any | None:
+    """Call the in-process :func:`local_service` ``name`` directly; None if there is none."""
+    callback = _SERVICES.get(_service_key(node, name))
+    if callback is None:
+        return None
+    return callback(request, srv_type.Response())
+
+
+def close(node: Node) -> None:
+    """Forget ``node``'s local services (call before destroying it)."""
+    for key in node.__dict__.pop("_grasp_local_services", []):
+        _SERVICES.pop(key, None)
