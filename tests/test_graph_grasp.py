@@ -1,25 +1,27 @@
 """One-click grasps of the live sim_grasp graph over DDS (composed, EventsExecutor).
 
-Each object is grasped twice: once with the simulator in lockstep with the graph
-(``publish_clock`` + ``lockstep``, the other nodes on ``use_sim_time``: every step waits for
-the command computed from the previous step's sample), and once in real time as deployed
-(the simulator steps on its own 1 ms deadlines and the graph must keep up).
+Real time against lockstep: box1 (translational), box2 (rotational) and box3_rolled30 are
+each grasped twice, once with the simulator in lockstep with the graph (``publish_clock`` +
+``lockstep``, the other nodes on ``use_sim_time``: every step waits for the command computed
+from the previous step's sample) and once in real time as deployed (the simulator steps on
+its own 1 ms deadlines and the graph must keep up). The grasp starts by itself at the same
+sample in both (``grasp_supervisor.start_at_s``; a click by hand falls at any step of the
+sensors' noise streams, of the FSR's 16-step sampling and of the supervisor's 10-step
+period, which alone moves one grasp by 1.4-6.0 points, ``scripts/phase_spread.py``). Both
+runs are recorded to MCAP; the final %F_dev, the true force 6 s after the grasp began
+(every object is in HOLD by then), of the real-time run is within 1 percentage point of the
+lockstep run's, and each is within 10 % of F_gt (the thesis' %F_dev are 2.8-7.8 %, tables
+3.1-3.3). Composed, real time repeats lockstep step for step unless a step is skipped (a
+stall of more than ``max_catch_up_steps``): the test prints the first step at which the two
+recorded force streams differ, if any.
 
-For a translational (box1), a rotational (box2) and the 30-degree rolled object
-(box3_rolled30), in both modes: ``grasp/start`` once -> ``hold``; the final true force is
-within 10 % of the object's F_gt (the thesis' %F_dev are 2.8-7.8 %, tables 3.1-3.3); the
-object is off its base and in the fingers; the plant's force never exceeded the driver's
-limit; ``grasp/release`` opens the fingers and the supervisor returns to ``idle``.
+The one-click path in real time, for the same objects: ``grasp/start`` once -> ``hold``; the
+final true force within 10 % of F_gt; the object off its base and in the fingers; the
+plant's force never over the driver's limit; ``grasp/release`` opens the fingers and the
+supervisor returns to ``idle``.
 
 The relaxing law (``law:=relax``, beyond the thesis) grasps box1 and box2 in real time and,
 after 6 s of hold, holds within 5 % of F_gt.
-
-The two modes are not compared with each other: neither is reproducible from run to run
-to better than a few percentage points of %F_dev, because the click falls at a different
-step of the sensors' noise streams, of the FSR's 16-step sampling and of the supervisor's
-10 ms timer each time (measured: box1 3.7-7.2 % in lockstep alone; in the deterministic
-harness a 1-15 ms shift of one phase alone moves these objects by 1.4-6.0 points,
-``scripts/phase_spread.py``).
 """
 
 from __future__ import annotations
@@ -35,8 +37,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from grasp_bag.reader import open_bag
 from grasp_bringup.demo import LOCKSTEP_SETS, start_when_ready
-from grasp_bringup.graph_runner import start_graph
+from grasp_bringup.graph_runner import RECORDER, recorder_process, start_graph
 from grasp_common.qos import SENSOR_DATA
 from grasp_eval.outcomes import minimal_force_final
 from gripper_sim.objects import get_object
@@ -70,11 +73,102 @@ def states_of(collector) -> list[str]:
 
 
 @pytest.mark.parametrize("name", ["box1", "box2", "box3_rolled30"])
-@pytest.mark.parametrize("lockstep", [True, False], ids=["lockstep", "real_time"])
-def test_one_click_grasp_holds_with_near_minimal_force(
-    name: str, lockstep: bool, domain_id: int
-) -> None:
-    one_click_grasp(name, domain_id, lockstep)
+def test_one_click_grasp_holds_with_near_minimal_force(name: str, domain_id: int) -> None:
+    one_click_grasp(name, domain_id, lockstep=False)
+
+
+START_AT_S = 2.0  # the grasp starts by itself at the 201st slip/velocity_slow sample
+FINAL_AFTER_S = 6.0  # %F_dev is taken this long after the grasp began
+PP_TOL = 1.0  # real time within this many percentage points of lockstep
+RECORDED = ("gripper/command", "sim/contact_force", "grasp/state", "/diagnostics")
+DISTURBANCES = {
+    "gripper_sim": ("skipped_steps", "lockstep_timeouts", "step_lag_max_ms"),
+    "grasp_controller": ("stalls",),
+    "grasp_supervisor": ("self_stalls", "timer_steps"),
+}
+
+
+@pytest.mark.parametrize("name", ["box1", "box2", "box3_rolled30"])
+def test_real_time_holds_the_force_of_lockstep(name: str, domain_id: int, tmp_path) -> None:
+    """Each object's final %F_dev in real time is within 1 point of its lockstep run's."""
+    f_gt = get_object(name).f_gt_n
+    runs = {
+        mode: scheduled_grasp(name, domain_id, mode == "lockstep", tmp_path / mode)
+        for mode in ("lockstep", "real_time")
+    }
+    dev = {mode: 100.0 * (run[0] - f_gt) / f_gt for mode, run in runs.items()}
+    lock, real = runs["lockstep"][1], runs["real_time"][1]
+    for mode, run in runs.items():
+        print(f"\n{name} {mode}: {run[2]}")
+    diverged = next((k for k in sorted(set(lock) & set(real)) if lock[k] != real[k]), None)
+    print(
+        f"\n{name}: lockstep {dev['lockstep']:+.2f} %, real time {dev['real_time']:+.2f} % "
+        f"(F_gt {f_gt:.2f} N); force streams "
+        + ("identical" if diverged is None else f"differ from {diverged} ms after the start on")
+    )
+    for mode, d in dev.items():
+        assert abs(d) <= 100 * F_DEV_TOL, (mode, d)
+    assert abs(dev["real_time"] - dev["lockstep"]) <= PP_TOL, dev
+
+
+def scheduled_grasp(
+    name: str, domain_id: int, lockstep: bool, bag
+) -> tuple[float, dict[int, float], dict[str, float]]:
+    """Run one grasp that starts by itself, recorded to ``bag``.
+
+    Returns the true force ``FINAL_AFTER_S`` after the grasp began, N, the recorded true
+    force by ms since then (the grasp begins at the first nonzero gripper/command), and the
+    nodes' largest counts of what a loaded machine does to the loop (:data:`DISTURBANCES`).
+    """
+    overrides = grasp_overrides(name, lockstep)
+    overrides["sets"].append(("grasp_supervisor", "start_at_s", repr(START_AT_S)))
+    env = ros_env(domain_id, {"GRASP_EXECUTOR": "events"})
+    graph = start_graph(
+        "sim_grasp",
+        composed=True,
+        env=env,
+        overrides=overrides,
+        recorders=[recorder_process(bag, topics=RECORDED)],
+    )
+    try:
+        with RosClient(domain_id) as client:
+            state = client.subscribe("grasp/state", String, LATCHED)
+            truth = client.subscribe("sim/slip", TwistStamped, SENSOR_DATA)
+            done = state.wait_until(
+                lambda m: m and m[-1].data in ("hold", "fault", "timeout"), START_AT_S + 30
+            )
+            assert done and states_of(state)[-1] == "hold", states_of(state)
+            n = len(truth)  # sim/slip at 100 Hz: 4 s of simulated time (HOLD is 2-5 s in)
+            assert truth.wait_for_count(n + 400, 15), "no sim/slip"
+    finally:
+        codes = graph.stop()
+    assert codes == {"composed": 0, RECORDER: 0}, (codes, graph.output("composed")[-30:])
+    with open_bag(bag) as reader:
+        commands = [
+            (stamp_of(m), m.twist.linear.x) for _, _, m in reader.messages(["/gripper/command"])
+        ]
+        forces = [
+            (stamp_of(m), m.wrench.force.z) for _, _, m in reader.messages(["/sim/contact_force"])
+        ]
+        states = [m.data for _, _, m in reader.messages(["/grasp/state"])]
+        counts = {}
+        for _, _, m in reader.messages(["/diagnostics"]):
+            for status in m.status:
+                keys = DISTURBANCES.get(status.name.rsplit("/", 1)[-1].split(":")[-1].strip(), ())
+                for kv in status.values:
+                    if kv.key in keys:  # counts only grow; the lag is a window's: its worst
+                        counts[kv.key] = max(counts.get(kv.key, 0.0), float(kv.value))
+    assert states[-1] == "hold", states
+    start_ns = next(stamp for stamp, v in commands if v != 0.0)
+    by_ms = {round((stamp - start_ns) / 1e6): f for stamp, f in forces}
+    final_ms = round(FINAL_AFTER_S * 1e3)
+    assert final_ms in by_ms, f"the bag has no sim/contact_force {FINAL_AFTER_S} s after the start"
+    return by_ms[final_ms], by_ms, counts
+
+
+def stamp_of(msg) -> int:
+    """A message's header stamp, ns."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 @pytest.mark.parametrize("name", ["box1", "water_bottle_113", "box2"])

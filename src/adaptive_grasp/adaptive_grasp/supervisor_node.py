@@ -214,6 +214,7 @@ class GraspSupervisorNode(Node):
         self._timer_ns: int | None = None  # steady clock of the last timer run
         self._held_back = False
         self.self_stalls = 0  # timer runs held back after this process did not run
+        self.timer_steps = 0  # flowchart steps from the timer (slip/velocity_slow late)
         stamped_subscription(
             self,
             contract.FSR_FORCE.type,
@@ -302,6 +303,7 @@ class GraspSupervisorNode(Node):
             return
         self._held_back = False
         if self._stepped_ns is None or (now_ns - self._stepped_ns) * 1e-9 > STREAM_LATE_S:
+            self.timer_steps += 1
             self._tick()
 
     def _read_streams(self, now_ns: int) -> None:
@@ -494,6 +496,7 @@ class GraspSupervisorNode(Node):
             "lift_calls": self.lift_calls,
             "lift_failures": self.lift_failures,
             "self_stalls": self.self_stalls,
+            "timer_steps": self.timer_steps,
             "force_n": self.force,
             "v_m_s": self.v,
             "w_rad_s": self.w,

@@ -184,11 +184,13 @@ def recorder_process(
     compression: str = "none",
     name: str = RECORDER,
     use_sim_time: bool = False,
+    topics: Sequence[str] = (),
 ) -> RecorderSpec:
     """Return the bag recorder of a graph: ``grasp_bag record -o DIR --all`` as a process spec.
 
-    It records every contract topic and every other topic that appears (``--all``), in
-    ``namespace`` (the graph's, so relative contract names resolve like the nodes'). Not
+    It records every contract topic and every other topic that appears (``--all``), or only
+    ``topics`` if given, in ``namespace`` (the graph's, so relative names resolve like the
+    nodes'). Not
     required: a recorder that fails is reported and the graph keeps running. Pass it to
     :func:`start_graph` as one of its ``recorders``.
 
@@ -209,7 +211,7 @@ def recorder_process(
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise GraphError(f"cannot record to {out}: it exists and is not an empty directory")
     exe = resolve_executable(NodeSpec(name=name, executable="grasp_bag", package="grasp_bringup"))
-    cmd = [*exe, "record", "-o", str(out), "--all"]
+    cmd = [*exe, "record", "-o", str(out), *(topics or ["--all"])]
     if compression != "none":
         cmd += ["--compression", compression]
     ros_args = []

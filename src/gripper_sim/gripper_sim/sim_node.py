@@ -1,10 +1,14 @@
 """``gripper_sim``: the simulated gripper and object, in real time (or publishing /clock).
 
 A 1 ms timer steps :class:`gripper_sim.plant.GripperPlant` (scalar mode) as many 1 ms steps as
-the steady clock says are due, so the simulation keeps real time despite timer jitter
-(at most ``max_catch_up_steps`` per tick; a longer stall is skipped and counted, and an
-FSR sample instant skipped with it is taken at the first step run after the skip, so the
-force stream never lags the mice's across a skip). Each
+the steady clock says are due since the first tick, so the simulation keeps real time
+despite timer jitter and stalls of the process (at most ``max_catch_up_steps`` per tick; a
+longer stall is skipped and counted, and an FSR sample instant skipped with it is taken at
+the first step run after the skip, so the force stream never lags the mice's across a
+skip). The velocity command is read before every step: composed with the controller, whose
+command for a step's sample is computed inside that step's publish, a step that catches up
+gets the command of the step before it, as in lockstep, and the composed graph repeats a
+lockstep run step for step unless a stall is skipped. Each
 step is stamped ``t0 + k dt`` (``t0`` moves with a step of the system clock, an NTP
 correction, so the stamps keep to the node clocks that judge their age; counted as
 ``clock_steps``) and publishes the ground truth (``sim/contact_force``,
@@ -151,7 +155,7 @@ class GripperSimNode(Node):
         ),
         ParamSpec(
             "max_catch_up_steps",
-            50,
+            100,
             "most 1 ms steps per timer tick; a longer stall is skipped",
             1,
             1000,
@@ -165,7 +169,7 @@ class GripperSimNode(Node):
         ),
         ParamSpec(
             "lockstep_timeout",
-            0.02,
+            0.1,
             "lockstep: step anyway after this long without the command",
             0.001,
             1.0,
