@@ -80,7 +80,9 @@ def test_one_click_grasp_holds_with_near_minimal_force(name: str, domain_id: int
 START_AT_S = 2.0  # the grasp starts by itself at the 201st slip/velocity_slow sample
 FINAL_AFTER_S = 6.0  # %F_dev is taken this long after the grasp began
 PP_TOL = 1.0  # real time within this many percentage points of lockstep
-RECORDED = ("gripper/command", "sim/contact_force", "grasp/state", "/diagnostics")
+# The simulator's gripper state at 500 Hz (gap, its rate, the true force) and the nodes' counts:
+# a light recorder (one of every topic, with a busy loop beside, stalled the graph for 55-85 ms).
+RECORDED = ("sim/gripper/state", "grasp/state", "/diagnostics")
 DISTURBANCES = {
     "gripper_sim": ("skipped_steps", "lockstep_timeouts", "step_lag_max_ms"),
     "grasp_controller": ("stalls",),
@@ -117,7 +119,7 @@ def scheduled_grasp(
     """Run one grasp that starts by itself, recorded to ``bag``.
 
     Returns the true force ``FINAL_AFTER_S`` after the grasp began, N, the recorded true
-    force by ms since then (the grasp begins at the first nonzero gripper/command), and the
+    force by ms since then (the grasp begins where the fingers first move), and the
     nodes' largest counts of what a loaded machine does to the loop (:data:`DISTURBANCES`).
     """
     overrides = grasp_overrides(name, lockstep)
@@ -144,11 +146,9 @@ def scheduled_grasp(
         codes = graph.stop()
     assert codes == {"composed": 0, RECORDER: 0}, (codes, graph.output("composed")[-30:])
     with open_bag(bag) as reader:
-        commands = [
-            (stamp_of(m), m.twist.linear.x) for _, _, m in reader.messages(["/gripper/command"])
-        ]
-        forces = [
-            (stamp_of(m), m.wrench.force.z) for _, _, m in reader.messages(["/sim/contact_force"])
+        gripper = [
+            (stamp_of(m), m.vector.y, m.vector.z)
+            for _, _, m in reader.messages(["/sim/gripper/state"])
         ]
         states = [m.data for _, _, m in reader.messages(["/grasp/state"])]
         counts = {}
@@ -159,10 +159,10 @@ def scheduled_grasp(
                     if kv.key in keys:  # counts only grow; the lag is a window's: its worst
                         counts[kv.key] = max(counts.get(kv.key, 0.0), float(kv.value))
     assert states[-1] == "hold", states
-    start_ns = next(stamp for stamp, v in commands if v != 0.0)
-    by_ms = {round((stamp - start_ns) / 1e6): f for stamp, f in forces}
+    start_ns = next(stamp for stamp, v, _ in gripper if v != 0.0)
+    by_ms = {round((stamp - start_ns) / 1e6): f for stamp, _, f in gripper}
     final_ms = round(FINAL_AFTER_S * 1e3)
-    assert final_ms in by_ms, f"the bag has no sim/contact_force {FINAL_AFTER_S} s after the start"
+    assert final_ms in by_ms, f"the bag has no sim/gripper/state {FINAL_AFTER_S} s after the start"
     return by_ms[final_ms], by_ms, counts
 
 

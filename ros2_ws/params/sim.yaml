@@ -13,6 +13,6 @@
     publish_clock: false  # publish /clock (simulated time from 0) every step
     state_rate_hz: 500.0  # rate of sim/gripper/state [Hz] range [10, 1000]
     command_timeout: 0.1  # the simulated gripper stops without a velocity command for this long [s] range [0.01, 5]
-    max_catch_up_steps: 100  # most 1 ms steps per timer tick; a longer stall is skipped range [1, 1000]
+    max_catch_up_steps: 40  # most 1 ms steps per timer tick; a longer stall is skipped (keep it below the driver's watchdog_timeout: a simulation further behind has its commands dropped) range [1, 1000]
     lockstep: false  # step on the command of the previous step (needs publish_clock; the others run with use_sim_time)
     lockstep_timeout: 0.1  # lockstep: step anyway after this long without the command [s] range [0.001, 1]

@@ -21,8 +21,8 @@ go on is, within ``stale_s`` of data time. When slip samples stop, the timer ste
 flowchart with every age measured since the newest valid arrival, so a
 stream that stops, or that carries only invalid samples, drives an active grasp to FAULT
 within ``stale_s`` plus one timer period (two when this process itself did not run for
-``stale_s / 2`` before it: the first timer run after such a gap, in which it may not yet
-have taken the samples that waited, is held back and counted as ``self_stalls``). Arrival
+``stale_s / 2`` or 25 ms before it: the first timer run after such a gap, in which it may
+not yet have taken the samples that waited, is held back and counted as ``self_stalls``). Arrival
 ages and the flowchart's time are on the
 steady clock (simulated time under ``use_sim_time``); at a slip sample a stream is stale
 only when it is by stamp and by arrival, so a step of the system clock (an NTP correction,
@@ -292,12 +292,14 @@ class GraspSupervisorNode(Node):
         last_ns, self._timer_ns = self._timer_ns, now_ns
         if (
             last_ns is not None
-            and (now_ns - last_ns) * 1e-9 > 0.5 * self.sup.config.stale_s
+            and (now_ns - last_ns) * 1e-9 > min(0.5 * self.sup.config.stale_s, STREAM_LATE_S)
             and not self._held_back
         ):
             # This process did not run for a while (paused, starved), maybe right after
             # taking the newest samples: the samples that waited meanwhile are taken before
             # any age by arrival is judged (once; the next period judges whatever came).
+            # Composed with the simulator, its steps then catch up first, and the flowchart
+            # steps on their samples as in lockstep, not on this timer.
             self._held_back = True
             self.self_stalls += 1
             return

@@ -155,8 +155,9 @@ class GripperSimNode(Node):
         ),
         ParamSpec(
             "max_catch_up_steps",
-            100,
-            "most 1 ms steps per timer tick; a longer stall is skipped",
+            40,
+            "most 1 ms steps per timer tick; a longer stall is skipped (keep it below the "
+            "driver's watchdog_timeout: a simulation further behind has its commands dropped)",
             1,
             1000,
         ),
