@@ -57,10 +57,10 @@ def test_settling_is_within_the_thesis_bounds_with_margin(ch3, name):
 
 
 CREEP = (
-    "the supervisor holds about 3.4 s after slip onset here (thesis: 2 s): the true slip "
-    "falls below 1 mm/s within 1.3 s, but a stick-slip creep of 0.2-0.9 mm/s at the "
+    "the supervisor holds about 3.1 s after slip onset here (thesis: 2 s): the true slip "
+    "falls below 1 mm/s within 1.4 s, but a stick-slip creep of 0.2-0.9 mm/s at the "
     "mice (about 10 Hz, b_hat rising slowly after the first swing) goes on until about "
-    "3.1 s after the onset, and HOLD waits for the averaged |w| to fall below "
+    "3 s after the onset, and HOLD waits for the averaged |w| to fall below "
     "settle_rad_s"
 )
 KNOWN_SLOW = ("box3_rolled30",)
