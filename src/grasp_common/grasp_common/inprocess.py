@@ -8,8 +8,9 @@ the loop, in real time as in lockstep, instead of whenever DDS delivers them:
 * :class:`TextPublisher` publishes a ``std_msgs/String`` on DDS as usual, and first calls
   every :func:`text_subscription` of the same topic in this process (same rclpy context,
   same resolved name) with the text, in the publishing thread. The subscriber's DDS reader
-  then skips the DDS copy of each text it already had in-process (in order: the writer is
-  reliable), and delivers every other publisher's message as usual.
+  then skips the DDS copy of each text it already had in-process, and delivers every other
+  publisher's message as usual (a remote writer's text that equals one still waiting for
+  its copy is taken for that copy: the graph has one supervisor).
 * :func:`local_service` creates a service and lets :func:`call_local` call its callback
   directly from another node of this process; ``call_local`` returns None when no such
   service lives in the process (the caller then calls it over DDS).
@@ -30,18 +31,27 @@ from typing import Any
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from grasp_common.qos import create_publisher, create_subscription
+from grasp_common.qos import create_publisher, create_subscription, deep
 
 PENDING_ECHOES = 1000
 """Texts a subscriber remembers while their DDS copies are on the way (the state writer's
 history, :data:`grasp_common.qos.STATE_PUBLISHER`)."""
+READER_DEPTH = 10
+"""History of a :func:`text_subscription`'s DDS reader: deep enough that the copies of a
+burst of texts are not replaced by the last one before they are taken."""
 
 _TEXT_RECEIVERS: dict[tuple[int, str], list[weakref.ref[_TextReceiver]]] = {}
 _SERVICES: dict[tuple[int, str], Callable[[Any, Any], Any]] = {}
 
 
 class _TextReceiver:
-    """One :func:`text_subscription`: in-process texts, and DDS copies of them skipped."""
+    """One :func:`text_subscription`: in-process texts, and DDS copies of them skipped.
+
+    The DDS copies of this process's texts come in the order they were sent (a reliable
+    writer, a reader of depth :data:`READER_DEPTH`); one that matches the oldest text still
+    waiting for its copy is that copy (texts before it, whose copies the reader's history
+    dropped, are forgotten with it).
+    """
 
     __slots__ = ("__weakref__", "callback", "echoes", "skipped")
 
@@ -55,12 +65,13 @@ class _TextReceiver:
         self.callback(text)
 
     def dds(self, msg: String) -> None:
-        echoes = self.echoes
-        if echoes and echoes[0] == msg.data:
-            echoes.popleft()
+        echoes, text = self.echoes, msg.data
+        if text in echoes:
+            while echoes.popleft() != text:
+                pass
             self.skipped += 1
             return
-        self.callback(msg.data)
+        self.callback(text)
 
 
 class TextPublisher:
@@ -87,10 +98,10 @@ def text_subscription(
 ) -> _TextReceiver:
     """Subscribe ``callback(text)`` to a ``std_msgs/String`` topic, in-process and over DDS.
 
-    The receiver lives as long as ``node``.
+    ``qos`` with a history of :data:`READER_DEPTH`. The receiver lives as long as ``node``.
     """
     receiver = _TextReceiver(callback)
-    sub = create_subscription(node, String, topic, receiver.dds, qos)
+    sub = create_subscription(node, String, topic, receiver.dds, deep(qos, READER_DEPTH))
     node.__dict__.setdefault("_grasp_text_receivers", []).append(receiver)
     key = (id(node.context), sub.topic_name)
     _TEXT_RECEIVERS.setdefault(key, []).append(weakref.ref(receiver))
