@@ -22,9 +22,11 @@ flowchart with every age measured since the newest valid arrival, so a
 stream that stops, or that carries only invalid samples, drives an active grasp to FAULT
 within ``stale_s`` plus one timer period (two when this process itself did not run for
 ``stale_s / 2`` or 25 ms before it: the first timer run after such a gap, in which it may
-not yet have taken the samples that waited, is held back and counted as ``self_stalls``). Arrival
-ages and the flowchart's time are on the
-steady clock (simulated time under ``use_sim_time``); at a slip sample a stream is stale
+not yet have taken the samples that waited, is held back and counted as ``self_stalls``).
+Arrival ages and the flowchart's time are on the steady clock (simulated time under
+``use_sim_time``); at a slip sample the flowchart's time is that sample's own instant (its
+stamp on the steady clock), so its durations count samples whatever the delivery's
+jitter, and a stream is stale
 only when it is by stamp and by arrival, so a step of the system clock (an NTP correction,
 :mod:`grasp_common.clock_step`), which moves every stamp after it, is not a stale stream.
 Publishes
@@ -35,7 +37,11 @@ the last 1000 states (:data:`grasp_common.qos.STATE_PUBLISHER`), so a recorder t
 behind still gets every transition.
 
 Services (std_srvs/Trigger): ``grasp/start`` (one click: close, detect contact, lift,
-regrasp, hold) and ``grasp/release``. On entering LIFTING it calls the Trigger service
+regrasp, hold) and ``grasp/release``; with ``start_at_s`` the grasp starts by itself at the
+slip/velocity_slow sample that long after the first one (a fixed phase of the loop, for
+runs that must repeat each other). Composed with the controller and the simulator, the
+state reaches the controller and the lift request the simulator in-process
+(:mod:`grasp_common.inprocess`). On entering LIFTING it calls the Trigger service
 ``lift_service`` (``sim/lift`` by default; a real arm's service works the same)
 asynchronously, never blocking the executor. A lift that cannot be started (the service
 is missing, refuses, or gives no answer within ``LIFT_ANSWER_S``) turns the grasp into
