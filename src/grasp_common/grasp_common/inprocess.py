@@ -23,6 +23,7 @@ load.
 
 from __future__ import annotations
 
+import inspect
 import weakref
 from collections import deque
 from collections.abc import Callable
@@ -40,8 +41,26 @@ READER_DEPTH = 10
 """History of a :func:`text_subscription`'s DDS reader: deep enough that the copies of a
 burst of texts are not replaced by the last one before they are taken."""
 
-_TEXT_RECEIVERS: dict[tuple[int, str], list[weakref.ref[_TextReceiver]]] = {}
-_SERVICES: dict[tuple[int, str], Callable[[Any, Any], Any]] = {}
+
+class _Ends:
+    """The in-process ends of one rclpy context, by resolved name."""
+
+    __slots__ = ("services", "texts")
+
+    def __init__(self) -> None:
+        self.texts: dict[str, list[weakref.ref[_TextReceiver]]] = {}
+        self.services: dict[str, weakref.ref] = {}
+
+
+# By context: a context that is gone takes its ends with it (a new one may reuse its id).
+_ENDS: weakref.WeakKeyDictionary[Any, _Ends] = weakref.WeakKeyDictionary()
+
+
+def _ends(node: Node) -> _Ends:
+    ends = _ENDS.get(node.context)
+    if ends is None:
+        ends = _ENDS[node.context] = _Ends()
+    return ends
 
 
 class _TextReceiver:
@@ -79,8 +98,7 @@ class TextPublisher:
 
     def __init__(self, node: Node, topic: str, qos: Any) -> None:
         self.publisher = create_publisher(node, String, topic, qos)
-        key = (id(node.context), self.publisher.topic_name)
-        self._receivers = _TEXT_RECEIVERS.setdefault(key, [])
+        self._receivers = _ends(node).texts.setdefault(self.publisher.topic_name, [])
 
     def publish(self, text: str) -> None:
         """Hand ``text`` to the in-process subscribers, then publish it on DDS."""
@@ -103,26 +121,28 @@ def text_subscription(
     receiver = _TextReceiver(callback)
     sub = create_subscription(node, String, topic, receiver.dds, deep(qos, READER_DEPTH))
     node.__dict__.setdefault("_grasp_text_receivers", []).append(receiver)
-    key = (id(node.context), sub.topic_name)
-    _TEXT_RECEIVERS.setdefault(key, []).append(weakref.ref(receiver))
+    _ends(node).texts.setdefault(sub.topic_name, []).append(weakref.ref(receiver))
     return receiver
 
 
-def _service_key(node: Node, name: str) -> tuple[int, str]:
-    return (id(node.context), node.resolve_service_name(name))
-
-
 def local_service(node: Node, srv_type: type, name: str, callback, qos: Any):
-    """Create a service whose ``callback(request, response)`` :func:`call_local` can call."""
+    """Create a service whose ``callback(request, response)`` :func:`call_local` can call.
+
+    ``callback`` is held weakly (a node that is gone serves nothing).
+    """
     service = node.create_service(srv_type, name, callback, qos_profile=qos)
-    _SERVICES[_service_key(node, name)] = callback
-    node.__dict__.setdefault("_grasp_local_services", []).append(_service_key(node, name))
+    resolved = node.resolve_service_name(name)
+    _ends(node).services[resolved] = (
+        weakref.WeakMethod(callback) if inspect.ismethod(callback) else weakref.ref(callback)
+    )
+    node.__dict__.setdefault("_grasp_local_services", []).append(resolved)
     return service
 
 
 def call_local(node: Node, srv_type: type, name: str, request: Any) -> Any | None:
     """Call the in-process :func:`local_service` ``name`` directly; None if there is none."""
-    callback = _SERVICES.get(_service_key(node, name))
+    ref = _ends(node).services.get(node.resolve_service_name(name))
+    callback = None if ref is None else ref()
     if callback is None:
         return None
     return callback(request, srv_type.Response())
@@ -130,5 +150,6 @@ def call_local(node: Node, srv_type: type, name: str, request: Any) -> Any | Non
 
 def close(node: Node) -> None:
     """Forget ``node``'s local services (call before destroying it)."""
-    for key in node.__dict__.pop("_grasp_local_services", []):
-        _SERVICES.pop(key, None)
+    services = _ends(node).services
+    for resolved in node.__dict__.pop("_grasp_local_services", []):
+        services.pop(resolved, None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import time
 
 import pytest
@@ -103,4 +104,24 @@ def test_a_local_service_is_called_directly_and_still_serves_dds(nodes) -> None:
     assert future.result() is not None and future.result().success
     assert calls == ["lift", "lift"]
     inprocess.close(a)
+    assert inprocess.call_local(b, Trigger, "sim/lift", Trigger.Request()) is None
+
+
+class _Sim(Node):
+    def __init__(self, context) -> None:
+        super().__init__("inprocess_sim", context=context, start_parameter_services=False)
+        inprocess.local_service(self, Trigger, "sim/lift", self.on_lift, SERVICE)
+
+    def on_lift(self, _req, resp):
+        resp.success = True
+        return resp
+
+
+def test_a_node_that_is_gone_serves_nothing(nodes) -> None:
+    _, b, _ = nodes
+    sim = _Sim(b.context)
+    assert inprocess.call_local(b, Trigger, "sim/lift", Trigger.Request()).success
+    sim.destroy_node()
+    del sim
+    gc.collect()
     assert inprocess.call_local(b, Trigger, "sim/lift", Trigger.Request()) is None
