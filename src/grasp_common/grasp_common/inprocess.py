@@ -32,14 +32,11 @@ from typing import Any
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from grasp_common.qos import create_publisher, create_subscription, deep
+from grasp_common.qos import create_publisher, create_subscription
 
 PENDING_ECHOES = 1000
 """Texts a subscriber remembers while their DDS copies are on the way (the state writer's
 history, :data:`grasp_common.qos.STATE_PUBLISHER`)."""
-READER_DEPTH = 10
-"""History of a :func:`text_subscription`'s DDS reader: deep enough that the copies of a
-burst of texts are not replaced by the last one before they are taken."""
 
 
 class _Ends:
@@ -67,9 +64,8 @@ class _TextReceiver:
     """One :func:`text_subscription`: in-process texts, and DDS copies of them skipped.
 
     The DDS copies of this process's texts come in the order they were sent (a reliable
-    writer, a reader of depth :data:`READER_DEPTH`); one that matches the oldest text still
-    waiting for its copy is that copy (texts before it, whose copies the reader's history
-    dropped, are forgotten with it).
+    writer); one that matches a text still waiting for its copy is that copy, and the texts
+    before it, whose copies the reader's history replaced, are forgotten with it.
     """
 
     __slots__ = ("__weakref__", "callback", "echoes", "skipped")
@@ -116,10 +112,11 @@ def text_subscription(
 ) -> _TextReceiver:
     """Subscribe ``callback(text)`` to a ``std_msgs/String`` topic, in-process and over DDS.
 
-    ``qos`` with a history of :data:`READER_DEPTH`. The receiver lives as long as ``node``.
+    ``qos`` as given (a deeper history would hand a reader that was stopped the states it
+    missed, oldest first). The receiver lives as long as ``node``.
     """
     receiver = _TextReceiver(callback)
-    sub = create_subscription(node, String, topic, receiver.dds, deep(qos, READER_DEPTH))
+    sub = create_subscription(node, String, topic, receiver.dds, qos)
     node.__dict__.setdefault("_grasp_text_receivers", []).append(receiver)
     _ends(node).texts.setdefault(sub.topic_name, []).append(weakref.ref(receiver))
     return receiver

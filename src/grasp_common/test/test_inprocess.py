@@ -55,7 +55,9 @@ def test_a_text_reaches_a_local_subscriber_at_once_and_its_dds_copy_is_skipped(n
     assert got == ["closing", "lifting"]  # inside publish, before any spin
     spin_for(executor, 1.0)
     assert got == ["closing", "lifting"]  # the DDS copies were recognised
-    assert receiver.skipped == 2
+    # a depth-1 reader may have kept the newest copy only: one or both came
+    assert receiver.skipped in (1, 2)
+    assert not receiver.echoes
 
 
 def test_a_copy_the_readers_history_dropped_is_forgotten_with_the_next(nodes) -> None:
