@@ -51,7 +51,6 @@ from std_srvs.srv import Trigger
 from grasp_common import contract, inprocess
 from grasp_common.clock_step import ClockStepWatch
 from grasp_common.hops import StampedPublisher, StampedReader, stamped_subscription
-from grasp_common.inprocess import local_service
 from grasp_common.params import (
     FRAME_PREFIX,
     ParameterError,
@@ -258,7 +257,7 @@ class GripperSimNode(Node):
                 self, _TWIST, SIM_VELOCITY_COMMAND, reader_for(contract.SIM_VELOCITY_COMMAND)
             )
         # A composed supervisor calls it directly: the lift starts at the next step.
-        local_service(self, Trigger, contract.SIM_LIFT, self._on_lift, SERVICE)
+        inprocess.local_service(self, Trigger, contract.SIM_LIFT, self._on_lift, SERVICE)
         self.create_service(Trigger, contract.SIM_RESET, self._on_reset, qos_profile=SERVICE)
         self.v_cmd = 0.0
         self._cmd_ns = -1
